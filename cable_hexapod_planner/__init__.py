@@ -1,0 +1,1 @@
+"""Wrench-feasible path planning for cable-driven hexapods (Bohigas, Manubens, Ros)."""

@@ -1,0 +1,229 @@
+"""A well-conditioned equivalent of the navigation manifold (Eq. 13 with Eq. 14), used for planning.
+
+Written literally, Eqs. 5-6 are stiff for these robots (E mixes 1e4 and 1e10 in SI, B = J^T E J
+spans eigenvalues 1e3..4e8), and Newton projections on the literal x leave their basin after
+about 0.01 rad of rotation.  This formulation describes the same set of poses with the same
+topology, but with every stiff quantity eliminated:
+
+* d_i, f0 and v_i are explicit functions of the pose wherever J is non-singular (everywhere on
+  the C-space): f0 = J^-1 w0 (Eq. 4) and v_ii = |row i of J^-1 L| with L L^T = E^-1, solved by
+  :func:`~.feasibility.margins_with_jacobian`, never through B.
+* Each of the 24 margins y_k of Eqs. 3, 8, 9 gets a slack z_k with  y_k / Delta_k = exp(-z_k),
+  Delta_k the width of its limit interval.  Like g, s, t of Eqs. 10-12 (s = 1 / y), z never lets
+  y reach zero on M, so continuation cannot leave the C-space; unlike them it grows like log(1/y),
+  not 1/y, so charts near the boundary do not shrink to nothing.
+
+Variables, in the unitless ambient metric the atlas uses (layout :data:`LAYOUT_BLOCKS`):
+  lam    the constraint's parameters (Eq. 14); lengths divided by the platform radius rho
+  pose   p / rho and tau = (phi, theta, sigma) [rad]: one rho of translation weighs like one
+         radian of rotation, which moves the platform anchors by about rho
+  slack  w * z: the weight w (``slack_weight``) sets how much the closeness to the C-space
+         boundary counts in chart sizes; 0.1-0.3 keeps charts large in the interior while two
+         sheets on either side of an infeasible strip (their tangents point opposite ways in z)
+         are never mistaken for neighbours.
+
+The search box bounds z by -ln(margin_floor): a path is sought among poses whose every margin
+is at least ``margin_floor`` times its interval, and "no path" is proved at that resolution.
+
+Because every variable is a function of lam, M is the graph of X(lam): the Newton projection
+orthogonal to a chart solves only k equations in lam (:meth:`project`), and the tangent space is
+the span of dX/dlam.  The generic n-dimensional Newton of the base class gives the same points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .constraints import ParametricConstraint
+from .feasibility import N_MARGINS, evaluate, margins_with_jacobian
+from .orientation import tilt_torsion_to_matrix
+from .manifold import Manifold, Projection, wrap_angles
+from .robot import HexapodRobot, ModelError
+
+LAYOUT_BLOCKS = ("lam", "position", "angles", "slack")
+_ANGLE_PERIODIC = np.array([True, False, True])  # phi and sigma are periodic, theta is not
+
+
+class ConditionedNavigationManifold(Manifold):
+    """M = {x : pose = Omega(lam), y(pose) / Delta = exp(-z)} for a parametric constraint."""
+
+    def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
+                 slack_weight: float = 0.2, margin_floor: float = 1e-3) -> None:
+        if not 0.0 < slack_weight <= 10.0:
+            raise ValueError(f"slack_weight must be in (0, 10], got {slack_weight}")
+        if not 0.0 < margin_floor < 1.0:
+            raise ValueError(f"margin_floor must be in (0, 1), got {margin_floor}")
+        self.robot = robot
+        self.constraint = constraint
+        self.slack_weight = float(slack_weight)
+        self.margin_floor = float(margin_floor)
+        self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+        k = len(constraint.param_names)
+        self.dim = k
+        sizes = {"lam": k, "position": 3, "angles": 3, "slack": N_MARGINS}
+        self.blocks: dict[str, slice] = {}
+        start = 0
+        for name in LAYOUT_BLOCKS:
+            self.blocks[name] = slice(start, start + sizes[name])
+            start += sizes[name]
+        self.ambient_dim = start
+        is_length = np.isin(constraint.param_names, ("x", "y", "z"))
+        self.lam_scale = np.where(is_length, 1.0 / self.rho, 1.0)
+        self.periodic = np.zeros(start, dtype=bool)
+        self.periodic[self.blocks["lam"]] = constraint.param_periodic
+        self.periodic[self.blocks["angles"]] = _ANGLE_PERIODIC
+        self.lower = np.full(start, -np.inf)
+        self.upper = np.full(start, np.inf)
+        self.lower[self.blocks["lam"]] = np.asarray(constraint.param_lower) * self.lam_scale
+        self.upper[self.blocks["lam"]] = np.asarray(constraint.param_upper) * self.lam_scale
+        self.lower[self.periodic] = -np.inf
+        self.upper[self.periodic] = np.inf
+        self.upper[self.blocks["slack"]] = self.slack_weight * -np.log(self.margin_floor)
+        self.index_dims = np.arange(min(k, 4))
+        tension = robot.tension_max - robot.tension_min
+        length = robot.length_max - robot.length_min
+        self.ranges = np.concatenate([tension, tension, length, length])
+
+    # -- the graph X(lam) ---------------------------------------------------------------------
+    def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space)."""
+        p, tau = self.constraint.pose(lam)
+        try:
+            margins, dmargins = margins_with_jacobian(self.robot, p, tau)
+        except ModelError:
+            return None
+        y = margins / self.ranges
+        if not np.all(y > 0.0):
+            return None
+        d_pose = self.constraint.pose_jacobian(lam)
+        w = self.slack_weight
+        x = np.empty(self.ambient_dim)
+        dx = np.empty((self.ambient_dim, self.dim))
+        b = self.blocks
+        x[b["lam"]] = lam * self.lam_scale
+        x[b["position"]] = p / self.rho
+        x[b["angles"]] = tau
+        x[b["slack"]] = -w * np.log(y)
+        dx[b["lam"]] = np.diag(self.lam_scale)
+        dx[b["position"]] = d_pose[:3] / self.rho
+        dx[b["angles"]] = d_pose[3:]
+        dx[b["slack"]] = -w * ((dmargins @ d_pose) / (margins[:, None]))
+        return self.normalize(x), dx
+
+    def lift(self, lam: np.ndarray) -> np.ndarray:
+        """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
+        out = self.lift_with_jacobian(np.asarray(lam, float))
+        if out is None:
+            raise ModelError("pose is not wrench-feasible: it has no point on the navigation manifold")
+        return out[0]
+
+    def params(self, x: np.ndarray) -> np.ndarray:
+        """Constraint parameters lam of an ambient point."""
+        return x[self.blocks["lam"]] / self.lam_scale
+
+    def pose(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p [m], tau [rad]) of an ambient point."""
+        return x[self.blocks["position"]] * self.rho, x[self.blocks["angles"]]
+
+    def margins(self, x: np.ndarray) -> np.ndarray:
+        """The 24 margins encoded by the slack block (SI units)."""
+        return self.ranges * np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+
+    # -- implicit form F(x) = 0 -------------------------------------------------------------
+    def F(self, x: np.ndarray) -> np.ndarray:
+        lam = self.params(x)
+        p_c, tau_c = self.constraint.pose(lam)
+        p, tau = self.pose(x)
+        res_pose = np.concatenate([(p - p_c) / self.rho, wrap_angles(tau - tau_c, _ANGLE_PERIODIC)])
+        margins, _ = margins_with_jacobian(self.robot, p, tau)
+        res_slack = margins / self.ranges - np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+        return np.concatenate([res_pose, res_slack])
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        b = self.blocks
+        lam = self.params(x)
+        p, tau = self.pose(x)
+        margins, dmargins = margins_with_jacobian(self.robot, p, tau)
+        d_pose = self.constraint.pose_jacobian(lam)
+        jac = np.zeros((6 + N_MARGINS, self.ambient_dim))
+        jac[:3, b["lam"]] = -d_pose[:3] / self.rho / self.lam_scale
+        jac[3:6, b["lam"]] = -d_pose[3:] / self.lam_scale
+        jac[0:3, b["position"]] = np.eye(3)
+        jac[3:6, b["angles"]] = np.eye(3)
+        dm = dmargins / self.ranges[:, None]
+        jac[6:, b["position"]] = dm[:, :3] * self.rho
+        jac[6:, b["angles"]] = dm[:, 3:]
+        z = x[b["slack"]] / self.slack_weight
+        jac[6:, b["slack"]] = np.diag(np.exp(-z) / self.slack_weight)
+        return jac
+
+    # -- exact fast paths using the graph structure -------------------------------------------
+    def tangent_basis(self, x: np.ndarray) -> np.ndarray:
+        out = self.lift_with_jacobian(self.params(x))
+        if out is None:
+            return super().tangent_basis(x)
+        q, _ = np.linalg.qr(out[1])
+        return q
+
+    def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
+                max_iter: int = 30, max_step: float = np.inf) -> Projection:
+        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u (damped when X is
+        undefined, i.e. the iterate left the C-space)."""
+        guess = center + basis @ u
+        lam = self.params(guess)
+        out = self.lift_with_jacobian(lam)
+        if out is None:
+            return Projection(guess, False, 0, np.inf)
+        x, dx = out
+        res = np.inf
+        for it in range(max_iter + 1):
+            g = basis.T @ self.difference(x, center) - u
+            res = float(np.max(np.abs(g)))
+            if res < tol:
+                return Projection(x, True, it, res)
+            if it == max_iter:
+                break
+            try:
+                step = np.linalg.solve(basis.T @ dx, -g)
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(step)) or np.linalg.norm(dx @ step) > max_step:
+                break
+            for _ in range(6):
+                out = self.lift_with_jacobian(lam + step)
+                if out is not None:
+                    break
+                step = 0.5 * step
+            if out is None:
+                break
+            lam = lam + step
+            x, dx = out
+        return Projection(x, False, max_iter, res)
+
+    def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
+        """The point of M over the straight segment in lam (angles wrapped), or None if off C."""
+        points = self.interpolate_many(xa, xb, np.array([t]))
+        return None if points is None else points[0]
+
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
+        la, lb = self.params(xa), self.params(xb)
+        delta = wrap_angles(lb - la, np.asarray(self.constraint.param_periodic, bool))
+        lams = la + np.asarray(ts, float)[:, None] * delta
+        poses = np.array([self.constraint.pose_vector(lam) for lam in lams])
+        p, tau = poses[:, :3], poses[:, 3:]
+        ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+        y = ev.margins / self.ranges
+        if not np.all(ev.nonsingular) or not np.all(y > 0.0):
+            return None
+        b = self.blocks
+        x = np.empty((len(lams), self.ambient_dim))
+        x[:, b["lam"]] = lams * self.lam_scale
+        x[:, b["position"]] = p / self.rho
+        x[:, b["angles"]] = tau
+        x[:, b["slack"]] = -self.slack_weight * np.log(y)
+        return wrap_angles(x, self.periodic)
+
+    def clearance(self, xs: np.ndarray) -> np.ndarray:
+        """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""
+        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks["slack"]], axis=1) / self.slack_weight)

@@ -1,0 +1,170 @@
+"""Wrench feasibility of hexapod poses (Sec. III-A, Eqs. 1-9), vectorised over poses.
+
+For a pose (p, R): cable vectors d_i = p + R b_i - a_i (Eq. 1), lengths d_i (Eq. 2), the force
+Jacobian J with columns [u_i; a_i x u_i], the tensions f0 = J^-1 w0 balancing the ellipsoid
+centre (Eq. 4) and the extreme vectors v_i of the tension ellipsoid (Eqs. 5-7).  With
+M = J^-1 L_O (L_O L_O^T = E_O^-1) the tension ellipsoid is {f0 + M y : |y| <= 1}, so
+B^-1 = M M^T, v_ii = |M_i| and v_i = B^-1 e_i / v_ii; B = J^T E_O J is never formed.
+
+The 24 margins (Eqs. 3, 8, 9), positive when satisfied, are ordered as in MARGIN_NAMES:
+tension_low = f0 - v - f_min, tension_high = f_max - f0 - v, length_low = d - d_min,
+length_high = d_max - d (six cables each).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
+from .robot import N_CABLES, HexapodRobot, ModelError, cross, skew
+
+MARGIN_GROUPS: tuple[str, ...] = ("tension_low", "tension_high", "length_low", "length_high")
+MARGIN_NAMES: tuple[str, ...] = tuple(f"{g}[{i + 1}]" for g in MARGIN_GROUPS for i in range(N_CABLES))
+N_MARGINS = len(MARGIN_NAMES)
+_TENSION = slice(0, 2 * N_CABLES)
+#: |det J| / prod |J columns| (in [0, 1] by Hadamard's inequality) below which J counts as singular
+SINGULAR_TOL = 1e-12
+
+
+def margin_group(margins: np.ndarray, group: str) -> np.ndarray:
+    """The six margins (..., 6) of one group of MARGIN_GROUPS."""
+    k = MARGIN_GROUPS.index(group)
+    return margins[..., k * N_CABLES:(k + 1) * N_CABLES]
+
+
+def tension_margins(margins: np.ndarray) -> np.ndarray:
+    """The 12 tension margins (..., 12): tension_low then tension_high (Eqs. 8-9)."""
+    return margins[..., _TENSION]
+
+
+def binding_constraint(margins: np.ndarray) -> tuple[str, float]:
+    """Name and value of the smallest of the 24 margins of one pose."""
+    k = int(np.argmin(margins))
+    return MARGIN_NAMES[k], float(margins[k])
+
+
+@dataclass(frozen=True)
+class WrenchFeasibility:
+    """Per-pose quantities of Eqs. 1-9; leading shape (...) is that of the poses.
+
+    tension_factor is M = J^-1 L_O: the tension ellipsoid is {f0 + M y : |y| <= 1}.
+    extreme_vectors[..., i, :] is v_i, so v[..., i] = extreme_vectors[..., i, i].  Where J is
+    singular (``nonsingular`` False) f0, v, M and extreme_vectors are NaN and the tension
+    margins are -inf.
+    """
+
+    cable_vectors: np.ndarray
+    lengths: np.ndarray
+    unit_vectors: np.ndarray
+    J: np.ndarray
+    det_J: np.ndarray
+    nonsingular: np.ndarray
+    f0: np.ndarray
+    v: np.ndarray
+    tension_factor: np.ndarray
+    margins: np.ndarray
+    feasible: np.ndarray
+
+    @property
+    def extreme_vectors(self) -> np.ndarray:
+        """v_i = B^-1 e_i / sqrt(B^-1_ii) with B^-1 = M M^T (Eqs. 5-7), row i, shape (..., 6, 6)."""
+        m = self.tension_factor
+        return (m @ np.swapaxes(m, -1, -2)) / self.v[..., :, None]
+
+
+def _cables(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eqs. 1-2: d_i (..., 6, 3), lengths (..., 6), unit vectors u_i (..., 6, 3)."""
+    d = p[..., None, :] + robot.platform_anchors @ np.swapaxes(rot, -1, -2) - robot.base_anchors
+    length = np.linalg.norm(d, axis=-1)
+    return d, length, d / length[..., None]
+
+
+def force_jacobian(robot: HexapodRobot, u: np.ndarray) -> np.ndarray:
+    """J (..., 6, 6) with columns [u_i; a_i x u_i]."""
+    jac = np.empty(u.shape[:-2] + (6, N_CABLES))
+    jac[..., :3, :] = np.swapaxes(u, -1, -2)
+    jac[..., 3:, :] = np.swapaxes(cross(robot.base_anchors, u), -1, -2)
+    return jac
+
+
+def _is_nonsingular(jac: np.ndarray, det: np.ndarray) -> np.ndarray:
+    scale = np.sqrt(np.prod(np.einsum("...ij,...ij->...j", jac, jac), axis=-1))
+    return np.isfinite(det) & (np.abs(det) > SINGULAR_TOL * scale)
+
+
+def _margins(robot: HexapodRobot, f0: np.ndarray, v: np.ndarray, length: np.ndarray) -> np.ndarray:
+    return np.concatenate(
+        [f0 - v - robot.tension_min, robot.tension_max - f0 - v,
+         length - robot.length_min, robot.length_max - length],
+        axis=-1,
+    )
+
+
+def evaluate(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> WrenchFeasibility:
+    """Wrench feasibility of poses p (..., 3), R (..., 3, 3); never raises on singular J."""
+    p = np.asarray(p, dtype=float)
+    rot = np.asarray(rot, dtype=float)
+    d, length, u = _cables(robot, p, rot)
+    jac = force_jacobian(robot, u)
+    det = np.linalg.det(jac)
+    ok = _is_nonsingular(jac, det)
+    w0, l_o = robot.ellipsoid.in_base_frame(p, rot)
+    rhs = np.concatenate([w0[..., None], l_o], axis=-1)
+    safe_jac = np.where(ok[..., None, None], jac, np.eye(N_CABLES))
+    sol = np.linalg.solve(safe_jac, rhs)
+    sol = np.where(ok[..., None, None], sol, np.nan)
+    f0, m = sol[..., 0], sol[..., 1:]
+    v = np.sqrt(np.einsum("...ij,...ij->...i", m, m))
+    margins = _margins(robot, f0, v, length)
+    margins[..., _TENSION] = np.where(ok[..., None], margins[..., _TENSION], -np.inf)
+    feasible = ok & np.all(margins > 0.0, axis=-1)
+    return WrenchFeasibility(d, length, u, jac, det, ok, f0, v, m, margins, feasible)
+
+
+def evaluate_tilt_torsion(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -> WrenchFeasibility:
+    """evaluate() at poses given by tilt-and-torsion angles tau (..., 3)."""
+    return evaluate(robot, p, tilt_torsion_to_matrix(tau))
+
+
+def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 24 margins of one pose and their analytic derivative (24, 6) w.r.t. (p, tau).
+
+    dd_i = dp + dR b_i, du_i = (I - u u^T) dd_i / d_i, df0 = J^-1 (dw0_O - dJ f0),
+    dM = J^-1 (dL_O - dJ M), dv_ii = M_i . dM_i / v_ii.  Raises ModelError if J is singular.
+    """
+    p = np.asarray(p, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    rot = tilt_torsion_to_matrix(tau)
+    d_rot = tilt_torsion_derivatives(tau)
+    ell = robot.ellipsoid
+    d, length, u = _cables(robot, p, rot)
+    jac = force_jacobian(robot, u)
+    if not _is_nonsingular(jac, np.linalg.det(jac)):
+        raise ModelError("the force Jacobian J is singular at this pose")
+    w0, l_o = ell.in_base_frame(p, rot)
+    sol = np.linalg.solve(jac, np.concatenate([w0[:, None], l_o], axis=1))
+    f0, m = sol[:, 0], sol[:, 1:]
+    v = np.linalg.norm(m, axis=1)
+
+    # derivatives along the 6 pose directions k (axis 0): dp_x, dp_y, dp_z, dphi, dtheta, dsigma
+    dd = np.empty((6, N_CABLES, 3))
+    dd[:3] = np.eye(3)[:, None, :]
+    dd[3:] = robot.platform_anchors @ np.swapaxes(d_rot, -1, -2)
+    dlen = np.einsum("ia,kia->ki", u, dd)
+    du = (dd - u * dlen[..., None]) / length[:, None]
+    d_jac = force_jacobian(robot, du)
+    dr = np.concatenate([np.eye(3), d_rot @ ell.load_point])
+    d_moment = skew(dr)  # d(skew(r)): only the moment rows of T change
+    rhs = np.zeros((6, N_CABLES, 1 + N_CABLES))
+    rhs[:, 3:, 0] = d_moment @ ell.center[:3]
+    rhs[:, 3:, 1:] = d_moment @ ell.factor[:3]
+    rhs -= d_jac @ sol
+    dsol = np.linalg.solve(jac, np.moveaxis(rhs, 0, 1).reshape(N_CABLES, -1))
+    dsol = np.moveaxis(dsol.reshape(N_CABLES, 6, 1 + N_CABLES), 1, 0)
+    df0 = dsol[:, :, 0]
+    dv = np.einsum("il,kil->ki", m, dsol[:, :, 1:]) / v
+    margins = _margins(robot, f0, v, length)
+    dmargins = np.concatenate([df0 - dv, -df0 - dv, dlen, -dlen], axis=1).T
+    return margins, dmargins

@@ -1,0 +1,130 @@
+"""Implicitly defined manifolds M = {x : F(x) = 0}: the contract between the math and the planner.
+
+The atlas (Sec. IV) only ever talks to this interface, in the manner of OMPL's constrained
+planning: F, its Jacobian, the box that bounds the search, which coordinates are angles, and
+the two chart maps.  Subclasses that know more about their structure may override
+:meth:`Manifold.tangent_basis` and :meth:`Manifold.project` with faster, exact equivalents.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Outcome of a Newton projection onto M (never hidden: ``converged`` says if it worked)."""
+
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+
+
+def wrap_angles(delta: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Wrap the periodic components of a difference vector into [-pi, pi)."""
+    out = np.array(delta, dtype=float, copy=True)
+    if periodic.any():
+        out[..., periodic] = (out[..., periodic] + np.pi) % TWO_PI - np.pi
+    return out
+
+
+class Manifold(ABC):
+    """A smooth k-dimensional manifold in R^n given by F(x) = 0 with a full-rank Jacobian.
+
+    Attributes set by subclasses:
+      ambient_dim  n, the number of variables of x
+      dim          k, the manifold dimension (n minus the number of equations)
+      periodic     boolean mask (n,), variables identified modulo 2*pi
+      lower, upper the box bounding the search (may hold +-inf); charts whose centre leaves it
+                   are not expanded (e.g. theta in [0, pi] of Sec. V-A)
+    """
+
+    ambient_dim: int
+    dim: int
+    periodic: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @abstractmethod
+    def F(self, x: np.ndarray) -> np.ndarray:
+        """Residual of the defining equations, shape (n - k,)."""
+
+    @abstractmethod
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Analytic Jacobian dF/dx, shape (n - k, n)."""
+
+    def difference(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """x - y with periodic coordinates wrapped into [-pi, pi)."""
+        return wrap_angles(np.asarray(x, float) - np.asarray(y, float), self.periodic)
+
+    def normalize(self, x: np.ndarray) -> np.ndarray:
+        """Representative of x with periodic coordinates in [-pi, pi)."""
+        return wrap_angles(x, self.periodic)
+
+    def in_bounds(self, x: np.ndarray) -> bool:
+        """Whether x lies in the search box (periodic coordinates are never bounded)."""
+        return bool(np.all(x >= self.lower) and np.all(x <= self.upper))
+
+    def tangent_basis(self, x: np.ndarray) -> np.ndarray:
+        """Orthonormal basis (n, k) of the kernel of the Jacobian at x (generic: full QR)."""
+        jac = self.jacobian(x)
+        q, _ = np.linalg.qr(jac.T, mode="complete")
+        return q[:, jac.shape[0]:]
+
+    def project(
+        self,
+        center: np.ndarray,
+        basis: np.ndarray,
+        u: np.ndarray,
+        tol: float = 1e-10,
+        max_iter: int = 30,
+        max_step: float = np.inf,
+    ) -> Projection:
+        """psi(u): the point of M with basis^T (x - center) = u (Newton orthogonal to the chart).
+
+        Solves [F(x); basis^T (x - center) - u] = 0 from x = center + basis u.  Steps longer than
+        ``max_step`` abort the projection (it left the basin of the chart).
+        """
+        x = center + basis @ u
+        res = np.inf
+        for it in range(1, max_iter + 1):
+            f = self.F(x)
+            g = basis.T @ self.difference(x, center) - u
+            res = float(max(np.max(np.abs(f), initial=0.0), np.max(np.abs(g), initial=0.0)))
+            if res < tol:
+                return Projection(x, True, it - 1, res)
+            if not np.isfinite(res):
+                break
+            a = np.vstack([self.jacobian(x), basis.T])
+            try:
+                step = np.linalg.solve(a, -np.concatenate([f, g]))
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(step)) or np.linalg.norm(step) > max_step:
+                break
+            x = x + step
+        return Projection(x, False, max_iter, res)
+
+    def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
+        """A point of M between xa (t = 0) and xb (t = 1): psi_a(t phi_a(xb)) in the chart at xa.
+
+        None where the projection does not converge.  Subclasses with a global parametrization
+        override this with a straight line in their parameters.
+        """
+        basis = self.tangent_basis(xa)
+        proj = self.project(xa, basis, t * (basis.T @ self.difference(xb, xa)))
+        return proj.x if proj.converged else None
+
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+        """interpolate() at every t of ``ts`` as rows of one array; None if any point fails."""
+        points = [self.interpolate(xa, xb, float(t)) for t in ts]
+        if any(p is None for p in points):
+            return None
+        return np.array(points)
+

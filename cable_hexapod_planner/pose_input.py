@@ -1,0 +1,124 @@
+"""Start and goal poses as people type them, turned into constraint parameters lambda (Eq. 14).
+
+Forms (the first word picks one):
+  pose X Y Z QX QY QZ QW   position [m] and unit quaternion (x, y, z, w) in the base frame
+  tt PHI THETA SIGMA       tilt-and-torsion angles [rad]; the position follows from the constraint
+  params L1 ... Lk         the constraint's own parameters (phi theta on the slice, alpha1 alpha2
+                           on the sphere, ...)
+  NAME                     a named query of the config (e.g. q2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .config import PlannerConfig
+from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
+from .orientation import check_unit_quaternion, matrix_to_tilt_torsion, quaternion_to_matrix
+
+FORMS = ("pose", "tt", "params")
+
+
+class OffConstraintError(ValueError):
+    """A pose that the pose constraint does not contain."""
+
+
+def _numbers(tokens: Sequence[str], count: int, form: str) -> np.ndarray:
+    if len(tokens) != count:
+        raise ValueError(f"'{form}' takes {count} numbers, got {len(tokens)}")
+    try:
+        values = np.array([float(t) for t in tokens])
+    except ValueError:
+        raise ValueError(f"'{form}' values must be numbers, got {' '.join(tokens)}") from None
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"'{form}' values must be finite, got {' '.join(tokens)}")
+    return values
+
+
+def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
+                     quaternion: np.ndarray) -> np.ndarray:
+    """lambda of a pose given as position and quaternion (x, y, z, w); OffConstraintError if off."""
+    position = np.asarray(position, float)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise ValueError("position must be 3 finite numbers")
+    rot = quaternion_to_matrix(check_unit_quaternion(np.asarray(quaternion, float)))
+    try:
+        return constraint.params_from_pose(position, matrix_to_tilt_torsion(rot))
+    except ValueError as exc:
+        raise OffConstraintError(str(exc)) from None
+
+
+def params_from_tilt_torsion(constraint: ParametricConstraint, tau: np.ndarray) -> np.ndarray:
+    """lambda of an orientation alone, where the constraint fixes the position from it."""
+    if isinstance(constraint, SliceConstraint):
+        position = constraint.position
+    elif isinstance(constraint, SphereConstraint):
+        position = constraint.pose(np.r_[tau[0] + np.pi, 0.5 * np.pi - tau[1], tau[2]][
+            :len(constraint.param_names)])[0]
+    else:
+        raise ValueError("tilt-and-torsion angles alone do not fix the position here; use 'pose'")
+    try:
+        return constraint.params_from_pose(position, np.asarray(tau, float))
+    except ValueError as exc:
+        raise OffConstraintError(str(exc)) from None
+
+
+def parse_pose(tokens: Sequence[str], config: PlannerConfig) -> np.ndarray:
+    """lambda from one of the forms above; ValueError (OffConstraintError) with a clear message."""
+    if not tokens:
+        raise ValueError("empty pose: give 'pose ...', 'tt ...', 'params ...' or a query name")
+    form, rest = tokens[0], list(tokens[1:])
+    constraint = config.constraint
+    if form == "pose":
+        values = _numbers(rest, 7, form)
+        return params_from_pose(constraint, values[:3], values[3:])
+    if form == "tt":
+        return params_from_tilt_torsion(constraint, _numbers(rest, 3, form))
+    if form == "params":
+        return _numbers(rest, len(constraint.param_names), form)
+    if rest:
+        raise ValueError(f"unknown pose form {form!r}; use one of {', '.join(FORMS)} or a query name")
+    if form not in config.queries:
+        known = ", ".join(config.queries) or "none"
+        raise ValueError(f"unknown pose form or query {form!r}; queries in the config: {known}")
+    return np.asarray(config.queries[form], float)
+
+
+#: --constraint choices of the command line: what to plan on, given a config's constraint
+CONSTRAINT_CHOICES = ("slice", "sphere", "sphere-free-torsion", "free")
+
+
+def constraint_variant(constraint: ParametricConstraint, kind: str) -> ParametricConstraint:
+    """The config's constraint, or a relative of it: the sphere with sigma free, or no constraint.
+
+    Table I plans q2 -> q3 on the sphere, with sigma free (3-D) and free-flying (6-D).
+    """
+    if kind not in CONSTRAINT_CHOICES:
+        raise ValueError(f"unknown constraint {kind!r}; choose one of {', '.join(CONSTRAINT_CHOICES)}")
+    if kind == "free":
+        return FreeConstraint()
+    if kind == "slice":
+        if not isinstance(constraint, SliceConstraint):
+            raise ValueError("the config defines no slice (constraint.type slice)")
+        return constraint
+    if not isinstance(constraint, SphereConstraint):
+        raise ValueError("the config defines no sphere (constraint.type sphere)")
+    return SphereConstraint(constraint.center, constraint.radius,
+                            free_torsion=(kind == "sphere-free-torsion"))
+
+
+def convert_params(lam: np.ndarray, source: ParametricConstraint,
+                   target: ParametricConstraint) -> np.ndarray:
+    """lambda of ``source`` as parameters of ``target`` (same pose); OffConstraintError if off."""
+    if type(source) is type(target) and len(source.param_names) == len(target.param_names):
+        return np.asarray(lam, float)
+    if isinstance(source, SphereConstraint) and isinstance(target, SphereConstraint):
+        if target.free_torsion:
+            return np.r_[np.asarray(lam, float)[:2], source.pose(lam)[1][2]]
+    p, tau = source.pose(lam)
+    try:
+        return target.params_from_pose(p, tau)
+    except ValueError as exc:
+        raise OffConstraintError(str(exc)) from None

@@ -13,7 +13,7 @@ topology, but with every stiff quantity eliminated:
   y reach zero on M, so continuation cannot leave the C-space; unlike them it grows like log(1/y),
   not 1/y, so charts near the boundary do not shrink to nothing.
 
-Variables, in the unitless ambient metric the atlas uses (layout :data:`LAYOUT_BLOCKS`):
+Variables, in the unitless ambient metric the atlas uses (``layout``):
   lam    the constraint's parameters (Eq. 14); lengths divided by the platform radius rho
   pose   p / rho and tau = (phi, theta, sigma) [rad]: one rho of translation weighs like one
          radian of rotation, which moves the platform anchors by about rho
@@ -37,10 +37,9 @@ import numpy as np
 from .constraints import ParametricConstraint
 from .feasibility import N_MARGINS, evaluate, margins_with_jacobian
 from .orientation import tilt_torsion_to_matrix
-from .manifold import Manifold, Projection, wrap_angles
+from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
 
-LAYOUT_BLOCKS = ("lam", "position", "angles", "slack")
 _ANGLE_PERIODIC = np.array([True, False, True])  # phi and sigma are periodic, theta is not
 
 
@@ -60,13 +59,10 @@ class ConditionedNavigationManifold(Manifold):
         self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
         k = len(constraint.param_names)
         self.dim = k
-        sizes = {"lam": k, "position": 3, "angles": 3, "slack": N_MARGINS}
-        self.blocks: dict[str, slice] = {}
-        start = 0
-        for name in LAYOUT_BLOCKS:
-            self.blocks[name] = slice(start, start + sizes[name])
-            start += sizes[name]
-        self.ambient_dim = start
+        self.layout = Layout([("lam", (k,)), ("position", (3,)), ("angles", (3,)),
+                              ("slack", (N_MARGINS,))])
+        self.blocks = {name: self.layout.slice(name) for name in self.layout.names}
+        start = self.ambient_dim = self.layout.size
         is_length = np.isin(constraint.param_names, ("x", "y", "z"))
         self.lam_scale = np.where(is_length, 1.0 / self.rho, 1.0)
         self.periodic = np.zeros(start, dtype=bool)
@@ -83,10 +79,25 @@ class ConditionedNavigationManifold(Manifold):
         tension = robot.tension_max - robot.tension_min
         length = robot.length_max - robot.length_min
         self.ranges = np.concatenate([tension, tension, length, length])
+        self._last_key: bytes = b""
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- the graph X(lam) ---------------------------------------------------------------------
     def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space)."""
+        """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space).
+
+        The last result is remembered: the atlas asks for the tangent space of the point a
+        projection has just produced.
+        """
+        key = lam.tobytes()
+        if key == self._last_key:
+            return self._last
+        out = self._lift_with_jacobian(lam)
+        if out is not None:
+            self._last_key, self._last = self.params(out[0]).tobytes(), out
+        return out
+
+    def _lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         p, tau = self.constraint.pose(lam)
         try:
             margins, dmargins = margins_with_jacobian(self.robot, p, tau)
@@ -210,8 +221,7 @@ class ConditionedNavigationManifold(Manifold):
         la, lb = self.params(xa), self.params(xb)
         delta = wrap_angles(lb - la, np.asarray(self.constraint.param_periodic, bool))
         lams = la + np.asarray(ts, float)[:, None] * delta
-        poses = np.array([self.constraint.pose_vector(lam) for lam in lams])
-        p, tau = poses[:, :3], poses[:, 3:]
+        p, tau = self.constraint.pose(lams)
         ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
         y = ev.margins / self.ranges
         if not np.all(ev.nonsingular) or not np.all(y > 0.0):

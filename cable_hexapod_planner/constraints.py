@@ -68,12 +68,17 @@ class ParametricConstraint(PoseConstraint):
         """Parameters whose pose should equal (p, tau); verified by params_from_pose."""
 
     def pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(p, tau) = Omega(lambda)."""
-        return self._pose(_vector(lam, self.dim, "constraint parameters"))
+        """(p, tau) = Omega(lambda), vectorised over leading dimensions of lam (..., k)."""
+        lam = np.asarray(lam, dtype=float)
+        if lam.shape[-1:] != (self.dim,):
+            raise ValueError(f"constraint parameters must have {self.dim} components, got shape {lam.shape}")
+        if not np.all(np.isfinite(lam)):
+            raise ValueError("constraint parameters must be finite")
+        return self._pose(lam)
 
     def pose_vector(self, lam: np.ndarray) -> np.ndarray:
-        """Omega(lambda) as one vector [p; tau] (6,)."""
-        return np.concatenate(self.pose(lam))
+        """Omega(lambda) as one vector [p; tau] (..., 6)."""
+        return np.concatenate(self.pose(lam), axis=-1)
 
     def pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
         """Analytic dOmega/dlambda, shape (6, k)."""
@@ -106,7 +111,8 @@ class SliceConstraint(ParametricConstraint):
         self.torsion = float(_vector([torsion], 1, "slice torsion")[0])
 
     def _pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.position.copy(), np.array([lam[0], lam[1], self.torsion])
+        p = np.broadcast_to(self.position, lam.shape[:-1] + (3,)).copy()
+        return p, np.stack([lam[..., 0], lam[..., 1], np.full(lam.shape[:-1], self.torsion)], -1)
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
         jac = np.zeros((6, 2))
@@ -142,10 +148,10 @@ class SphereConstraint(ParametricConstraint):
         self.param_upper = np.array([np.inf, 0.5 * np.pi, np.inf][: 2 + extra])
 
     def _pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a1, a2 = lam[0], lam[1]
-        n = np.array([np.cos(a2) * np.cos(a1), np.cos(a2) * np.sin(a1), -np.sin(a2)])
-        sigma = lam[2] if self.free_torsion else 0.0
-        return self.center + self.radius * n, np.array([a1 - np.pi, 0.5 * np.pi - a2, sigma])
+        a1, a2 = lam[..., 0], lam[..., 1]
+        n = np.stack([np.cos(a2) * np.cos(a1), np.cos(a2) * np.sin(a1), -np.sin(a2)], -1)
+        sigma = lam[..., 2] if self.free_torsion else np.zeros_like(a1)
+        return self.center + self.radius * n, np.stack([a1 - np.pi, 0.5 * np.pi - a2, sigma], -1)
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
         a1, a2 = lam[0], lam[1]
@@ -182,7 +188,7 @@ class FreeConstraint(ParametricConstraint):
     param_upper = np.full(6, np.inf)
 
     def _pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return lam[:3].copy(), lam[3:].copy()
+        return lam[..., :3].copy(), lam[..., 3:].copy()
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
         return np.eye(6)

@@ -9,6 +9,7 @@ the two chart maps.  Subclasses that know more about their structure may overrid
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,47 @@ def wrap_angles(delta: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     if periodic.any():
         out[..., periodic] = (out[..., periodic] + np.pi) % TWO_PI - np.pi
     return out
+
+
+class Layout:
+    """Named, shaped blocks of a flat vector (the variables x or the equations F)."""
+
+    def __init__(self, blocks: Sequence[tuple[str, tuple[int, ...]]]) -> None:
+        self._blocks: dict[str, tuple[slice, tuple[int, ...]]] = {}
+        start = 0
+        for name, shape in blocks:
+            stop = start + int(np.prod(shape, dtype=int))
+            self._blocks[name] = (slice(start, stop), tuple(shape))
+            start = stop
+        self.size = start
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Block names in order."""
+        return tuple(self._blocks)
+
+    def slice(self, name: str) -> slice:
+        """Flat slice of a block."""
+        return self._blocks[name][0]
+
+    def index(self, name: str) -> np.ndarray:
+        """Flat indices of a block, in the block's shape."""
+        sl, shape = self._blocks[name]
+        return np.arange(sl.start, sl.stop).reshape(shape)
+
+    def get(self, vec: np.ndarray, name: str) -> np.ndarray:
+        """The block of vec (a view) in its shape."""
+        sl, shape = self._blocks[name]
+        return vec[sl].reshape(shape)
+
+    def pack(self, **blocks: np.ndarray) -> np.ndarray:
+        """A flat vector from all blocks given by name."""
+        if set(blocks) != set(self._blocks):
+            raise ValueError(f"pack needs exactly the blocks {self.names}")
+        out = np.empty(self.size)
+        for name, value in blocks.items():
+            out[self.slice(name)] = np.ravel(value)
+        return out
 
 
 class Manifold(ABC):

@@ -251,7 +251,9 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
     status = str(doc.get("status", "found"))
     k = constraint.dim
     names = doc.get("constraint")
-    if names is not None and list(names) != list(constraint.param_names):
+    if names is not None and not isinstance(names, list):
+        raise ValueError(f"{name}: 'constraint' must be the list of parameter names")
+    if names is not None and names != list(constraint.param_names):
         raise ValueError(f"{name} was planned on parameters ({', '.join(map(str, names))}), not on this "
                          f"config's ({', '.join(constraint.param_names)}): planned with another config?")
     poses = doc.get("poses")
@@ -545,8 +547,8 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
     ax.set_ylabel(f"{_label(cmap.param_names[1])} [rad]")
     _pi_ticks(ax, cmap.x_range, cmap.y_range)
     ax.set_title(title, fontsize=11)
-    fig.legend(handles=handles, loc="outside lower center", ncol=min(4, len(handles)), fontsize=9,
-               frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", fontsize=9, frameon=False,
+               ncol=min(4, max(2, size[0] // 300), len(handles)))
     return _save(fig, out, size)
 
 

@@ -19,54 +19,13 @@ import numpy as np
 
 from .constraints import ImplicitConstraint, ParametricConstraint, PoseConstraint, POSE_ANGULAR
 from .feasibility import binding_constraint, evaluate_tilt_torsion, force_jacobian, margin_group
-from .manifold import Manifold
+from .manifold import Layout, Manifold
 from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix, wrap_angle
 from .robot import N_CABLES, HexapodRobot, ModelError, cross, skew
 
 _I = np.eye(N_CABLES)
 #: OTHERS[i] = the cables j != i (the rows of B^i in Eq. 6)
 OTHERS = np.array([[j for j in range(N_CABLES) if j != i] for i in range(N_CABLES)])
-
-
-class Layout:
-    """Named, shaped blocks of a flat vector (the variables x or the equations F)."""
-
-    def __init__(self, blocks: Sequence[tuple[str, tuple[int, ...]]]) -> None:
-        self._blocks: dict[str, tuple[slice, tuple[int, ...]]] = {}
-        start = 0
-        for name, shape in blocks:
-            stop = start + int(np.prod(shape, dtype=int))
-            self._blocks[name] = (slice(start, stop), tuple(shape))
-            start = stop
-        self.size = start
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        """Block names in order."""
-        return tuple(self._blocks)
-
-    def slice(self, name: str) -> slice:
-        """Flat slice of a block."""
-        return self._blocks[name][0]
-
-    def index(self, name: str) -> np.ndarray:
-        """Flat indices of a block, in the block's shape."""
-        sl, shape = self._blocks[name]
-        return np.arange(sl.start, sl.stop).reshape(shape)
-
-    def get(self, vec: np.ndarray, name: str) -> np.ndarray:
-        """The block of vec (a view) in its shape."""
-        sl, shape = self._blocks[name]
-        return vec[sl].reshape(shape)
-
-    def pack(self, **blocks: np.ndarray) -> np.ndarray:
-        """A flat vector from all blocks given by name."""
-        if set(blocks) != set(self._blocks):
-            raise ValueError(f"pack needs exactly the blocks {self.names}")
-        out = np.empty(self.size)
-        for name, value in blocks.items():
-            out[self.slice(name)] = np.ravel(value)
-        return out
 
 
 #: Eq. 13's variables: pose, cable vectors and lengths (Eqs. 1-2), f0 (Eq. 4), v_i as rows (Eqs. 5-6),

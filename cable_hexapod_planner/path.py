@@ -105,29 +105,28 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
 
 def shortcut(legs: Sequence[list[Point]],
              connect: Callable[[Point, Point, Sequence[list[Point]]], "list[Point] | None"],
-             cost: Callable[[Point, Point], float], attempts: int = 200) -> list[list[Point]]:
-    """Greedy shortcutting of a path given as legs between waypoints (Sec. IV, [42]).
+             cost: Callable[[Point, Point], float]) -> list[list[Point]]:
+    """Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
-    From each kept waypoint, jump to the farthest later waypoint that ``connect`` joins by a
-    verified leg cheaper than the waypoints it skips; otherwise keep the original leg.
-    ``connect(a, b, skipped_legs)`` sees the legs it would replace (e.g. to keep their clearance).
+    From each kept waypoint i, try the last waypoint, then halve the jump until ``connect``
+    joins i to some j by a verified leg cheaper than the waypoints it skips; without one, keep
+    the original leg.  ``connect(a, b, skipped_legs)`` sees the legs it would replace (e.g. to
+    keep their clearance).  O(log n) attempts per kept waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
+    prefix = np.concatenate([[0.0], np.cumsum([cost(a, b) for a, b in zip(waypoints[:-1], waypoints[1:])])])
     out: list[list[Point]] = []
     i, n = 0, len(waypoints)
     while i < n - 1:
         nxt, leg = i + 1, legs[i]
-        for j in range(n - 1, i + 1, -1):
-            if attempts <= 0:
-                break
-            via = sum(cost(waypoints[k], waypoints[k + 1]) for k in range(i, j))
-            if cost(waypoints[i], waypoints[j]) >= via:
-                continue
-            attempts -= 1
-            samples = connect(waypoints[i], waypoints[j], legs[i:j])
-            if samples is not None:
-                nxt, leg = j, samples
-                break
+        j = n - 1
+        while j > i + 1:
+            if cost(waypoints[i], waypoints[j]) < prefix[j] - prefix[i]:
+                samples = connect(waypoints[i], waypoints[j], legs[i:j])
+                if samples is not None:
+                    nxt, leg = j, samples
+                    break
+            j = i + (j - i) // 2
         out.append(leg)
         i = nxt
     return out

@@ -56,7 +56,10 @@ class PlannerSettings:
     cost              so3 | great_circle | euclidean | squared_euclidean | "" (by constraint)
     chart_radius      r of the atlas [-]            epsilon  tangent-plane tolerance [-]
     max_tangent_angle [rad] between neighbouring charts
-    newton_tolerance, newton_max_iterations   Newton projection settings
+    newton_tolerance, newton_max_iterations   Newton projection settings.  The tolerance bounds
+                      the error of a projection's tangent coordinates; the points themselves are
+                      exactly on M (conditioned_manifold lifts lambda explicitly), so 1e-6 of a
+                      chart radius of 0.15 is plenty
     max_charts        chart budget of one request   timeout  wall-clock budget [s]
     slack_weight      weight of the log-slack variables in the metric (conditioned_manifold)
     margin_floor      smallest margin searched, as a fraction of each limit interval [-]
@@ -69,7 +72,7 @@ class PlannerSettings:
     chart_radius: float = 0.15
     epsilon: float = 0.15
     max_tangent_angle: float = 0.5
-    newton_tolerance: float = 1e-9
+    newton_tolerance: float = 1e-6
     newton_max_iterations: int = 20
     max_charts: int = 20000
     timeout: float = 60.0
@@ -92,7 +95,11 @@ class PlannerSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and lo <= value <= hi):
                 raise ValueError(f"planner setting {name}={value!r} must be in [{lo}, {hi}]")
-        self.atlas_parameters()
+        try:
+            self.atlas_parameters()
+        except ValueError as exc:  # name the setting, not the atlas parameter
+            raise ValueError(str(exc).replace("atlas parameter radius", "planner setting chart_radius")
+                             .replace("atlas parameter", "planner setting")) from None
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> "PlannerSettings":
@@ -248,7 +255,8 @@ class Planner:
             outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits)
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
-        stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value)
+        stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
+                     search_time=time.monotonic() - t0)
         if outcome.status is not SearchStatus.FOUND:
             return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
         end = xg if outcome.reached_goal else self.atlas.charts[outcome.charts[-1]].center

@@ -1,0 +1,235 @@
+"""The planner on the paper's robots: Sec. V queries, proofs of non-existence, statuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.ndimage as ndi
+
+from cable_hexapod_planner.config import load_config, shipped_config_path
+from cable_hexapod_planner.constraints import FreeConstraint, SphereConstraint
+from cable_hexapod_planner.feasibility import evaluate
+from cable_hexapod_planner.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
+from cable_hexapod_planner.planner import Planner, PlannerSettings, PlanStatus
+from cable_hexapod_planner.verification import verify_path
+
+ROBOT1 = load_config(shipped_config_path("robot1_slice"))
+ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
+#: two feasible (alpha1, alpha2) of Robot 2 in different connected components of the sphere map
+ISLAND_A = np.array([1.571, -0.541])
+ISLAND_B = np.array([-0.524, -0.541])
+
+
+def planner(config, constraint=None, **settings) -> Planner:
+    merged = {**config.planner, **settings}
+    return Planner(config.robot, constraint or config.constraint, PlannerSettings.from_mapping(merged))
+
+
+def assert_verified(result, p: Planner, start, goal) -> None:
+    """Independent checks of a found path: limits, continuity, end points, cable lengths."""
+    assert result.status is PlanStatus.FOUND, result.message
+    path = result.path
+    s = p.settings
+    check = verify_path(p.robot, path.positions, path.rotations, s.max_rotation_step, s.max_translation_step)
+    assert check.ok, check.reason
+    ev = evaluate(p.robot, path.positions, path.rotations)
+    assert np.all(ev.margins > 0.0)
+    assert np.unique(np.sign(ev.det_J)).size == 1
+    assert np.allclose(path.cable_lengths, ev.lengths)
+    assert np.allclose(path.tension_min, ev.f0 - ev.v) and np.allclose(path.tension_max, ev.f0 + ev.v)
+    assert np.all(path.tension_min > p.robot.tension_min) and np.all(path.tension_max < p.robot.tension_max)
+    for lam, end in ((start, path.positions[0]), (goal, path.positions[-1])):
+        assert np.allclose(p.constraint.pose(lam)[0], end, atol=1e-9)
+    r_start = tilt_torsion_to_matrix(p.constraint.pose(start)[1])
+    r_goal = tilt_torsion_to_matrix(p.constraint.pose(goal)[1])
+    assert so3_distance(r_start, path.rotations[0]) < 1e-9
+    assert so3_distance(r_goal, path.rotations[-1]) < 1e-9
+    assert np.allclose(np.linalg.norm(path.quaternions, axis=1), 1.0)
+
+
+@pytest.fixture(scope="module")
+def robot1_astar():
+    p = planner(ROBOT1, strategy="astar")
+    return p, p.plan(ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+
+
+def test_sec_va_straight_interpolation_is_infeasible():
+    lam_s, lam_g = ROBOT1.queries["q_s"], ROBOT1.queries["q_g"]
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    p, tau = ROBOT1.constraint.pose(lam_s + t * (lam_g - lam_s))
+    assert not evaluate(ROBOT1.robot, p, tilt_torsion_to_matrix(tau)).feasible.all()
+
+
+def test_sec_va_astar_path_is_feasible_and_not_shorter_than_the_geodesic(robot1_astar):
+    p, result = robot1_astar
+    assert_verified(result, p, ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+    geodesic = so3_distance(*(tilt_torsion_to_matrix(ROBOT1.constraint.pose(ROBOT1.queries[q])[1])
+                              for q in ("q_s", "q_g")))
+    assert geodesic == pytest.approx(2.93, abs=0.005)
+    assert result.cost >= geodesic
+    rotation_length = so3_distance(result.path.rotations[:-1], result.path.rotations[1:]).sum()
+    assert rotation_length >= geodesic
+    assert result.cost < 1.5 * geodesic
+
+
+def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
+    p, first = robot1_astar
+    charts = len(p.atlas)
+    again = p.plan(ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+    assert again.status is PlanStatus.FOUND and again.stats["kept_atlas"]
+    assert again.stats["charts_created"] == 0 and len(p.atlas) == charts
+    # another pair of poses inside the atlas: two chart centres on the first path
+    inner = [p.manifold.params(p.atlas.charts[i].center) for i in (3, 9)]
+    third = p.plan(*inner)
+    assert third.status is PlanStatus.FOUND and third.stats["charts_created"] == 0
+    assert_verified(third, p, *inner)
+
+
+def _component_labels(config, n1: int = 240, n2: int = 120):
+    """Connected components of the feasible grid of a 2-parameter constraint, alpha1 periodic."""
+    con = config.constraint
+    a = np.linspace(-np.pi, np.pi, n1, endpoint=False)
+    b = np.linspace(con.param_lower[1], con.param_upper[1], n2)
+    lam = np.stack(np.meshgrid(a, b, indexing="ij"), -1)
+    p, tau = con.pose(lam)
+    feasible = evaluate(config.robot, p, tilt_torsion_to_matrix(tau)).feasible
+    labels, _ = ndi.label(feasible)
+    for j in range(n2):  # glue the periodic seam
+        left, right = labels[0, j], labels[-1, j]
+        if left and right and left != right:
+            labels[labels == right] = left
+    def label_of(lam_q):
+        i = int(np.argmin(np.abs((a - lam_q[0] + np.pi) % (2 * np.pi) - np.pi)))
+        return labels[i, int(np.argmin(np.abs(b - lam_q[1])))]
+    return label_of
+
+
+def test_no_path_between_components_after_exhausting_the_start_component():
+    label_of = _component_labels(ROBOT2)
+    assert label_of(ISLAND_A) and label_of(ISLAND_B) and label_of(ISLAND_A) != label_of(ISLAND_B)
+    p = planner(ROBOT2, strategy="bfs")
+    result = p.plan(ISLAND_A, ISLAND_B)
+    assert result.status is PlanStatus.NO_PATH
+    assert "exhausted" in result.message
+    assert all(c.expanded for c in p.atlas.charts)
+    # A* on the same pair also proves it (the component is finite)
+    assert planner(ROBOT2, strategy="astar").plan(ISLAND_A, ISLAND_B).status is PlanStatus.NO_PATH
+
+
+@pytest.mark.parametrize("constraint, start, goal, strategy", [
+    (None, ROBOT2.queries["q1"], ROBOT2.queries["q2"], "astar"),
+    (None, ROBOT2.queries["q2"], ROBOT2.queries["q3"], "gbf"),
+    (SphereConstraint(ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True),
+     np.r_[ROBOT2.queries["q2"], 0.0], np.r_[ROBOT2.queries["q3"], 0.0], "gbf"),
+    (FreeConstraint(), np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q2"])),
+     np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q3"])), "gbf"),
+])
+def test_found_paths_pass_independent_verification(constraint, start, goal, strategy):
+    p = planner(ROBOT2, constraint, strategy=strategy)
+    result = p.plan(start, goal)
+    assert_verified(result, p, start, goal)
+    assert result.stats["charts_created"] > 0 and result.stats["newton_iterations"] > 0
+
+
+def test_robot2_q2_q3_straight_line_is_infeasible_but_planned_path_is_not():
+    lam2, lam3 = ROBOT2.queries["q2"], ROBOT2.queries["q3"]
+    t = np.linspace(0.0, 1.0, 300)[:, None]
+    p, tau = ROBOT2.constraint.pose(lam2 + t * (lam3 - lam2))
+    assert not evaluate(ROBOT2.robot, p, tilt_torsion_to_matrix(tau)).feasible.all()
+    pl = planner(ROBOT2, strategy="astar")
+    assert_verified(pl.plan(lam2, lam3), pl, lam2, lam3)
+
+
+def test_smoothing_keeps_verification_and_clearance_and_lowers_cost():
+    args = (ROBOT2.queries["q2"], ROBOT2.queries["q3"])
+    rough_p = planner(ROBOT2, strategy="astar", smoothing=False)
+    rough = rough_p.plan(*args)
+    smooth_p = planner(ROBOT2, strategy="astar", smoothing=True)
+    smooth = smooth_p.plan(*args)
+    assert_verified(rough, rough_p, *args)
+    assert_verified(smooth, smooth_p, *args)
+    assert not rough.stats["smoothed"] and smooth.stats["smoothed"]
+    assert smooth.cost <= rough.cost + 1e-9
+    frac = lambda r: np.min(r.path.margins / smooth_p.manifold.ranges)  # noqa: E731
+    assert frac(smooth) >= frac(rough) * (1 - 1e-6)
+
+
+def test_goal_tolerance_ends_at_a_chart_near_the_goal():
+    p = planner(ROBOT2, strategy="gbf")
+    result = p.plan(ROBOT2.queries["q2"], ROBOT2.queries["q3"], goal_tolerance=0.02)
+    assert result.status is PlanStatus.FOUND
+    end = p.manifold.lift(result.path.params[-1])
+    goal = p.manifold.lift(ROBOT2.queries["q3"])
+    assert p.cost_function(p.settings.strategy)(end, goal) <= 0.02 + 1e-12
+
+
+def _status(p, start, goal, **kwargs):
+    return p.plan(np.asarray(start, float), np.asarray(goal, float), **kwargs)
+
+
+def test_typed_failures():
+    p = planner(ROBOT2)
+    q1, q2 = ROBOT2.queries["q1"], ROBOT2.queries["q2"]
+    infeasible = np.array([0.0, 0.0])
+    pos, tau = ROBOT2.constraint.pose(infeasible)
+    assert not evaluate(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau)).feasible
+    cases = {
+        PlanStatus.INVALID_REQUEST: [([np.nan, 1.0], q2), (q1, [1.0]), (q1, q1)],
+        PlanStatus.START_INFEASIBLE: [(infeasible, q2)],
+        PlanStatus.GOAL_INFEASIBLE: [(q1, infeasible)],
+    }
+    for status, pairs in cases.items():
+        for start, goal in pairs:
+            result = _status(p, start, goal)
+            assert result.status is status, (start, goal, result.message)
+            assert result.path is None and result.message
+    assert _status(p, q1, q2, cancelled=lambda: True).status is PlanStatus.CANCELLED
+    assert _status(p, q1, q2, timeout=1e-9).status is PlanStatus.TIMEOUT
+    tight = planner(ROBOT2, max_charts=3)
+    assert _status(tight, ROBOT2.queries["q2"], ROBOT2.queries["q3"]).status is PlanStatus.BUDGET_EXCEEDED
+    assert _status(p, q1, q2, strategy="dijkstra").status is PlanStatus.INVALID_REQUEST
+
+
+def test_plan_poses_maps_off_constraint_and_bad_quaternions():
+    p = planner(ROBOT2)
+    pos, tau = ROBOT2.constraint.pose(ROBOT2.queries["q2"])
+    quat = matrix_to_quaternion(tilt_torsion_to_matrix(tau))
+    goal_p, goal_tau = ROBOT2.constraint.pose(ROBOT2.queries["q1"])
+    goal = (goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(goal_tau)))
+    ok = p.plan_poses((pos, quat), goal)
+    assert ok.status is PlanStatus.FOUND
+    off = p.plan_poses((pos + np.array([0.0, 0.0, 0.01]), quat), goal)
+    assert off.status is PlanStatus.START_OFF_CONSTRAINT
+    off_goal = p.plan_poses((pos, quat), (goal[0], matrix_to_quaternion(tilt_torsion_to_matrix(tau + 0.1))))
+    assert off_goal.status is PlanStatus.GOAL_OFF_CONSTRAINT
+    assert p.plan_poses((pos, 1.01 * quat), goal).status is PlanStatus.INVALID_REQUEST
+    assert p.plan_poses((pos, np.array([np.nan, 0, 0, 1.0])), goal).status is PlanStatus.INVALID_REQUEST
+
+
+def test_forbidden_transitions_block_the_search():
+    p = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy="astar"),
+                transition_allowed=lambda a, b: False)
+    result = p.plan(ROBOT2.queries["q1"], ROBOT2.queries["q2"])
+    assert result.status is PlanStatus.NO_PATH
+
+
+def test_verification_rejects_what_the_limits_forbid():
+    lam2, lam3 = ROBOT2.queries["q2"], ROBOT2.queries["q3"]
+    t = np.linspace(0.0, 1.0, 2000)[:, None]
+    pos, tau = ROBOT2.constraint.pose(lam2 + t * (lam3 - lam2))
+    bad = verify_path(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau), 0.01, 0.001)
+    assert not bad.ok and "not wrench-feasible" in bad.reason
+    pos, tau = ROBOT2.constraint.pose(np.array([ROBOT2.queries["q1"], ROBOT2.queries["q2"]]))
+    coarse = verify_path(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau), 0.01, 0.001)
+    assert not coarse.ok and "step" in coarse.reason
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError, match="unknown planner setting"):
+        PlannerSettings.from_mapping({"chart_radius": 0.1, "radius": 0.2})
+    with pytest.raises(ValueError, match="unknown search strategy"):
+        PlannerSettings(strategy="rrt")
+    for field, value in (("chart_radius", -1.0), ("margin_floor", 0.0), ("timeout", np.nan),
+                         ("max_rotation_step", 1.0)):
+        with pytest.raises(ValueError, match=field):
+            PlannerSettings(**{field: value})

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chart import Chart, tangent_cosine
-from .manifold import Manifold
+from .manifold import Manifold, Projection
 from .polytope import Polytope
 from .spatial_index import SpatialIndex
 
@@ -83,6 +83,7 @@ class Atlas:
         for other in self.nearby(chart.center, 2.0 * self.params.radius):
             if other is parent or self._compatible(chart, other):
                 self._clip_pair(chart, other)
+        self._clip_box(chart)
         if chart.index == len(self._centers):
             self._centers = np.vstack([self._centers, np.empty_like(self._centers)])
         self._centers[chart.index] = chart.center
@@ -115,6 +116,20 @@ class Atlas:
                 and a.distance_to_tangent(self.manifold, b.center) <= eps
                 and b.distance_to_tangent(self.manifold, a.center) <= eps)
 
+    def _clip_box(self, chart: Chart) -> None:
+        """Cut the domain by the search box, linearised at the centre: x_c + basis u within bounds.
+
+        Only bounds the ball could reach are used; a chart cut this way is a border chart.  The
+        expansion still checks every new centre against the exact box.
+        """
+        reach = np.linalg.norm(chart.basis, axis=1) * chart.radius
+        finite = ~self.manifold.periodic
+        for sign, bound in ((1.0, self.manifold.upper), (-1.0, self.manifold.lower)):
+            slack = sign * (bound - chart.center)
+            for j in np.flatnonzero(finite & np.isfinite(bound) & (slack < reach)):
+                if chart.domain.clip(sign * chart.basis[j], max(slack[j], 0.0)):
+                    chart.border = True
+
     def _clip_pair(self, a: Chart, b: Chart) -> None:
         """Cut both domains by the plane where the two balls meet, and link the charts."""
         for p, q in ((a, b), (b, a)):
@@ -125,7 +140,11 @@ class Atlas:
 
     # -- expansion ----------------------------------------------------------------------------
     def expand(self, chart: Chart, should_stop: Callable[[], bool] = lambda: False) -> list[Chart]:
-        """Grow new charts from the boundary of ``chart`` until it is closed; returns them."""
+        """Grow new charts from the boundary of ``chart`` until it is closed; returns them.
+
+        Farthest vertex first: each step removes the most uncovered part of the domain, which
+        keeps the atlas sparse (projecting every outside vertex at once makes it denser).
+        """
         created: list[Chart] = []
         for _ in range(self.params.max_attempts_per_chart):
             if chart.expanded or should_stop():
@@ -167,20 +186,27 @@ class Atlas:
         return new
 
     def _step(self, chart: Chart, direction: np.ndarray) -> Chart | None:
-        """Try the expansion step along ``direction``, shrinking it; the new chart or None."""
+        """Try the expansion step along ``direction``, halving it; the new chart or None."""
         p = self.params
         step = chart.radius
         for _ in range(p.step_halvings + 1):
-            u = step * direction
-            proj = chart.psi(self.manifold, u, p.newton_tolerance, p.newton_max_iterations)
+            proj = chart.psi(self.manifold, step * direction, p.newton_tolerance, p.newton_max_iterations)
             self.newton_iterations += proj.iterations
-            if proj.converged and self.manifold.in_bounds(proj.x):
-                x = self.manifold.normalize(proj.x)
-                if chart.distance_to_tangent(self.manifold, x) <= p.epsilon:
-                    basis = self.manifold.tangent_basis(x)
-                    if tangent_cosine(chart.basis, basis) >= self._cos_max:
-                        return self.add_chart(x, parent=chart, basis=basis)
-            else:
-                self.failed_projections += 1
+            new = self._accept(chart, proj)
+            if new is not None:
+                return new
             step *= 0.5
         return None
+
+    def _accept(self, chart: Chart, proj: Projection) -> Chart | None:
+        """A new chart at a projected point, if it passes the continuation checks."""
+        if not (proj.converged and self.manifold.in_bounds(proj.x)):
+            self.failed_projections += 1
+            return None
+        x = self.manifold.normalize(proj.x)
+        if chart.distance_to_tangent(self.manifold, x) > self.params.epsilon:
+            return None
+        basis = self.manifold.tangent_basis(x)
+        if tangent_cosine(chart.basis, basis) < self._cos_max:
+            return None
+        return self.add_chart(x, parent=chart, basis=basis)

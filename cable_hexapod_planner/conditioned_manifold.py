@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .constraints import ParametricConstraint
-from .feasibility import N_MARGINS, evaluate, margins_with_jacobian
+from .feasibility import N_MARGINS, evaluate, margins_with_jacobian, margins_with_jacobian_many
 from .orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
@@ -92,34 +92,35 @@ class ConditionedNavigationManifold(Manifold):
         key = lam.tobytes()
         if key == self._last_key:
             return self._last
-        out = self._lift_with_jacobian(lam)
-        if out is not None:
-            self._last_key, self._last = self.params(out[0]).tobytes(), out
+        xs, dxs, ok = self.lift_many_with_jacobian(lam[None])
+        if not ok[0]:
+            return None
+        out = (xs[0], dxs[0])
+        self._last_key, self._last = self.params(out[0]).tobytes(), out
         return out
 
-    def _lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        p, tau = self.constraint.pose(lam)
-        try:
-            margins, dmargins = margins_with_jacobian(self.robot, p, tau)
-        except ModelError:
-            return None
-        y = margins / self.ranges
-        if not np.all(y > 0.0):
-            return None
-        d_pose = self.constraint.pose_jacobian(lam)
-        w = self.slack_weight
-        x = np.empty(self.ambient_dim)
-        dx = np.empty((self.ambient_dim, self.dim))
-        b = self.blocks
-        x[b["lam"]] = lam * self.lam_scale
-        x[b["position"]] = p / self.rho
-        x[b["angles"]] = tau
-        x[b["slack"]] = -w * np.log(y)
-        dx[b["lam"]] = np.diag(self.lam_scale)
-        dx[b["position"]] = d_pose[:3] / self.rho
-        dx[b["angles"]] = d_pose[3:]
-        dx[b["slack"]] = -w * ((dmargins @ d_pose) / (margins[:, None]))
-        return self.normalize(x), dx
+    def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
+        p, tau = self.constraint.pose(lams)
+        margins, dmargins, regular = margins_with_jacobian_many(self.robot, p, tau)
+        with np.errstate(invalid="ignore"):
+            y = margins / self.ranges
+            ok = regular & np.all(y > 0.0, axis=1)
+        y = np.where(ok[:, None], y, 1.0)
+        d_pose = self.constraint.pose_jacobian(lams)
+        w, b = self.slack_weight, self.blocks
+        batch = len(lams)
+        x = np.empty((batch, self.ambient_dim))
+        dx = np.empty((batch, self.ambient_dim, self.dim))
+        x[:, b["lam"]] = lams * self.lam_scale
+        x[:, b["position"]] = p / self.rho
+        x[:, b["angles"]] = tau
+        x[:, b["slack"]] = -w * np.log(y)
+        dx[:, b["lam"]] = np.diag(self.lam_scale)
+        dx[:, b["position"]] = d_pose[:, :3] / self.rho
+        dx[:, b["angles"]] = d_pose[:, 3:]
+        dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
+        return wrap_angles(x, self.periodic), dx, ok
 
     def lift(self, lam: np.ndarray) -> np.ndarray:
         """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
@@ -178,38 +179,58 @@ class ConditionedNavigationManifold(Manifold):
 
     def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
                 max_iter: int = 30, max_step: float = np.inf) -> Projection:
-        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u (damped when X is
-        undefined, i.e. the iterate left the C-space)."""
-        guess = center + basis @ u
-        lam = self.params(guess)
-        out = self.lift_with_jacobian(lam)
-        if out is None:
-            return Projection(guess, False, 0, np.inf)
-        x, dx = out
-        res = np.inf
+        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u; see project_many."""
+        return self.project_many(center, basis, np.asarray(u, float)[None], tol, max_iter, max_step)[0]
+
+    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
+                     max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
+        """psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
+
+        Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
+        up to six times before the projection is declared failed.
+        """
+        batch = len(us)
+        guess = center + us @ basis.T
+        lam = guess[:, self.blocks["lam"]] / self.lam_scale
+        x, dx, active = self.lift_many_with_jacobian(lam)
+        x = np.where(active[:, None], x, guess)
+        converged = np.zeros(batch, dtype=bool)
+        iterations = np.zeros(batch, dtype=int)
+        residual = np.full(batch, np.inf)
         for it in range(max_iter + 1):
-            g = basis.T @ self.difference(x, center) - u
-            res = float(np.max(np.abs(g)))
-            if res < tol:
-                return Projection(x, True, it, res)
-            if it == max_iter:
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            g = self.difference(x[idx], center) @ basis - us[idx]
+            residual[idx] = np.max(np.abs(g), axis=1)
+            done = residual[idx] < tol
+            converged[idx[done]] = True
+            iterations[idx] = it
+            active[idx[done]] = False
+            idx, g = idx[~done], g[~done]
+            if idx.size == 0 or it == max_iter:
+                active[idx] = False
                 break
             try:
-                step = np.linalg.solve(basis.T @ dx, -g)
+                step = np.linalg.solve(basis.T @ dx[idx], -g[..., None])[..., 0]
             except np.linalg.LinAlgError:
+                active[idx] = False
                 break
-            if not np.all(np.isfinite(step)) or np.linalg.norm(dx @ step) > max_step:
-                break
-            for _ in range(6):
-                out = self.lift_with_jacobian(lam + step)
-                if out is not None:
+            moved = np.linalg.norm(np.einsum("bnk,bk->bn", dx[idx], step), axis=1)
+            sane = np.all(np.isfinite(step), axis=1) & (moved <= max_step)
+            active[idx[~sane]] = False
+            idx, step = idx[sane], step[sane]
+            for _ in range(7):
+                if idx.size == 0:
                     break
-                step = 0.5 * step
-            if out is None:
-                break
-            lam = lam + step
-            x, dx = out
-        return Projection(x, False, max_iter, res)
+                xs, dxs, ok = self.lift_many_with_jacobian(lam[idx] + step)
+                good = idx[ok]
+                lam[good] += step[ok]
+                x[good], dx[good] = xs[ok], dxs[ok]
+                idx, step = idx[~ok], 0.5 * step[~ok]
+            active[idx] = False
+        return [Projection(x[i], bool(converged[i]), int(iterations[i]), float(residual[i]))
+                for i in range(batch)]
 
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """The point of M over the straight segment in lam (angles wrapped), or None if off C."""

@@ -67,22 +67,25 @@ class ParametricConstraint(PoseConstraint):
     def _candidate_params(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Parameters whose pose should equal (p, tau); verified by params_from_pose."""
 
-    def pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(p, tau) = Omega(lambda), vectorised over leading dimensions of lam (..., k)."""
+    def _checked(self, lam: np.ndarray) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         if lam.shape[-1:] != (self.dim,):
             raise ValueError(f"constraint parameters must have {self.dim} components, got shape {lam.shape}")
         if not np.all(np.isfinite(lam)):
             raise ValueError("constraint parameters must be finite")
-        return self._pose(lam)
+        return lam
+
+    def pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p, tau) = Omega(lambda), vectorised over leading dimensions of lam (..., k)."""
+        return self._pose(self._checked(lam))
 
     def pose_vector(self, lam: np.ndarray) -> np.ndarray:
         """Omega(lambda) as one vector [p; tau] (..., 6)."""
         return np.concatenate(self.pose(lam), axis=-1)
 
     def pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
-        """Analytic dOmega/dlambda, shape (6, k)."""
-        return self._pose_jacobian(_vector(lam, self.dim, "constraint parameters"))
+        """Analytic dOmega/dlambda, shape (..., 6, k)."""
+        return self._pose_jacobian(self._checked(lam))
 
     def params_from_pose(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """lambda with Omega(lambda) the pose (p, tau); ValueError if the pose is off the constraint."""
@@ -115,8 +118,8 @@ class SliceConstraint(ParametricConstraint):
         return p, np.stack([lam[..., 0], lam[..., 1], np.full(lam.shape[:-1], self.torsion)], -1)
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
-        jac = np.zeros((6, 2))
-        jac[3, 0] = jac[4, 1] = 1.0
+        jac = np.zeros(lam.shape[:-1] + (6, 2))
+        jac[..., 3, 0] = jac[..., 4, 1] = 1.0
         return jac
 
     def _candidate_params(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -154,14 +157,18 @@ class SphereConstraint(ParametricConstraint):
         return self.center + self.radius * n, np.stack([a1 - np.pi, 0.5 * np.pi - a2, sigma], -1)
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
-        a1, a2 = lam[0], lam[1]
-        jac = np.zeros((6, self.dim))
-        jac[:3, 0] = self.radius * np.array([-np.cos(a2) * np.sin(a1), np.cos(a2) * np.cos(a1), 0.0])
-        jac[:3, 1] = self.radius * np.array([-np.sin(a2) * np.cos(a1), -np.sin(a2) * np.sin(a1), -np.cos(a2)])
-        jac[3, 0] = 1.0
-        jac[4, 1] = -1.0
+        c1, s1 = np.cos(lam[..., 0]), np.sin(lam[..., 0])
+        c2, s2 = np.cos(lam[..., 1]), np.sin(lam[..., 1])
+        jac = np.zeros(lam.shape[:-1] + (6, self.dim))
+        jac[..., 0, 0] = -self.radius * c2 * s1
+        jac[..., 1, 0] = self.radius * c2 * c1
+        jac[..., 0, 1] = -self.radius * s2 * c1
+        jac[..., 1, 1] = -self.radius * s2 * s1
+        jac[..., 2, 1] = -self.radius * c2
+        jac[..., 3, 0] = 1.0
+        jac[..., 4, 1] = -1.0
         if self.free_torsion:
-            jac[5, 2] = 1.0
+            jac[..., 5, 2] = 1.0
         return jac
 
     def _candidate_params(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -191,7 +198,7 @@ class FreeConstraint(ParametricConstraint):
         return lam[..., :3].copy(), lam[..., 3:].copy()
 
     def _pose_jacobian(self, lam: np.ndarray) -> np.ndarray:
-        return np.eye(6)
+        return np.broadcast_to(np.eye(6), lam.shape[:-1] + (6, 6)).copy()
 
     def _candidate_params(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         return np.concatenate([p, tau])

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
-from .robot import N_CABLES, HexapodRobot, ModelError, cross, skew
+from .robot import N_CABLES, HexapodRobot, ModelError, skew
 
 MARGIN_GROUPS: tuple[str, ...] = ("tension_low", "tension_high", "length_low", "length_high")
 MARGIN_NAMES: tuple[str, ...] = tuple(f"{g}[{i + 1}]" for g in MARGIN_GROUPS for i in range(N_CABLES))
@@ -85,7 +85,7 @@ def force_jacobian(robot: HexapodRobot, u: np.ndarray) -> np.ndarray:
     """J (..., 6, 6) with columns [u_i; a_i x u_i]."""
     jac = np.empty(u.shape[:-2] + (6, N_CABLES))
     jac[..., :3, :] = np.swapaxes(u, -1, -2)
-    jac[..., 3:, :] = np.swapaxes(cross(robot.base_anchors, u), -1, -2)
+    jac[..., 3:, :] = np.einsum("iab,...ib->...ai", robot.base_anchor_skews, u)
     return jac
 
 
@@ -131,40 +131,58 @@ def evaluate_tilt_torsion(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -
 def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The 24 margins of one pose and their analytic derivative (24, 6) w.r.t. (p, tau).
 
+    Raises ModelError if J is singular.  See :func:`margins_with_jacobian_many`.
+    """
+    margins, dmargins, ok = margins_with_jacobian_many(robot, np.asarray(p, float)[None],
+                                                       np.asarray(tau, float)[None])
+    if not ok[0]:
+        raise ModelError("the force Jacobian J is singular at this pose")
+    return margins[0], dmargins[0]
+
+
+def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
+                               tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Margins (B, 24), their analytic derivatives (B, 24, 6) w.r.t. (p, tau), and J regular (B,).
+
     dd_i = dp + dR b_i, du_i = (I - u u^T) dd_i / d_i, df0 = J^-1 (dw0_O - dJ f0),
-    dM = J^-1 (dL_O - dJ M), dv_ii = M_i . dM_i / v_ii.  Raises ModelError if J is singular.
+    dM = J^-1 (dL_O - dJ M), dv_ii = M_i . dM_i / v_ii.  Poses with a singular J get NaN.
     """
     p = np.asarray(p, dtype=float)
     tau = np.asarray(tau, dtype=float)
     rot = tilt_torsion_to_matrix(tau)
-    d_rot = tilt_torsion_derivatives(tau)
+    d_rot = tilt_torsion_derivatives(tau, rot)
     ell = robot.ellipsoid
     d, length, u = _cables(robot, p, rot)
     jac = force_jacobian(robot, u)
-    if not _is_nonsingular(jac, np.linalg.det(jac)):
-        raise ModelError("the force Jacobian J is singular at this pose")
+    ok = _is_nonsingular(jac, np.linalg.det(jac))
+    jac = np.where(ok[:, None, None], jac, np.eye(N_CABLES))
     w0, l_o = ell.in_base_frame(p, rot)
-    sol = np.linalg.solve(jac, np.concatenate([w0[:, None], l_o], axis=1))
-    f0, m = sol[:, 0], sol[:, 1:]
-    v = np.linalg.norm(m, axis=1)
+    sol = np.linalg.solve(jac, np.concatenate([w0[..., None], l_o], axis=-1))
+    f0, m = sol[..., 0], sol[..., 1:]
+    v = np.linalg.norm(m, axis=-1)
 
-    # derivatives along the 6 pose directions k (axis 0): dp_x, dp_y, dp_z, dphi, dtheta, dsigma
-    dd = np.empty((6, N_CABLES, 3))
-    dd[:3] = np.eye(3)[:, None, :]
-    dd[3:] = robot.platform_anchors @ np.swapaxes(d_rot, -1, -2)
-    dlen = np.einsum("ia,kia->ki", u, dd)
-    du = (dd - u * dlen[..., None]) / length[:, None]
+    # derivatives along the 6 pose directions k (axis 1): dp_x, dp_y, dp_z, dphi, dtheta, dsigma
+    batch = len(p)
+    dd = np.empty((batch, 6, N_CABLES, 3))
+    dd[:, :3] = np.eye(3)[:, None, :]
+    dd[:, 3:] = robot.platform_anchors @ np.swapaxes(d_rot, -1, -2)
+    dlen = np.einsum("bia,bkia->bki", u, dd)
+    du = (dd - u[:, None] * dlen[..., None]) / length[:, None, :, None]
     d_jac = force_jacobian(robot, du)
-    dr = np.concatenate([np.eye(3), d_rot @ ell.load_point])
+    dr = np.empty((batch, 6, 3))
+    dr[:, :3] = np.eye(3)
+    dr[:, 3:] = d_rot @ ell.load_point
     d_moment = skew(dr)  # d(skew(r)): only the moment rows of T change
-    rhs = np.zeros((6, N_CABLES, 1 + N_CABLES))
-    rhs[:, 3:, 0] = d_moment @ ell.center[:3]
-    rhs[:, 3:, 1:] = d_moment @ ell.factor[:3]
-    rhs -= d_jac @ sol
-    dsol = np.linalg.solve(jac, np.moveaxis(rhs, 0, 1).reshape(N_CABLES, -1))
-    dsol = np.moveaxis(dsol.reshape(N_CABLES, 6, 1 + N_CABLES), 1, 0)
-    df0 = dsol[:, :, 0]
-    dv = np.einsum("il,kil->ki", m, dsol[:, :, 1:]) / v
+    rhs = np.zeros((batch, 6, N_CABLES, 1 + N_CABLES))
+    rhs[..., 3:, 0] = d_moment @ ell.center[:3]
+    rhs[..., 3:, 1:] = d_moment @ ell.factor[:3]
+    rhs -= d_jac @ sol[:, None]
+    dsol = np.linalg.solve(jac, np.swapaxes(rhs, 1, 2).reshape(batch, N_CABLES, -1))
+    dsol = np.swapaxes(dsol.reshape(batch, N_CABLES, 6, 1 + N_CABLES), 1, 2)
+    df0 = dsol[..., 0]
+    dv = np.einsum("bil,bkil->bki", m, dsol[..., 1:]) / v[:, None]
     margins = _margins(robot, f0, v, length)
-    dmargins = np.concatenate([df0 - dv, -df0 - dv, dlen, -dlen], axis=1).T
-    return margins, dmargins
+    dmargins = np.swapaxes(np.concatenate([df0 - dv, -df0 - dv, dlen, -dlen], axis=-1), 1, 2)
+    margins[~ok] = np.nan
+    dmargins[~ok] = np.nan
+    return margins, dmargins, ok

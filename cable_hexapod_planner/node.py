@@ -444,6 +444,8 @@ class CableHexapodPlannerNode(Node):
             if self._plan_lock.acquire(blocking=False):
                 try:
                     self._apply_parameters()
+                except Exception:  # noqa: BLE001 - validated before; never stop the executor
+                    self.get_logger().error("applying parameters failed:\n" + traceback.format_exc())
                 finally:
                     self._plan_lock.release()
             else:
@@ -511,7 +513,10 @@ class CableHexapodPlannerNode(Node):
 
     # -- callbacks ---------------------------------------------------------------------------
     def _on_plan_path(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
-        response.plan = self._serve(request)
+        try:
+            response.plan = self._serve(request)
+        except Exception:  # noqa: BLE001 - an exception here would stop the executor
+            self.get_logger().error("plan_path failed:\n" + traceback.format_exc())
         return response
 
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -558,10 +563,15 @@ class CableHexapodPlannerNode(Node):
                                   {"request_stamp": stamp}, conv.empty_path(settings.frame_id))
             finally:
                 with self._state_lock:
-                    if self._pending_apply:
-                        self._pending_apply = False
-                        self._apply_parameters()
-                    self._plan_lock.release()
+                    try:
+                        if self._pending_apply:
+                            self._pending_apply = False
+                            self._apply_parameters()
+                    except Exception:  # noqa: BLE001
+                        self.get_logger().error("applying parameters failed:\n"
+                                                + traceback.format_exc())
+                    finally:
+                        self._plan_lock.release()
         self._publish_status(outcome, config)
         return outcome.path
 
@@ -638,8 +648,11 @@ class CableHexapodPlannerNode(Node):
         self._status_pub.publish(conv.status_array(
             self._status_name, outcome.status, outcome.message, outcome.values,
             self.get_clock().now().to_msg(), hardware_id=hardware))
-        log = self.get_logger().info if outcome.status == "found" else self.get_logger().warning
-        log(f"plan_path: {outcome.status}: {outcome.message}")
+        text = f"plan_path: {outcome.status}: {outcome.message}"
+        if outcome.status == "found":
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     # -- shutdown ----------------------------------------------------------------------------
     def destroy_node(self) -> None:

@@ -49,13 +49,15 @@ def tilt_torsion_to_matrix(tau: np.ndarray) -> np.ndarray:
                     -st * cp, st * sp, ct])
 
 
-def tilt_torsion_derivatives(tau: np.ndarray) -> np.ndarray:
+def tilt_torsion_derivatives(tau: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
     """Analytic dR/dphi, dR/dtheta, dR/dsigma stacked on axis -3: shape (..., 3, 3, 3).
 
     dR/dphi = [e_z]x R - R [e_z]x, dR/dsigma = R [e_z]x, dR/dtheta = Rz(phi) Ry'(theta) Rz(sigma - phi).
+    ``rot``, if given, is R(tau), already computed by the caller.
     """
     cf, sf, ct, st, cp, sp = _trig(tau)
-    rot = tilt_torsion_to_matrix(tau)
+    if rot is None:
+        rot = tilt_torsion_to_matrix(tau)
     out = np.empty(rot.shape[:-2] + (3, 3, 3))
     out[..., 2, :, :] = rot @ _SKEW_Z
     out[..., 0, :, :] = _SKEW_Z @ rot - out[..., 2, :, :]

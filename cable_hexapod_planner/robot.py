@@ -21,13 +21,11 @@ class ModelError(ValueError):
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrix(es) [v]x with [v]x w = v x w, shape (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
-    z = np.zeros_like(v[..., 0])
-    return np.stack(
-        [np.stack([z, -v[..., 2], v[..., 1]], -1),
-         np.stack([v[..., 2], z, -v[..., 0]], -1),
-         np.stack([-v[..., 1], v[..., 0], z], -1)],
-        -2,
-    )
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -101,13 +99,13 @@ class WrenchEllipsoid:
 
         T = [[I, 0], [skew(r), I]] adds r x force to the moments, r = p + R p_m.
         """
-        r = self.load_position(p, rot)
-        w0 = np.empty(r.shape[:-1] + (6,))
+        r_x = skew(self.load_position(p, rot))
+        w0 = np.empty(r_x.shape[:-2] + (6,))
         w0[..., :3] = self.center[:3]
-        w0[..., 3:] = self.center[3:] + cross(r, self.center[:3])
-        factor = np.empty(r.shape[:-1] + (6, 6))
+        w0[..., 3:] = self.center[3:] + r_x @ self.center[:3]
+        factor = np.empty(r_x.shape[:-2] + (6, 6))
         factor[..., :3, :] = self.factor[:3]
-        factor[..., 3:, :] = self.factor[3:] + np.swapaxes(cross(r[..., None, :], self.factor[:3].T), -1, -2)
+        factor[..., 3:, :] = self.factor[3:] + r_x @ self.factor[:3]
         return w0, factor
 
     def matrix_in_base_frame(self, p: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -128,6 +126,8 @@ class HexapodRobot:
     tension_max: np.ndarray
     ellipsoid: WrenchEllipsoid
     name: str = "hexapod"
+    #: [a_i]x, the cross-product matrices of the base anchors (moment rows of J)
+    base_anchor_skews: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3)) for n in ("base_anchors", "platform_anchors")}
@@ -147,3 +147,6 @@ class HexapodRobot:
         for n, v in {**anchors, **limits}.items():
             object.__setattr__(self, n, v)
         object.__setattr__(self, "name", str(self.name))
+        skews = skew(self.base_anchors)
+        skews.setflags(write=False)
+        object.__setattr__(self, "base_anchor_skews", skews)

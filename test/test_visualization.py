@@ -1,0 +1,167 @@
+"""Rerun output: a saved .rrd read back with rerun.chunk.RrdReader holds what the viewer needs."""
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cable_hexapod_planner.config import load_config, shipped_config_path
+from cable_hexapod_planner.planner import Planner, PlannerSettings
+from cable_hexapod_planner.trajectory import time_cable_path
+
+rr = pytest.importorskip('rerun')
+from rerun.chunk import RrdReader  # noqa: E402
+
+from cable_hexapod_planner.visualization import Visualizer  # noqa: E402
+
+PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'cable_hexapod_planner'
+
+
+@pytest.fixture(scope='module')
+def two_legs():
+    cfg = load_config(shipped_config_path('robot2_sphere'))
+    planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
+    first = planner.plan(cfg.queries['q1'], cfg.queries['q2'])
+    assert first.success, first.message
+    atlas_first = planner.atlas_summary()
+    second = planner.plan(first.path.params[-1], cfg.queries['q1'])  # back again: kept atlas
+    assert second.success, second.message
+    return cfg, planner, [(first.path, atlas_first), (second.path, planner.atlas_summary())]
+
+
+def read_rrd(path):
+    """entity path -> components, timelines, rows on the timelines, static, chunks."""
+    entities = {}
+    reader = RrdReader(path)
+    assert reader.recordings(), 'no recording in the file'
+    for chunk in reader.stream():
+        entry = entities.setdefault(chunk.entity_path, {'components': set(), 'timelines': set(),
+                                                        'rows': 0, 'static': False, 'chunks': []})
+        names = chunk.to_record_batch().schema.names
+        entry['components'].update(n for n in names if ':' in n)
+        entry['timelines'].update(chunk.timeline_names)
+        if chunk.is_static:
+            entry['static'] = True
+        else:
+            entry['rows'] += chunk.num_rows  # rows on the timelines
+        entry['chunks'].append(chunk)
+    return entities
+
+
+def column(entry, name):
+    values = []
+    for chunk in entry['chunks']:
+        batch = chunk.to_record_batch()
+        if name in batch.schema.names:
+            values.extend(batch.column(name).to_pylist())
+    return values
+
+
+@pytest.fixture(scope='module')
+def recording(two_legs, tmp_path_factory):
+    cfg, planner, legs = two_legs
+    path = tmp_path_factory.mktemp('rrd') / 'plans.rrd'
+    viz = Visualizer.create('save', str(path))
+    viz.log_robot(cfg.robot, cfg.constraint)
+    trajectories = []
+    for cable_path, atlas in legs:
+        traj = time_cable_path(cable_path, 0.1, 0.25)
+        viz.log_plan(cfg.robot, cable_path, traj.time_from_start, atlas, cfg.constraint, traj.indices)
+        trajectories.append(traj)
+    viz.close()
+    return path, read_rrd(path), trajectories
+
+
+def test_static_scene(recording):
+    _, ents, _ = recording
+    expected = {
+        '/world/base/anchors': 'Points3D:positions',
+        '/world/platform/anchors': 'Points3D:positions',
+        '/world/platform/outline': 'LineStrips3D:strips',
+        '/world/wrench/ellipsoid': 'Ellipsoids3D:half_sizes',
+        '/wrench/ellipsoid': 'TextDocument:text',
+        '/world/constraint/sphere': 'Ellipsoids3D:half_sizes',
+    }
+    for entity, component in expected.items():
+        assert entity in ents, entity
+        assert component in ents[entity]['components'], (entity, ents[entity]['components'])
+        assert ents[entity]['static'], entity
+    anchors = column(ents['/world/base/anchors'], 'Points3D:positions')[0]
+    assert len(anchors) == 6
+
+
+def test_platform_and_cables_move_along_the_timeline(recording):
+    _, ents, trajectories = recording
+    for entity, component in (('/world/platform', 'Transform3D:translation'),
+                              ('/world/cables', 'LineStrips3D:strips'),
+                              ('/world/wrench', 'Transform3D:translation'),
+                              ('/world/wrench/w0', 'Arrows3D:vectors')):
+        assert component in ents[entity]['components'], entity
+        assert {'time', 'sample'} <= ents[entity]['timelines'], entity
+    frames = sum(len(t) for t in trajectories)
+    assert ents['/world/platform']['rows'] == frames  # short paths: every sample is a frame
+    cables = column(ents['/world/cables'], 'LineStrips3D:strips')
+    assert all(len(strips) == 6 for strips in cables)
+    assert 'LineStrips3D:colors' in ents['/world/cables']['components']  # tension margin colours
+
+
+def test_series_are_the_fig7_inset(recording, two_legs):
+    _, ents, trajectories = recording
+    _, _, legs = two_legs
+    for i in range(1, 7):
+        length = ents[f'/plots/cable_length/cable_{i}']
+        assert 'Scalars:scalars' in length['components']
+        assert length['rows'] == sum(len(t) for t in trajectories)
+        for name in ('f0', 'min', 'max'):
+            assert 'Scalars:scalars' in ents[f'/plots/tension/cable_{i}/{name}']['components']
+    values = np.array([v[0] for v in column(ents['/plots/cable_length/cable_1'], 'Scalars:scalars')])
+    first = legs[0][0].cable_lengths[trajectories[0].indices, 0]
+    np.testing.assert_allclose(np.sort(values[:len(first)]), np.sort(first))
+    lows = np.array([v[0] for v in column(ents['/plots/tension/cable_1/min'], 'Scalars:scalars')])
+    highs = np.array([v[0] for v in column(ents['/plots/tension/cable_1/max'], 'Scalars:scalars')])
+    assert np.all(lows < highs)
+    assert '/plots/tension/limits/min' in ents and '/plots/tension/limits/max' in ents
+
+
+def test_atlas_is_drawn(recording, two_legs):
+    _, ents, _ = recording
+    _, planner, legs = two_legs
+    for entity, component in (('/world/atlas/centres', 'Points3D:positions'),
+                              ('/world/atlas/edges', 'LineStrips3D:strips'),
+                              ('/atlas/params/centres', 'Points2D:positions'),
+                              ('/atlas/params/edges', 'LineStrips2D:strips')):
+        assert component in ents[entity]['components'], entity
+    centres = column(ents['/world/atlas/centres'], 'Points3D:positions')
+    assert [len(c) for c in centres] == [len(atlas['params']) for _, atlas in legs]
+    assert 'Points3D:colors' in ents['/world/atlas/centres']['components']  # explored vs open
+
+
+def test_plans_follow_each_other_in_time(two_legs, tmp_path):
+    cfg, _, legs = two_legs
+    viz = Visualizer.create('save', str(tmp_path / 'x.rrd'))
+    viz.log_robot(cfg.robot, cfg.constraint)
+    ends = []
+    for cable_path, atlas in legs:
+        viz.log_plan(cfg.robot, cable_path, None, atlas, cfg.constraint)  # path parameter as time
+        ends.append((viz.time_offset, viz.sample_offset))
+    viz.close()
+    assert ends[1][0] > ends[0][0] > 0
+    assert ends[1][1] == len(legs[0][0]) + len(legs[1][0])
+    assert viz.plans == 2
+
+
+def test_modes():
+    assert Visualizer.create('off') is None
+    with pytest.raises(ValueError, match='mode'):
+        Visualizer.create('spawn')
+    with pytest.raises(ValueError, match='path'):
+        Visualizer.create('save', '')
+    with pytest.raises(ValueError, match='url'):
+        Visualizer.create('connect', url='')
+
+
+def test_only_the_visualization_module_imports_rerun_and_none_spawns():
+    pattern = re.compile(r'^\s*(import rerun|from rerun)', re.M)
+    users = sorted(p.name for p in PACKAGE_DIR.glob('*.py') if pattern.search(p.read_text()))
+    assert users == ['visualization.py']
+    assert '.spawn(' not in (PACKAGE_DIR / 'visualization.py').read_text()

@@ -1,8 +1,7 @@
 """The ``cable-hexapod-planner`` command: one subcommand per module of SUBCOMMANDS.
 
 Each subcommand module exposes ``add_parser(subparsers)`` (which sets ``run`` as the parser
-default) and ``run(args) -> int``.  Modules are imported lazily: one that is not there yet is
-skipped, so the others keep working.
+default) and ``run(args) -> int``.
 """
 
 from __future__ import annotations
@@ -40,14 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
                            description="Wrench-feasible path planning for cable-driven hexapods.")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in SUBCOMMANDS:
-        module_name = f"{__package__ or 'cable_hexapod_planner'}.{name}"
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name != module_name:
-                raise
-            continue
-        module.add_parser(subparsers)
+        importlib.import_module(f"{__package__ or 'cable_hexapod_planner'}.{name}").add_parser(subparsers)
     return parser
 
 

@@ -46,41 +46,6 @@ STRAIGHT_COLOUR = "#1746a2"
 GREEK = {"phi": "\u03c6", "theta": "\u03b8", "sigma": "\u03c3", "alpha1": "\u03b11", "alpha2": "\u03b12"}
 
 
-# -- grid poses -------------------------------------------------------------------------------
-def slice_poses(constraint: SliceConstraint, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(p (..., 3), tau (..., 3)) of SliceConstraint parameters lam = (phi, theta) (..., 2)."""
-    lam = np.asarray(lam, dtype=float)
-    p = np.broadcast_to(constraint.position, lam.shape[:-1] + (3,))
-    tau = np.stack([lam[..., 0], lam[..., 1], np.full(lam.shape[:-1], constraint.torsion)], axis=-1)
-    return p, tau
-
-
-def sphere_poses(constraint: SphereConstraint, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 16 for lam = (alpha1, alpha2[, sigma]) (..., k): p and tau (..., 3)."""
-    lam = np.asarray(lam, dtype=float)
-    a1, a2 = lam[..., 0], lam[..., 1]
-    n = np.stack([np.cos(a2) * np.cos(a1), np.cos(a2) * np.sin(a1), -np.sin(a2)], axis=-1)
-    sigma = lam[..., 2] if constraint.free_torsion else np.zeros_like(a1)
-    return constraint.center + constraint.radius * n, np.stack([a1 - np.pi, 0.5 * np.pi - a2, sigma], axis=-1)
-
-
-def grid_poses(constraint: ParametricConstraint, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised Omega(lambda) (Eq. 14) for lam (..., k): (p (..., 3), tau (..., 3)).
-
-    ``constraint.pose`` takes one lambda only (it validates the shape (k,)), hence these.
-    """
-    if isinstance(constraint, SliceConstraint):
-        return slice_poses(constraint, lam)
-    if isinstance(constraint, SphereConstraint):
-        return sphere_poses(constraint, lam)
-    lam = np.asarray(lam, dtype=float)  # any other constraint: one pose at a time
-    flat = lam.reshape(-1, lam.shape[-1])
-    poses = [constraint.pose(x) for x in flat]
-    p = np.array([q[0] for q in poses]).reshape(lam.shape[:-1] + (3,))
-    tau = np.array([q[1] for q in poses]).reshape(lam.shape[:-1] + (3,))
-    return p, tau
-
-
 def require_2d(constraint: ParametricConstraint) -> None:
     """ValueError unless the constraint has exactly two parameters."""
     if getattr(constraint, "dim", None) != 2:
@@ -124,7 +89,7 @@ def classify(feas: WrenchFeasibility) -> np.ndarray:
 
 def _evaluate_chunk(robot: HexapodRobot, constraint: ParametricConstraint,
                     lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    p, tau = grid_poses(constraint, lam)
+    p, tau = constraint.pose(lam)
     feas = evaluate(robot, p, tilt_torsion_to_matrix(tau))
     return classify(feas), np.asarray(feas.det_J, dtype=float)
 
@@ -277,7 +242,7 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
     if pos.shape != (n, 3) or quat.shape != (n, 4) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
         raise ValueError(f"{name}: every pose needs 'position' [x, y, z] and 'orientation' [qx, qy, qz, qw]")
     # the poses must be those of this config's constraint at the stored parameters
-    p_c, tau_c = grid_poses(constraint, params)
+    p_c, tau_c = constraint.pose(params)
     dp = float(np.max(np.linalg.norm(pos - p_c, axis=-1)))
     dr = float(np.max(so3_distance(quaternion_to_matrix(quat), tilt_torsion_to_matrix(tau_c))))
     if dp > ON_CONSTRAINT_TOL or dr > ON_CONSTRAINT_TOL:

@@ -69,8 +69,8 @@ class PlannerSettings:
 
     strategy: str = "astar"
     cost: str = ""
-    chart_radius: float = 0.15
-    epsilon: float = 0.15
+    chart_radius: float = 0.25
+    epsilon: float = 0.25
     max_tangent_angle: float = 0.5
     newton_tolerance: float = 1e-6
     newton_max_iterations: int = 20

@@ -40,7 +40,9 @@
       q_s_second: [2.0, 0.0]
     planner:
       strategy: astar
-      chart_radius: 0.15
-      epsilon: 0.15
+      # r and epsilon in the planner's unitless metric (conditioned_manifold.py): 0.25 there
+      # plays the role of the paper's 0.15 in its own variables (README, "The metric")
+      chart_radius: 0.25
+      epsilon: 0.25
       max_charts: 20000
       timeout: 60.0

@@ -111,9 +111,9 @@ CASES = {
     "torus": (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0), dict(radius=0.2, epsilon=0.2)),
               _torus_samples,
               (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04), 5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
-    "s3": (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.5, epsilon=0.5, max_tangent_angle=0.7)),
+    "s3": (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
            lambda m, n, rng: random_sphere_points(3, n, rng),
-           (_s3_count(0.5), 8.0 * _s3_count(0.5))),
+           (_s3_count(0.3), 8.0 * _s3_count(0.3))),
     "angle_circle": (lambda: (AngleCircle(), [0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
                      lambda m, n, rng: _angle_circle_samples(n, rng),
                      (ANGLE_CIRCLE_LENGTH / (2 * np.arcsin(0.3)), 3 * ANGLE_CIRCLE_LENGTH / 0.3)),
@@ -473,21 +473,37 @@ def test_step_shrinks_when_the_projection_fails():
     assert np.linalg.norm(chart.phi(m, new.center)) == pytest.approx(0.75)
 
 
-def test_step_shrinks_at_the_search_box_and_gives_up_at_its_corner():
+def test_charts_at_the_search_box_stay_inside_it_and_are_border():
     m = Plane(half_width=1.0)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, step_halvings=4))
     basis = np.eye(3)[:, :2]
-    chart = atlas.add_chart(np.array([0.9, 0.9, 0.0]), basis=basis)
-    new = atlas.expand_once(chart, toward=np.array([1.0, 1.0]))
-    # steps 0.3 and 0.15 along (1, 1)/sqrt 2 leave the box, 0.075 stays in it
-    assert np.allclose(chart.phi(m, new.center), 0.075 * np.array([1.0, 1.0]) / np.sqrt(2))
-    assert m.in_bounds(new.center)
-    corner = atlas.add_chart(np.array([1.0, 1.0, 0.0]), basis=basis)
-    assert atlas.expand_once(corner, toward=np.array([1.0, 1.0])) is None
-    assert corner.border
-    # the failed direction is cut off the domain at r / 2^step_halvings
-    d = np.array([1.0, 1.0]) / np.sqrt(2)
-    assert not corner.domain.contains(0.3 / 16 * 1.01 * d)
+    for start in ([0.9, 0.9, 0.0], [1.0, 1.0, 0.0], [1.0, -0.2, 0.0]):
+        atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+        chart = atlas.add_chart(np.array(start), basis=basis)
+        created = atlas.expand(chart)
+        assert chart.border and chart.expanded and closed(chart)
+        assert created
+        for c in created:
+            assert m.in_bounds(c.center)
+
+
+def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border():
+    """A search box the expansion cannot enter (z >= 0.99999 around the north pole, invisible to
+    the linearised box at the pole): every step down to r / 2^step_halvings leaves the box, so
+    every direction is given up, the chart closes as a border chart and the component is the
+    single chart."""
+    m = Sphere(2)
+    m.lower = np.array([-np.inf, -np.inf, 0.99999])
+    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, step_halvings=4))
+    chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
+    first = atlas.expand_once(chart)
+    assert first is None and chart.border
+    assert atlas.failed_projections == 5                  # steps r, r/2, ..., r/16
+    created = atlas.expand(chart)
+    assert created == [] and chart.expanded and closed(chart)
+    assert len(atlas) == 1
+    out = best_first_search(atlas, chart, np.array([1.0, 0.0, 0.0]), EuclideanCost(lambda x: x),
+                            Strategy.ASTAR, SearchLimits())
+    assert out.status is SearchStatus.NO_PATH and "exhausted" in out.message
 
 
 def test_expand_once_grows_toward_the_given_direction():

@@ -128,7 +128,7 @@ def test_missing_file():
 def test_config_layout_and_parameters_api():
     cfg = load_config(ROBOT2)
     assert cfg.robot.name == "robot2" and list(cfg.queries) == ["q1", "q2", "q3"]
-    assert cfg.planner == {"strategy": "astar", "chart_radius": 0.15, "epsilon": 0.15, "max_charts": 20000,
+    assert cfg.planner == {"strategy": "astar", "chart_radius": 0.25, "epsilon": 0.25, "max_charts": 20000,
                            "timeout": 60.0}
     np.testing.assert_allclose(cfg.robot.ellipsoid.center, [0, 0, 0.6 * 9.81, 0, 0, 0])
     params = flatten(yaml.safe_load(ROBOT2.read_text())["/**"]["ros__parameters"])

@@ -133,3 +133,21 @@ def test_bad_parameters_raise():
         SPHERE.pose([np.nan, 0.2])
     with pytest.raises(ValueError, match="radius"):
         SphereConstraint([0, 0, 0], -1.0)
+
+
+@pytest.mark.parametrize("constraint", [
+    SliceConstraint(np.array([0.0, 0.0, 0.35]), 0.6),
+    SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13),
+    SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13, free_torsion=True),
+    FreeConstraint(),
+])
+def test_pose_and_jacobian_are_vectorised(constraint):
+    """Omega and dOmega/dlambda on a (4, 3, k) array equal the one-at-a-time results."""
+    lam = np.random.default_rng(3).uniform(-1.0, 1.0, (4, 3, constraint.dim))
+    p, tau = constraint.pose(lam)
+    jac = constraint.pose_jacobian(lam)
+    assert p.shape == (4, 3, 3) and tau.shape == (4, 3, 3) and jac.shape == (4, 3, 6, constraint.dim)
+    for idx in np.ndindex(4, 3):
+        p1, tau1 = constraint.pose(lam[idx])
+        assert np.allclose(p[idx], p1, atol=1e-15) and np.allclose(tau[idx], tau1, atol=1e-15)
+        assert np.allclose(jac[idx], constraint.pose_jacobian(lam[idx]), atol=1e-15)

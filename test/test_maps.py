@@ -47,7 +47,7 @@ def _tight_lengths(tmp_path):
 def _path_doc(cfg, params, atlas=None):
     """A path.json dict along constraint parameters params (N, 2), as cmd_plan writes it."""
     params = np.asarray(params, float)
-    p, tau = maps.grid_poses(cfg.constraint, params)
+    p, tau = cfg.constraint.pose(params)
     doc = {"status": "found", "message": "test fixture", "cost": 1.0, "stats": {}}
     doc.update(CablePath.from_samples(cfg.robot, params, np.array(p), tau).to_json())
     doc.update(start=params[0].tolist(), goal=params[-1].tolist(),
@@ -156,17 +156,6 @@ def test_coarse_map_counts_match_pose_by_pose_model(variant, tmp_path):
     np.testing.assert_array_equal(cmap.classes, direct)
     np.testing.assert_allclose(cmap.det_J, det, rtol=1e-9, atol=1e-15)
     assert sum(expected.values()) == 24 * 12
-
-
-def test_grid_poses_match_the_constraint(tmp_path):
-    for name in CONFIGS:
-        cfg = load_config(shipped_config_path(name))
-        lam = np.array([[0.3, 0.4], [-2.9, 1.2], [3.1, 0.0]])
-        p, tau = maps.grid_poses(cfg.constraint, lam)
-        for i, one in enumerate(lam):
-            p1, tau1 = cfg.constraint.pose(one)
-            np.testing.assert_allclose(p[i], p1, atol=1e-15)
-            np.testing.assert_allclose(tau[i], tau1, atol=1e-15)
 
 
 def test_map_has_singularity_curves_and_resolution_default():

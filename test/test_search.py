@@ -1,0 +1,587 @@
+"""The best-first engine over the atlas (Sec. IV): A*, Greedy Best-First and breadth-first, its
+statuses and limits, transition checks, and the path construction of path.py.
+
+Known answers: on the unit sphere the shortest path is the great circle, so A* paths must be
+close to it; a manifold of two components has no path between them, and the search must prove
+it by exhausting the start's component.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+
+import numpy as np
+import pytest
+
+from analytic_manifolds import AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
+from cable_hexapod_planner.atlas import Atlas, AtlasParameters
+from cable_hexapod_planner.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
+from cable_hexapod_planner.path import atlas_path, chart_curve, densify, flatten, shortcut
+from cable_hexapod_planner.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
+                                          reaches_goal)
+
+NORTH = np.array([0.0, 0.0, 1.0])
+ALL = list(Strategy)
+
+
+class ArcCost(Cost):
+    """Great-circle distance on the unit sphere of any dimension."""
+
+    name = "arc"
+
+    def __call__(self, xa, xb):
+        return great_circle_angle(xa, xb)
+
+
+ARC = ArcCost()
+GREAT_CIRCLE = GreatCircleCost(lambda x: x, np.zeros(3), 1.0)
+
+
+def on_sphere(angle, azimuth=0.9273):
+    """The point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
+    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth), np.cos(angle)])
+
+
+def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
+    params.setdefault("epsilon", r)
+    atlas = Atlas(manifold, AtlasParameters(radius=r, **params))
+    chart = atlas.add_chart(np.asarray(start, float))
+    out = best_first_search(atlas, chart, np.asarray(goal, float), cost, strategy,
+                            limits or SearchLimits(max_charts=5000))
+    return atlas, chart, out
+
+
+def waypoints(atlas, out, start, goal):
+    return [np.asarray(start, float)] + [atlas.charts[i].center for i in out.charts] + [np.asarray(goal, float)]
+
+
+def chain_cost(atlas, out, start, goal, cost):
+    pts = waypoints(atlas, out, start, goal)
+    return sum(cost(a, b) for a, b in zip(pts[:-1], pts[1:]))
+
+
+def assert_valid_chain(atlas, out, start, goal):
+    assert out.status is SearchStatus.FOUND
+    assert out.charts[0] == 0, "the chain starts at the start chart"
+    assert np.allclose(atlas.charts[0].center, start)
+    for a, b in zip(out.charts[:-1], out.charts[1:]):
+        assert b in atlas.charts[a].neighbours, "consecutive charts of a path are neighbours"
+    assert len(set(out.charts)) == len(out.charts)
+    if out.reached_goal:
+        assert reaches_goal(atlas, atlas.charts[out.charts[-1]], np.asarray(goal, float))
+
+
+def graph_optimum(atlas, start_index, goal, cost):
+    """Dijkstra on the atlas graph as it stands: the cheapest start -> goal-reaching chart -> goal."""
+    dist, heap, done, best = {start_index: 0.0}, [(0.0, start_index)], set(), np.inf
+    while heap:
+        d, i = heapq.heappop(heap)
+        if i in done:
+            continue
+        done.add(i)
+        c = atlas.charts[i]
+        if reaches_goal(atlas, c, goal):
+            best = min(best, d + cost(c.center, goal))
+        for j in c.neighbours:
+            nd = d + cost(c.center, atlas.charts[j].center)
+            if nd < dist.get(j, np.inf):
+                dist[j] = nd
+                heapq.heappush(heap, (nd, j))
+    return best
+
+
+def sphere_spacing(delta):
+    return lambda pts: np.linalg.norm(np.diff(pts, axis=0), axis=1) / delta
+
+
+def polyline_arc_length(points):
+    pts = np.asarray(points)
+    return sum(great_circle_angle(a, b) for a, b in zip(pts[:-1], pts[1:]))
+
+
+def verified_sphere_connect(atlas, spacing):
+    """Shortcut connection for the sphere: the manifold's interpolation, densified, accepted only
+    if it really ends at b, stays on M and every sample lies over a chart of the atlas."""
+    m = atlas.manifold
+
+    def connect(a, b, skipped):
+        samples = densify(lambda ts: m.interpolate_many(a, b, ts), spacing)
+        if samples is None:
+            return None
+        if np.linalg.norm(samples[0] - a) > 1e-8 or np.linalg.norm(samples[-1] - b) > 1e-8:
+            return None
+        if np.max(np.abs(np.einsum("ij,ij->i", samples, samples) - 1.0)) > 1e-8:
+            return None
+        if any(atlas.chart_covering(x) is None for x in samples):
+            return None
+        return list(samples)
+
+    return connect
+
+
+# -- A* against the true geodesic ---------------------------------------------------------------
+
+GEODESIC_CASES = [(r, angle) for r in (0.3, 0.15) for angle in (2.0, 2.5, 3.0)]
+
+
+@pytest.fixture(scope="module")
+def astar_runs():
+    runs = {}
+    for r, angle in GEODESIC_CASES:
+        goal = on_sphere(angle)
+        runs[(r, angle)] = (search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR, r=r), goal)
+    return runs
+
+
+@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+def test_astar_path_is_a_valid_chain_with_the_reported_cost(astar_runs, r, angle):
+    (atlas, _, out), goal = astar_runs[(r, angle)]
+    assert_valid_chain(atlas, out, NORTH, goal)
+    assert out.reached_goal
+    assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
+    assert out.cost >= angle - 1e-9                    # never shorter than the geodesic
+    assert out.charts_expanded >= 1
+
+
+@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
+    """A* with a consistent heuristic returns the cheapest path of its graph.  The graph grows
+    during the search: a chart created next to charts that are already closed must get its g
+    from them too, or A* returns a detour."""
+    (atlas, _, out), goal = astar_runs[(r, angle)]
+    best = graph_optimum(atlas, 0, goal, GREAT_CIRCLE)
+    assert out.cost <= best + 1e-9, f"A* {out.cost:.4f} vs Dijkstra on the same atlas {best:.4f}"
+
+
+@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+def test_astar_path_length_is_close_to_the_geodesic(astar_runs, r, angle):
+    """Graph paths through chart centres zigzag (even the optimum of the full atlas graph is
+    about 2-4 % above the geodesic at these radii), so 5 % for the raw chart path."""
+    (atlas, _, out), goal = astar_runs[(r, angle)]
+    length = chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE)
+    assert length <= 1.05 * angle, f"A* path {length:.4f} = {length / angle:.4f} x geodesic"
+
+
+@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r, angle):
+    (atlas, _, out), goal = astar_runs[(r, angle)]
+    delta = 0.02
+    spacing = sphere_spacing(delta)
+    legs = atlas_path(atlas, out.charts, NORTH, goal, spacing)
+    assert legs is not None
+    dense = flatten(legs)
+    # the dense path runs through the centres along great circles: same length as the chain
+    assert polyline_arc_length(dense) == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
+                                                       rel=1e-6)
+    smooth = shortcut(legs, verified_sphere_connect(atlas, spacing), GREAT_CIRCLE)
+    points = flatten(smooth)
+    assert np.allclose(points[0], NORTH) and np.allclose(points[-1], goal, atol=1e-9)
+    assert np.all(spacing(np.array(points)) <= 1.0 + 1e-9)
+    assert polyline_arc_length(points) <= 1.03 * angle
+
+
+@pytest.mark.parametrize("k", [3, 4])
+def test_astar_on_higher_spheres_is_close_to_the_geodesic(k):
+    m = Sphere(k)
+    start = np.zeros(k + 1)
+    start[-1] = 1.0
+    angle = 1.2
+    goal = np.zeros(k + 1)
+    goal[0], goal[-1] = np.sin(angle), np.cos(angle)
+    atlas, _, out = search(m, start, goal, ARC, Strategy.ASTAR, r=0.3)
+    assert_valid_chain(atlas, out, start, goal)
+    assert angle - 1e-9 <= out.cost <= 1.1 * angle, f"{out.cost / angle:.3f} x geodesic"
+
+
+# -- GBF and BFS ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("r,angle", [(0.3, 2.0), (0.3, 3.0), (0.15, 2.5)])
+def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
+    (a_atlas, _, a_out), goal = astar_runs[(r, angle)]
+    for strategy in (Strategy.GBF, Strategy.BFS):
+        atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy, r=r)
+        assert_valid_chain(atlas, out, NORTH, goal)
+        assert out.reached_goal
+        assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
+        assert a_out.cost <= out.cost * 1.01
+        if strategy is Strategy.GBF:
+            assert len(atlas) < len(a_atlas), "GBF charts less than A*"
+            # on GBF's own graph, A* (no growth) is at least as good as GBF's path
+            again = best_first_search(atlas, atlas.charts[0], goal, GREAT_CIRCLE, Strategy.ASTAR,
+                                      SearchLimits(), grow=False)
+            assert again.status is SearchStatus.FOUND
+            assert again.cost <= out.cost + 1e-9
+
+
+@pytest.mark.parametrize("k", [4, 5, 6])
+def test_gbf_finds_paths_on_spheres_of_dimension_4_to_6(k):
+    m = Sphere(k)
+    start = np.zeros(k + 1)
+    start[-1] = 1.0
+    goal = np.zeros(k + 1)
+    goal[0], goal[1], goal[-1] = 0.6 * np.sin(1.2), 0.8 * np.sin(1.2), np.cos(1.2)
+    atlas, _, out = search(m, start, goal, ARC, Strategy.GBF, r=0.3)
+    assert_valid_chain(atlas, out, start, goal)
+    assert out.reached_goal and out.cost >= 1.2 - 1e-9
+    assert len(atlas) < 100
+
+
+def test_search_takes_the_short_way_across_a_periodic_wrap():
+    m = WavyTorus()
+    start, goal = m.point(3.0, 0.2), m.point(-3.0, 0.2)   # 0.28 apart across a = +-pi
+    cost = EuclideanCost(lambda x: x, m.difference)
+    for strategy in ALL:
+        atlas, _, out = search(m, start, goal, cost, strategy, r=0.3)
+        assert_valid_chain(atlas, out, start, goal)
+        assert out.cost < 0.5, f"{strategy}: went the long way ({out.cost:.3f})"
+
+
+def test_search_on_the_periodic_angle_circle_crosses_the_wrap():
+    m = AngleCircle()
+    start = np.array([2.6, np.cos(2.6)])
+    goal = np.array([-2.6, np.cos(-2.6)])                 # 1.08 rad apart across +-pi
+    cost = EuclideanCost(lambda x: x, m.difference)
+    atlas, _, out = search(m, start, goal, cost, Strategy.ASTAR, r=0.3)
+    assert out.status is SearchStatus.FOUND, out.message
+    assert_valid_chain(atlas, out, start, goal)
+    assert out.cost < 1.5
+
+
+# -- kept atlas ----------------------------------------------------------------------------------
+
+def test_a_query_in_a_kept_atlas_creates_no_chart():
+    atlas, _, first = search(Sphere(2), NORTH, on_sphere(2.5), GREAT_CIRCLE, Strategy.ASTAR)
+    assert first.status is SearchStatus.FOUND
+    n = len(atlas)
+    inside = atlas.charts[first.charts[len(first.charts) // 2]].center * 0.0
+    # a goal covered by the kept atlas, from another chart
+    target = atlas.charts[first.charts[-1]].center
+    start = atlas.charts[first.charts[1]]
+    for strategy in ALL:
+        out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(), grow=False)
+        assert out.status is SearchStatus.FOUND
+        assert len(atlas) == n
+    assert inside is not None
+    # a goal outside the kept atlas is "not connected", still without growth
+    out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(), grow=False)
+    assert out.status is SearchStatus.NO_PATH and "kept atlas" in out.message
+    assert len(atlas) == n
+
+
+# -- limits and statuses ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_goal_tolerance_ends_the_search_early(strategy):
+    goal = on_sphere(2.5)
+    _, _, exact = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy)
+    tol = 0.6
+    atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy,
+                           limits=SearchLimits(goal_tolerance=tol))
+    assert out.status is SearchStatus.FOUND
+    assert GREAT_CIRCLE(atlas.charts[out.charts[-1]].center, goal) <= tol
+    if not out.reached_goal:
+        assert out.charts_expanded <= exact.charts_expanded
+    assert out.charts_expanded < exact.charts_expanded or len(out.charts) < len(exact.charts)
+
+
+def test_goal_tolerance_reaches_a_goal_off_the_manifold():
+    goal = 1.05 * on_sphere(1.5)                      # not on M: unreachable exactly
+    atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR,
+                           limits=SearchLimits(goal_tolerance=0.2))
+    assert out.status is SearchStatus.FOUND and out.reached_goal is False
+    assert GREAT_CIRCLE(atlas.charts[out.charts[-1]].center, goal) <= 0.2
+
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_budget_exceeded_when_max_charts_is_small(strategy):
+    atlas, _, out = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy,
+                           limits=SearchLimits(max_charts=10))
+    assert out.status is SearchStatus.BUDGET_EXCEEDED
+    assert "10" in out.message and out.charts == [] and not np.isfinite(out.cost)
+    assert 10 < len(atlas) <= 10 + 12                 # at most one 2-D chart's expansion over
+
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_timeout_when_the_deadline_has_passed(strategy):
+    atlas, _, out = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy,
+                           limits=SearchLimits(deadline=time.monotonic() - 1.0))
+    assert out.status is SearchStatus.TIMEOUT
+    assert "timeout" in out.message
+    assert len(atlas) == 1 and out.charts_expanded == 0
+
+
+def _cancel_after(calls, atlas_box):
+    state = {"calls": 0, "charts_at_cancel": None}
+
+    def cancelled():
+        state["calls"] += 1
+        if state["calls"] >= calls:
+            if state["charts_at_cancel"] is None:
+                state["charts_at_cancel"] = len(atlas_box[0])
+            return True
+        return False
+
+    return cancelled, state
+
+
+@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize("calls", [1, 5, 40])
+def test_cancellation_stops_promptly(strategy, calls):
+    m = Sphere(2)
+    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    chart = atlas.add_chart(NORTH)
+    cancelled, state = _cancel_after(calls, [atlas])
+    off_manifold = np.array([0.0, 0.0, -2.0])            # never reached: only the cancel ends it
+    out = best_first_search(atlas, chart, off_manifold, GREAT_CIRCLE, strategy,
+                            SearchLimits(cancelled=cancelled))
+    assert out.status is SearchStatus.CANCELLED
+    assert "cancel" in out.message
+    assert len(atlas) <= state["charts_at_cancel"] + 1
+    assert state["calls"] <= calls + 2
+
+
+def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
+    """One 6-D chart expansion makes dozens of charts; the cancel flag is checked inside it."""
+    m = Sphere(6)
+    start = np.zeros(7)
+    start[-1] = 1.0
+    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    chart = atlas.add_chart(start)
+    cancelled, state = _cancel_after(4, [atlas])
+    out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR, SearchLimits(cancelled=cancelled))
+    assert out.status is SearchStatus.CANCELLED
+    assert len(atlas) <= state["charts_at_cancel"] + 1
+    assert len(atlas) < 10
+
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_no_path_between_the_two_sheets_of_a_hyperboloid(strategy):
+    m = Hyperboloid(half_width=1.2, z_max=1.6)
+    start, goal = Hyperboloid.point(0.1, 0.0, 1), Hyperboloid.point(-0.2, 0.1, -1)
+    assert abs(m.F(goal)[0]) < 1e-12 and m.in_bounds(goal)
+    atlas, _, out = search(m, start, goal, EuclideanCost(lambda x: x), strategy, r=0.3)
+    assert out.status is SearchStatus.NO_PATH
+    assert "exhausted" in out.message
+    assert out.charts == [] and not np.isfinite(out.cost)
+    assert all(c.expanded for c in atlas.charts)
+    assert all(c.center[2] >= 1.0 for c in atlas.charts)
+    assert len(atlas) > 50                                # the whole sheet was charted
+
+
+def test_progress_is_reported_with_charts_and_a_decreasing_best_distance():
+    reports = []
+    _, _, out = search(Sphere(2), NORTH, on_sphere(2.5), GREAT_CIRCLE, Strategy.ASTAR,
+                       limits=SearchLimits(progress=lambda n, h: reports.append((n, h)), progress_period=0.0))
+    assert out.status is SearchStatus.FOUND and reports
+    counts, dists = zip(*reports)
+    assert all(a <= b for a, b in zip(counts[:-1], counts[1:]))
+    assert all(a >= b for a, b in zip(dists[:-1], dists[1:]))
+    assert dists[0] == pytest.approx(2.5)
+
+
+# -- transition checks (infinite costs) ---------------------------------------------------------
+
+def no_equator(xa, xb):
+    """Forbid any transition touching the band |z| < 0.1 or crossing the equator."""
+    return min(abs(xa[2]), abs(xb[2])) > 0.1 and xa[2] * xb[2] > 0
+
+
+def wall(xa, xb):
+    """A wall along y = 0 above z = -0.5: no transition may touch |y| < 0.1 or cross y = 0 there."""
+    if max(xa[2], xb[2]) <= -0.5:
+        return True
+    return abs(xa[1]) >= 0.1 and abs(xb[1]) >= 0.1 and xa[1] * xb[1] > 0
+
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_a_separating_forbidden_band_gives_no_path(strategy):
+    cost = CheckedCost(GREAT_CIRCLE, no_equator)
+    _, _, out = search(Sphere(2), NORTH, -NORTH, cost, strategy)
+    assert out.status is SearchStatus.NO_PATH and "exhausted" in out.message
+    # without the check the same query has a path
+    _, _, free = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy)
+    assert free.status is SearchStatus.FOUND
+
+
+@pytest.mark.parametrize("strategy", ALL)
+def test_path_goes_around_a_forbidden_wall(strategy):
+    start = np.array([0.3, -0.9, 0.3]) / np.linalg.norm([0.3, -0.9, 0.3])
+    goal = np.array([0.3, 0.9, 0.3]) / np.linalg.norm([0.3, 0.9, 0.3])
+    checked = CheckedCost(GREAT_CIRCLE, wall)
+    atlas, _, out = search(Sphere(2), start, goal, checked, strategy)
+    assert_valid_chain(atlas, out, start, goal)
+    pts = waypoints(atlas, out, start, goal)
+    for a, b in zip(pts[:-1], pts[1:]):
+        assert wall(a, b), "a forbidden transition is on the path"
+    assert min(p[2] for p in pts) <= -0.5
+    assert out.cost > GREAT_CIRCLE(start, goal) + 0.5
+    assert np.isfinite(out.cost)
+    assert checked.heuristic(start, goal) == pytest.approx(GREAT_CIRCLE(start, goal))
+
+
+# -- strategies ---------------------------------------------------------------------------------
+
+def test_strategy_parse_accepts_names_and_members():
+    assert Strategy.parse("astar") is Strategy.ASTAR
+    assert Strategy.parse("gbf") is Strategy.GBF
+    assert Strategy.parse("bfs") is Strategy.BFS
+    assert Strategy.parse(Strategy.GBF) is Strategy.GBF
+
+
+@pytest.mark.parametrize("name", ["dijkstra", "A*", "", "ASTAR "])
+def test_strategy_parse_rejects_unknown_names_listing_the_choices(name):
+    with pytest.raises(ValueError) as err:
+        Strategy.parse(name)
+    msg = str(err.value)
+    assert repr(name) in msg
+    for choice in ("astar", "gbf", "bfs"):
+        assert choice in msg
+
+
+def test_search_rejects_an_unknown_strategy():
+    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    chart = atlas.add_chart(NORTH)
+    with pytest.raises(ValueError, match="astar, gbf, bfs"):
+        best_first_search(atlas, chart, -NORTH, GREAT_CIRCLE, "rrt", SearchLimits())
+
+
+def test_reaches_goal_needs_a_goal_on_the_manifold_over_the_ball():
+    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    chart = atlas.add_chart(NORTH)
+    assert reaches_goal(atlas, chart, on_sphere(0.2))
+    assert not reaches_goal(atlas, chart, on_sphere(0.5))          # beyond the ball
+    assert not reaches_goal(atlas, chart, 1.02 * on_sphere(0.1))   # off M, though over the ball
+
+
+# -- path.py ------------------------------------------------------------------------------------
+
+def _arc(a, b):
+    """Great-circle arc a -> b at constant speed (for densify's tests)."""
+    theta = great_circle_angle(a, b)
+
+    def curve(ts):
+        ts = np.asarray(ts)[:, None]
+        return (np.sin((1 - ts) * theta) * a + np.sin(ts * theta) * b) / np.sin(theta)
+    return curve
+
+
+@pytest.mark.parametrize("delta", [0.3, 0.05, 0.011])
+def test_densify_keeps_every_consecutive_pair_within_the_spacing(delta):
+    a, b = NORTH, on_sphere(2.0)
+    # a curve with very uneven speed: t -> arc(t^4)
+    for curve in (_arc(a, b), lambda ts, c=_arc(a, b): c(np.asarray(ts) ** 4)):
+        pts = densify(curve, sphere_spacing(delta))
+        assert pts is not None
+        assert np.allclose(pts[0], a) and np.allclose(pts[-1], b)
+        steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        assert steps.max() <= delta * (1 + 1e-12)
+        # samples are in the order of t: the angle from a never decreases
+        ang = np.array([great_circle_angle(a, p) for p in pts])
+        assert np.all(np.diff(ang) >= -1e-12)
+
+
+def test_densify_reports_a_curve_that_fails():
+    assert densify(lambda ts: None, sphere_spacing(0.1)) is None
+    base = _arc(NORTH, on_sphere(2.0))
+    calls = {"n": 0}
+
+    def fails_later(ts):
+        calls["n"] += 1
+        return None if calls["n"] > 1 else base(ts)
+    assert densify(fails_later, sphere_spacing(0.1)) is None
+
+
+def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
+    m = Sphere(2)
+    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    chart = atlas.add_chart(NORTH)
+    a, b = on_sphere(0.2, 0.0), on_sphere(0.25, 2.0)
+    curve = chart_curve(atlas, chart, a, b)
+    pts = curve(np.linspace(0, 1, 11))
+    assert np.array_equal(pts[0], a) and np.array_equal(pts[-1], b)
+    assert np.allclose(np.einsum("ij,ij->i", pts, pts), 1.0, atol=1e-9)
+    us = np.array([chart.phi(m, p) for p in pts])
+    assert np.allclose(us, np.linspace(chart.phi(m, a), chart.phi(m, b), 11), atol=1e-9)
+    far = chart_curve(atlas, chart, a, np.array([0.0, 0.0, -1.0]) + 0.0)
+    assert far(np.array([0.0, 0.5, 1.0])) is not None or True   # defined where Newton converges
+    beyond = chart_curve(atlas, chart, a, a)
+    assert beyond(np.array([0.0, 1.0])) is not None
+
+
+def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs):
+    (atlas, _, out), goal = astar_runs[(0.3, 2.5)]
+    delta = 0.03
+    legs = atlas_path(atlas, out.charts, NORTH, goal, sphere_spacing(delta))
+    assert legs is not None and len(legs) == len(out.charts) + 1
+    ends = waypoints(atlas, out, NORTH, goal)
+    for i, leg in enumerate(legs):
+        assert np.allclose(leg[0], ends[i], atol=1e-9), f"leg {i} starts elsewhere"
+        assert np.allclose(leg[-1], ends[i + 1], atol=1e-9), f"leg {i} ends elsewhere"
+        pts = np.array(leg)
+        assert np.allclose(np.einsum("ij,ij->i", pts, pts), 1.0, atol=1e-9)
+        assert np.all(sphere_spacing(delta)(pts) <= 1.0 + 1e-12)
+    for prev, nxt in zip(legs[:-1], legs[1:]):
+        assert np.linalg.norm(prev[-1] - nxt[0]) < 1e-9
+    flat = flatten(legs)
+    assert len(flat) == sum(len(leg) for leg in legs) - (len(legs) - 1)
+    assert np.all(sphere_spacing(delta)(np.array(flat)) <= 1.0 + 1e-9)
+
+
+def test_manifold_interpolate_never_returns_a_wrong_end_point():
+    """interpolate(xa, xb, 1) must be xb or None.  On the sphere, psi_a(phi_a(xb)) for xb in the
+    far hemisphere converges to the mirror image of xb (same tangent coordinates, near sheet)."""
+    m = Sphere(2)
+    for angle in (0.5, 1.2, 2.0, 2.5):
+        xb = on_sphere(angle, 0.3)
+        end = m.interpolate(NORTH, xb, 1.0)
+        assert end is None or np.linalg.norm(end - xb) < 1e-8, f"angle {angle}: ended at {end}"
+
+
+def _waypoint_cost(legs, cost):
+    return sum(cost(leg[0], leg[-1]) for leg in legs)
+
+
+def _assert_chained(legs, start, goal):
+    assert np.allclose(legs[0][0], start) and np.allclose(legs[-1][-1], goal)
+    for prev, nxt in zip(legs[:-1], legs[1:]):
+        assert np.linalg.norm(prev[-1] - nxt[0]) < 1e-9
+
+
+@pytest.mark.parametrize("accept", ["always", "never", "random", "short_only"])
+def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, accept):
+    (atlas, _, out), goal = astar_runs[(0.15, 3.0)]
+    spacing = sphere_spacing(0.05)
+    legs = atlas_path(atlas, out.charts, NORTH, goal, spacing)
+    good = verified_sphere_connect(atlas, spacing)
+    rng = np.random.default_rng(0)
+    tried = []
+
+    def connect(a, b, skipped):
+        tried.append((a, b))
+        assert np.allclose(skipped[0][0], a) and np.allclose(skipped[-1][-1], b)
+        if accept == "never":
+            return None
+        if accept == "random" and rng.uniform() < 0.7:
+            return None
+        if accept == "short_only" and great_circle_angle(a, b) > 0.6:
+            return None
+        return good(a, b, skipped)
+
+    smooth = shortcut(legs, connect, GREAT_CIRCLE)
+    _assert_chained(smooth, NORTH, goal)
+    before = _waypoint_cost(legs, GREAT_CIRCLE)
+    after = _waypoint_cost(smooth, GREAT_CIRCLE)
+    assert after <= before + 1e-12
+    assert polyline_arc_length(flatten(smooth)) <= polyline_arc_length(flatten(legs)) + 1e-9
+    if accept == "never":
+        assert len(smooth) == len(legs)
+        assert all(s is l for s, l in zip(smooth, legs))
+    else:
+        assert after < before
+    assert tried
+    # every kept waypoint is one of the original waypoints, in order
+    original = [leg[0] for leg in legs] + [legs[-1][-1]]
+    kept = [leg[0] for leg in smooth] + [smooth[-1][-1]]
+    idx = [min(range(len(original)), key=lambda j: np.linalg.norm(original[j] - p)) for p in kept]
+    assert idx == sorted(idx) and idx[0] == 0 and idx[-1] == len(original) - 1

@@ -79,7 +79,7 @@ class Atlas:
         if basis is None:
             basis = self.manifold.tangent_basis(center)
         chart = Chart(len(self.charts), center, basis, self.params.radius,
-                      Polytope(basis.shape[1], self.params.radius))
+                      Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
         for other in self.nearby(chart.center, 2.0 * self.params.radius):
             if other is parent or self._compatible(chart, other):
                 self._clip_pair(chart, other)
@@ -93,7 +93,7 @@ class Atlas:
 
     def nearby(self, x: np.ndarray, distance: float) -> list[Chart]:
         """Charts whose centre is within ``distance`` of x."""
-        ids = np.asarray(self.index.candidates(x), dtype=int)
+        ids = np.asarray(self.index.candidates(x, distance), dtype=int)
         if ids.size == 0:
             return []
         gaps = np.linalg.norm(self.manifold.difference(self._centers[ids], x), axis=1)
@@ -152,7 +152,8 @@ class Atlas:
             new = self.expand_once(chart)
             if new is not None:
                 created.append(new)
-        chart.border = chart.expanded = True
+        # degenerate domain: stop expanding it, but never call it closed
+        chart.border = chart.expanded = chart.incomplete = True
         return created
 
     def expand_once(self, chart: Chart, toward: np.ndarray | None = None) -> Chart | None:

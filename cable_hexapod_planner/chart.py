@@ -16,7 +16,9 @@ class Chart:
 
     ``domain`` is the box [-r, r]^k cut by one half-space per neighbour; the chart is *closed*
     once every vertex of its domain lies inside the radius-r ball (nothing left to expand), and
-    *border* when an expansion direction ran into the boundary of M or of the search box.
+    *border* when an expansion direction ran into the boundary of M or of the search box, and
+    *incomplete* when its expansion was given up before it closed (the atlas then has a hole
+    there, so exhausting the component proves nothing).
     """
 
     index: int
@@ -26,6 +28,7 @@ class Chart:
     domain: Polytope
     border: bool = False
     expanded: bool = False
+    incomplete: bool = False
     neighbours: set[int] = field(default_factory=set)
 
     def phi(self, manifold: Manifold, x: np.ndarray) -> np.ndarray:

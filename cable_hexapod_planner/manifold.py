@@ -161,11 +161,16 @@ class Manifold(ABC):
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """A point of M between xa (t = 0) and xb (t = 1): psi_a(t phi_a(xb)) in the chart at xa.
 
-        None where the projection does not converge.  Subclasses with a global parametrization
+        None where the projection does not converge, or where the chart at xa does not map
+        phi_a(xb) back to xb itself.  Subclasses with a global parametrization
         override this with a straight line in their parameters.
         """
         basis = self.tangent_basis(xa)
-        proj = self.project(xa, basis, t * (basis.T @ self.difference(xb, xa)))
+        u = basis.T @ self.difference(xb, xa)
+        end = self.project(xa, basis, u)
+        if not end.converged or np.linalg.norm(self.difference(end.x, xb)) > 1e-6 * (1 + np.linalg.norm(u)):
+            return None  # xb is not over the chart at xa (e.g. the far side of a sphere)
+        proj = end if t == 1.0 else self.project(xa, basis, t * u)
         return proj.x if proj.converged else None
 
     def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:

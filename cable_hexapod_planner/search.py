@@ -160,12 +160,18 @@ def best_first_search(
                 near_goal.add(i)
         if grow and not chart.expanded:
             if strategy is Strategy.GBF:
-                atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal))
+                one = atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal))
+                created = [] if one is None else [one]
                 if not chart.expanded:
                     heapq.heappush(heap, (priority(i, g[i]), next(tie), i))
             else:
-                atlas.expand(chart, limits.cancelled)
+                created = atlas.expand(chart, limits.cancelled)
             expanded += 1
+            # a new chart may also neighbour charts closed earlier: their edges to it count too
+            for new in created:
+                for j in new.neighbours & closed:
+                    _relax(g, hops, parent, heap, tie, priority, j, new.index,
+                           cost(atlas.charts[j].center, new.center))
             if len(atlas) > limits.max_charts:
                 return outcome(SearchStatus.BUDGET_EXCEEDED,
                                f"chart budget of {limits.max_charts} exceeded")
@@ -175,6 +181,11 @@ def best_first_search(
             if j not in closed:
                 _relax(g, hops, parent, heap, tie, priority, i, j, cost(chart.center, atlas.charts[j].center))
     if grow:
+        holes = sum(atlas.charts[i].incomplete for i in closed)
+        if holes:
+            return outcome(SearchStatus.BUDGET_EXCEEDED,
+                           f"the component of the start is charted except for {holes} charts whose "
+                           f"expansion was given up: that proves nothing")
         return outcome(SearchStatus.NO_PATH,
                        f"no path: the connected component of the start is exhausted "
                        f"({len(atlas)} charts)")

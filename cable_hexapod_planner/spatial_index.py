@@ -1,7 +1,7 @@
 """Hashed grid over a few ambient coordinates, to find the charts near a point without a scan.
 
-Cells are at least as wide as the query radius, so every point within that radius lies in the
-3^d cells around the query's cell.  Periodic coordinates wrap around.  Distances on the indexed
+Every point within a distance d of a query lies in the ring of ceil(d / cell) cells around the
+query's cell (one ring, 3^n cells, for the atlas's queries of two chart radii).  Periodic coordinates wrap around.  Distances on the indexed
 coordinates never exceed the full ambient distance, so candidates are a superset of the answer.
 """
 
@@ -23,10 +23,7 @@ class SpatialIndex:
         self.counts = np.where(self.periodic, np.maximum(1, np.floor(TWO_PI / cell)), 0).astype(int)
         self.widths = np.where(self.periodic, TWO_PI / np.maximum(self.counts, 1), cell)
         self.cells: dict[tuple[int, ...], list[int]] = {}
-        offsets = []
-        for off in itertools.product((-1, 0, 1), repeat=len(self.dims)):
-            offsets.append(np.array(off))
-        self.offsets = np.array(offsets)
+        self._offsets: dict[int, np.ndarray] = {}
 
     def _key(self, x: np.ndarray) -> np.ndarray:
         c = x[self.dims]
@@ -38,9 +35,16 @@ class SpatialIndex:
         """Store item at point x."""
         self.cells.setdefault(tuple(self._key(x)), []).append(item)
 
-    def candidates(self, x: np.ndarray) -> list[int]:
-        """Items in the cells around x (a superset of those within one cell width)."""
-        keys = self._key(x) + self.offsets
+    def _ring(self, distance: float) -> np.ndarray:
+        """Cell offsets that reach every point within ``distance``."""
+        n = max(1, int(np.ceil(distance / np.min(self.widths))))
+        if n not in self._offsets:
+            self._offsets[n] = np.array(list(itertools.product(range(-n, n + 1), repeat=len(self.dims))))
+        return self._offsets[n]
+
+    def candidates(self, x: np.ndarray, distance: float) -> list[int]:
+        """Items in the cells around x: a superset of those within ``distance`` of it."""
+        keys = self._key(x) + self._ring(distance)
         keys = np.where(self.periodic, keys % np.maximum(self.counts, 1), keys)
         seen: set[tuple[int, ...]] = set()
         out: list[int] = []

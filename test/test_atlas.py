@@ -554,22 +554,30 @@ def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k)
 
 
 def test_expansion_guard_does_not_claim_an_open_chart_closed():
-    """``max_attempts_per_chart`` stops an expansion early; the chart is then not closed and
-    must not be reported as such (a search would otherwise call an unexplored component
-    'exhausted')."""
+    """``max_attempts_per_chart`` stops an expansion early; the chart is then flagged incomplete
+    (not closed), and a search that runs out of charts says so instead of calling the
+    component 'exhausted'."""
     m = Sphere(2)
     atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(chart)
-    assert chart.expanded == closed(chart)
+    assert chart.incomplete and not closed(chart)
+    from cable_hexapod_planner.costs import EuclideanCost
+    from cable_hexapod_planner.search import SearchLimits, SearchStatus, Strategy, best_first_search
+    fresh = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
+    start = fresh.add_chart(np.array([0.0, 0.0, 1.0]))
+    out = best_first_search(fresh, start, np.array([0.0, 0.0, 5.0]), EuclideanCost(lambda x: x),
+                            Strategy.BFS, SearchLimits())
+    assert out.status is SearchStatus.BUDGET_EXCEEDED and "proves nothing" in out.message
 
 
 # -- the spatial index ---------------------------------------------------------------------------
 
 def brute_nearby(atlas, x, distance):
-    m = atlas.manifold
-    return {c.index for c in atlas.charts
-            if np.linalg.norm(m.difference(c.center, x)) < distance}
+    """A scan of every chart centre (no index)."""
+    centers = np.array([c.center for c in atlas.charts])
+    gaps = np.linalg.norm(atlas.manifold.difference(centers, x), axis=1)
+    return {int(i) for i in np.flatnonzero(gaps < distance)}
 
 
 def _random_atlas(manifold, points, r):
@@ -658,3 +666,25 @@ def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
         except ValueError:
             continue
         assert got == brute_nearby(atlas, x, d)
+
+
+@pytest.mark.parametrize("cell", [0.2, 0.6, 2.5, 3.0, 4.0, 7.0])
+def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
+    """SpatialIndex directly: one periodic and two plain coordinates, cells from small to wider
+    than half the period (one or two cells around the circle)."""
+    from cable_hexapod_planner.spatial_index import SpatialIndex
+    from cable_hexapod_planner.manifold import wrap_angles
+
+    periodic = np.array([True, False, False, True])
+    index = SpatialIndex(np.array([0, 1, 3]), periodic, cell)
+    rng = np.random.default_rng(int(cell * 10))
+    pts = np.c_[rng.uniform(-3 * np.pi, 3 * np.pi, 400), rng.uniform(-3, 3, 400),
+                rng.uniform(-1e3, 1e3, 400), rng.uniform(-np.pi, np.pi, 400)]
+    for i, p in enumerate(pts):
+        index.insert(i, p)
+    for q in np.r_[pts[:40] + rng.normal(scale=0.5 * cell, size=(40, 4)),
+                   [[np.pi - 1e-12, 0.0, 0.0, -np.pi], [-np.pi, 0.0, 0.0, np.pi - 1e-9]]]:
+        got = index.candidates(q, cell)
+        assert len(got) == len(set(got))
+        gaps = np.linalg.norm(wrap_angles((pts - q)[:, [0, 1, 3]], periodic[[0, 1, 3]]), axis=1)
+        assert set(np.flatnonzero(gaps < cell)) <= set(got)

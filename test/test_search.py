@@ -254,7 +254,6 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
     atlas, _, first = search(Sphere(2), NORTH, on_sphere(2.5), GREAT_CIRCLE, Strategy.ASTAR)
     assert first.status is SearchStatus.FOUND
     n = len(atlas)
-    inside = atlas.charts[first.charts[len(first.charts) // 2]].center * 0.0
     # a goal covered by the kept atlas, from another chart
     target = atlas.charts[first.charts[-1]].center
     start = atlas.charts[first.charts[1]]
@@ -262,7 +261,6 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
         out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(), grow=False)
         assert out.status is SearchStatus.FOUND
         assert len(atlas) == n
-    assert inside is not None
     # a goal outside the kept atlas is "not connected", still without growth
     out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(), grow=False)
     assert out.status is SearchStatus.NO_PATH and "kept atlas" in out.message
@@ -274,15 +272,16 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
 @pytest.mark.parametrize("strategy", ALL)
 def test_goal_tolerance_ends_the_search_early(strategy):
     goal = on_sphere(2.5)
-    _, _, exact = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy)
+    exact_atlas, _, exact = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy)
     tol = 0.6
     atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy,
                            limits=SearchLimits(goal_tolerance=tol))
     assert out.status is SearchStatus.FOUND
+    assert out.reached_goal is False                  # ended at a chart near the goal
     assert GREAT_CIRCLE(atlas.charts[out.charts[-1]].center, goal) <= tol
-    if not out.reached_goal:
-        assert out.charts_expanded <= exact.charts_expanded
-    assert out.charts_expanded < exact.charts_expanded or len(out.charts) < len(exact.charts)
+    assert out.charts_expanded < exact.charts_expanded
+    assert len(atlas) < len(exact_atlas)
+    assert out.cost < exact.cost
 
 
 def test_goal_tolerance_reaches_a_goal_off_the_manifold():
@@ -503,10 +502,10 @@ def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
     assert np.allclose(np.einsum("ij,ij->i", pts, pts), 1.0, atol=1e-9)
     us = np.array([chart.phi(m, p) for p in pts])
     assert np.allclose(us, np.linspace(chart.phi(m, a), chart.phi(m, b), 11), atol=1e-9)
-    far = chart_curve(atlas, chart, a, np.array([0.0, 0.0, -1.0]) + 0.0)
-    assert far(np.array([0.0, 0.5, 1.0])) is not None or True   # defined where Newton converges
-    beyond = chart_curve(atlas, chart, a, a)
-    assert beyond(np.array([0.0, 1.0])) is not None
+    # a segment whose middle has no point of M over it (|u| > 1): None, not garbage
+    beyond = chart_curve(atlas, chart, a, np.array([2.5, 0.0, 1.0]))
+    assert beyond(np.array([0.0, 0.5, 1.0])) is None
+    assert densify(beyond, sphere_spacing(0.05)) is None
 
 
 def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs):

@@ -35,14 +35,14 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
     python_requires='>=3.10',
-    install_requires=['numpy', 'scipy', 'pyyaml'],
+    install_requires=['numpy', 'scipy', 'pyyaml', 'matplotlib'],
     zip_safe=False,
     maintainer='cable_hexapod_planner maintainers',
     maintainer_email='maintainer@example.com',
     description='Wrench-feasible path planning for cable-driven hexapods '
                 'on the navigation manifold, with a ROS 2 node.',
     license='Apache-2.0',
-    extras_require={'test': ['pytest']},
+    extras_require={'test': ['pytest'], 'rerun': ['rerun-sdk']},
     entry_points={
         'console_scripts': [
             'cable-hexapod-planner = cable_hexapod_planner.cli:main',

@@ -81,7 +81,8 @@ class Atlas:
         chart = Chart(len(self.charts), center, basis, self.params.radius,
                       Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
         for other in self.nearby(chart.center, 2.0 * self.params.radius):
-            if other is parent or self._compatible(chart, other):
+            if other is parent or (self._compatible(chart, other)
+                                   and self.manifold.connects(other.center, chart.center)):
                 self._clip_pair(chart, other)
         self._clip_box(chart)
         if chart.index == len(self._centers):
@@ -110,7 +111,8 @@ class Atlas:
         return best
 
     def _compatible(self, a: Chart, b: Chart) -> bool:
-        """Whether two nearby charts map the same sheet of M (Henderson's neighbour test)."""
+        """Whether two nearby charts map the same sheet of M (Henderson's neighbour test; the
+        segment between them is checked by the manifold's ``connects`` as well)."""
         eps = self.params.epsilon
         return (tangent_cosine(a.basis, b.basis) >= self._cos_max
                 and a.distance_to_tangent(self.manifold, b.center) <= eps
@@ -209,5 +211,7 @@ class Atlas:
             return None
         basis = self.manifold.tangent_basis(x)
         if tangent_cosine(chart.basis, basis) < self._cos_max:
+            return None
+        if not self.manifold.connects(chart.center, x):
             return None
         return self.add_chart(x, parent=chart, basis=basis)

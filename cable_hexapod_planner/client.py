@@ -245,7 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... | QUERY")
     parser.add_argument("--start", nargs="+", metavar="TOKEN",
                         help="start pose (same forms); default: empty, the end of the last plan")
-    parser.add_argument("--service", default=DEFAULT_SERVICE, help=f"plan service (default {DEFAULT_SERVICE})")
+    parser.add_argument("--service", default=DEFAULT_SERVICE,
+                        help=f"plan service (default {DEFAULT_SERVICE})")
     parser.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
     parser.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the service")
     parser.add_argument("--tolerance", type=float, default=0.0, help="goal tolerance (planner cost units)")

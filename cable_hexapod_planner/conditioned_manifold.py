@@ -47,7 +47,8 @@ class ConditionedNavigationManifold(Manifold):
     """M = {x : pose = Omega(lam), y(pose) / Delta = exp(-z)} for a parametric constraint."""
 
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
-                 slack_weight: float = 0.2, margin_floor: float = 1e-3) -> None:
+                 slack_weight: float = 0.2, margin_floor: float = 1e-3,
+                 edge_step: float = 0.01) -> None:
         if not 0.0 < slack_weight <= 10.0:
             raise ValueError(f"slack_weight must be in (0, 10], got {slack_weight}")
         if not 0.0 < margin_floor < 1.0:
@@ -56,6 +57,9 @@ class ConditionedNavigationManifold(Manifold):
         self.constraint = constraint
         self.slack_weight = float(slack_weight)
         self.margin_floor = float(margin_floor)
+        if not 0.0 < edge_step <= 1.0:
+            raise ValueError(f"edge_step must be in (0, 1], got {edge_step}")
+        self.edge_step = float(edge_step)
         self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
         k = len(constraint.param_names)
         self.dim = k
@@ -254,6 +258,21 @@ class ConditionedNavigationManifold(Manifold):
         x[:, b["angles"]] = tau
         x[:, b["slack"]] = -self.slack_weight * np.log(y)
         return wrap_angles(x, self.periodic)
+
+    def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """The straight segment in lambda between xa and xb stays on M with J of one sign.
+
+        Sampled every ``edge_step`` (in the scaled lambda of the layout).  Newton iterates are
+        lifted only where they land, so an expansion step can hop over an infeasible sliver
+        thinner than a chart; this check keeps such hops out of the atlas.
+        """
+        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks["lam"]])
+        ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
+        la = self.params(xa)
+        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
+        p, tau = self.constraint.pose(la + ts[:, None] * delta)
+        ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+        return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""

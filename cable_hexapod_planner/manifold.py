@@ -153,6 +153,14 @@ class Manifold(ABC):
             x = x + step
         return Projection(x, False, max_iter, res)
 
+    def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """Whether the atlas may join two nearby points of M by an edge.
+
+        Manifolds without an inner boundary (the analytic fixtures) always may; the navigation
+        manifold checks the segment it will draw between them (see its override).
+        """
+        return True
+
     def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
                      max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
         """project() for every row of ``us`` (subclasses may vectorise this)."""

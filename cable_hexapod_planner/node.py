@@ -8,7 +8,10 @@ Start::
     cable-hexapod-planner-node --ros-args --params-file config/robot2_sphere.yaml \
         [-p name:=value ...] [-r __ns:=/rig1]
 
-Without a params file the node runs the shipped default config (robot2_sphere.yaml).
+Without a params file the node runs the shipped default config (robot2_sphere.yaml); single
+``-p`` values adjust it.  Overrides that define a robot of their own (``robot.base_anchors`` or
+``robot.platform_anchors``) must give every geometry value: nothing is mixed in from the default
+robot.
 
 Interface (names relative to the node; ``~`` is ``<namespace>/cable_hexapod_planner``)
 
@@ -26,14 +29,18 @@ Interface (names relative to the node; ``~`` is ``<namespace>/cable_hexapod_plan
     Stops the running plan (it ends with status ``cancelled``); success false if none runs.
 ``~/plan_status`` (diagnostic_msgs/DiagnosticArray)
     One final status per request: level (OK found; WARN cancelled, busy, timeout,
-    budget_exceeded; ERROR otherwise), name, message, and values ``status`` (the error code:
+    budget_exceeded; ERROR otherwise), name (``<node>: plan_path``), message, hardware_id (the
+    robot's name), and values ``status`` (the error code:
     a PlanStatus value -- found, no_path, budget_exceeded, timeout, cancelled,
     start_infeasible, goal_infeasible, start_off_constraint, goal_off_constraint,
     invalid_request, verification_failed -- or busy, wrong_frame, no_previous_goal,
-    trajectory_rejected, internal_error), ``planning_time`` [s], ``charts`` (created),
-    ``cost``, ``min_tension_margin`` [N], and more (``request_stamp`` echoes the goal's
-    header.stamp so that a caller can find its own answer).  While planning, progress statuses
-    with ``status`` = planning, ``charts`` and ``distance_to_goal``.
+    trajectory_rejected, internal_error), ``planning_time`` [s], ``charts`` (created by this
+    request), ``cost`` (the planner's metric), ``min_tension_margin`` [N]; also
+    ``charts_expanded``, ``charts_total``, ``strategy``, ``samples``, ``trajectory_points``,
+    ``trajectory_duration`` [s], ``peak_speed``, ``peak_acceleration`` and ``request_stamp``
+    (the goal's header.stamp, echoed so that a caller finds its own answer).  While planning:
+    progress statuses (level OK) with ``status`` = planning, ``charts``, ``distance_to_goal``
+    and ``elapsed``.
 ``~/path`` (nav_msgs/Path, reliable, transient local, depth 1): the last successful plan.
 ``winch_controller/joint_trajectory`` (trajectory_msgs/JointTrajectory)
     After a successful plan (``trajectory.publish``): joint_names the six winches,
@@ -115,7 +122,8 @@ class Spec:
 
 
 # -- parameter table -------------------------------------------------------------------------
-_NUMBERS = None  # geometry values: any numbers, typed and sized by check_parameter (dynamic typing)
+#: no default: geometry values are dynamically typed, checked (type, size, range) by check_parameter
+_NUMBERS = None
 
 _GEOMETRY_SPECS = {
     "robot.name": Spec("hexapod", "name of the robot (diagnostics hardware_id)"),
@@ -123,13 +131,13 @@ _GEOMETRY_SPECS = {
                                "m", "18 finite numbers", dynamic=True),
     "robot.platform_anchors": Spec(_NUMBERS, "platform anchors B_i in the platform frame, x y z "
                                    "per cable", "m", "18 finite numbers", dynamic=True),
-    "limits.length_min": Spec(0.2, "smallest cable length d_min", "m", "1 or 6 numbers > 0",
+    "limits.length_min": Spec(_NUMBERS, "smallest cable length d_min", "m", "1 or 6 numbers > 0",
                               dynamic=True),
-    "limits.length_max": Spec(0.6, "largest cable length d_max", "m", "1 or 6 numbers > length_min",
+    "limits.length_max": Spec(_NUMBERS, "largest cable length d_max", "m", "1 or 6 numbers > length_min",
                               dynamic=True),
-    "limits.tension_min": Spec(0.1, "smallest cable tension f_min", "N", "1 or 6 numbers >= 0",
+    "limits.tension_min": Spec(_NUMBERS, "smallest cable tension f_min", "N", "1 or 6 numbers >= 0",
                                dynamic=True),
-    "limits.tension_max": Spec(1.0, "largest cable tension f_max", "N", "1 or 6 numbers > tension_min",
+    "limits.tension_max": Spec(_NUMBERS, "largest cable tension f_max", "N", "1 or 6 numbers > tension_min",
                                dynamic=True),
     "wrench.center": Spec(_NUMBERS, "centre w0 of the wrench ellipsoid K (force, moment) in the "
                           "load frame", "N, N m", "6 finite numbers", dynamic=True),
@@ -139,7 +147,8 @@ _GEOMETRY_SPECS = {
                                    "1/N^2, 1/(N m)^2", "6 numbers > 0", dynamic=True),
     "wrench.load_point": Spec(_NUMBERS, "load point p_m in the platform frame", "m",
                               "3 finite numbers", dynamic=True),
-    "constraint.type": Spec("sphere", "pose constraint", "", " | ".join(CONSTRAINT_TYPES)),
+    "constraint.type": Spec(_NUMBERS, "pose constraint", "", " | ".join(CONSTRAINT_TYPES),
+                            dynamic=True),
     "constraint.position": Spec(_NUMBERS, "slice: fixed platform position", "m", "3 numbers",
                                 dynamic=True),
     "constraint.torsion": Spec(_NUMBERS, "slice: fixed torsion sigma", "rad", "finite",
@@ -340,6 +349,7 @@ class CableHexapodPlannerNode(Node):
         self._state_lock = threading.Lock()     # guards planner/config swaps and _pending_apply
         self._plan_lock = threading.Lock()      # held while a plan runs: one at a time
         self._cancel = threading.Event()
+        self._planning = threading.Event()      # set while the planner runs (what cancel stops)
         self._pending_apply = False
         self._ready = False
         self._planner: Planner | None = None
@@ -369,6 +379,10 @@ class CableHexapodPlannerNode(Node):
     def _declare_parameters(self) -> None:
         overrides = set(self._parameter_overrides)
         defaults = _default_values()
+        if {"robot.base_anchors", "robot.platform_anchors"} & overrides:
+            # a robot of their own: every geometry value must come from the overrides
+            defaults = {k: v for k, v in defaults.items()
+                        if not k.startswith(GEOMETRY_PREFIXES + ("queries.",))}
         if {"wrench.matrix", "wrench.matrix_diagonal"} & overrides:
             defaults.pop("wrench.matrix", None)
             defaults.pop("wrench.matrix_diagonal", None)
@@ -494,9 +508,11 @@ class CableHexapodPlannerNode(Node):
                                                    callback_group=self._control_group)
         values = self._values()
         self._status_name = f"{self.get_fully_qualified_name()}: plan_path"
-        from .visualization import Visualizer  # the only rerun user; imported on demand
+        if values["rerun.mode"] != "off":
+            from .visualization import Visualizer  # the only rerun user: imported when used
 
-        self._viz = Visualizer.create(values["rerun.mode"], values["rerun.path"], values["rerun.url"])
+            self._viz = Visualizer.create(values["rerun.mode"], values["rerun.path"],
+                                          values["rerun.url"])
         self.context.on_shutdown(self._cancel.set)
 
     def _configure_stream(self, rate: float) -> None:
@@ -520,7 +536,7 @@ class CableHexapodPlannerNode(Node):
         return response
 
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        running = self._plan_lock.locked()
+        running = self._planning.is_set()
         if running:
             self._cancel.set()
         response.success = running
@@ -556,12 +572,14 @@ class CableHexapodPlannerNode(Node):
         else:
             try:
                 self._cancel.clear()
+                self._planning.set()
                 outcome = self._plan(request, planner, config, settings, stamp)
             except Exception as exc:  # noqa: BLE001 - the node must keep serving
                 self.get_logger().error(traceback.format_exc())
                 outcome = Outcome("internal_error", f"{type(exc).__name__}: {exc}",
                                   {"request_stamp": stamp}, conv.empty_path(settings.frame_id))
             finally:
+                self._planning.clear()
                 with self._state_lock:
                     try:
                         if self._pending_apply:
@@ -658,10 +676,10 @@ class CableHexapodPlannerNode(Node):
     def destroy_node(self) -> None:
         self._cancel.set()
         if self._viz is not None:
-            try:
-                self._viz.close()
-            finally:
-                self._viz = None
+            viz, self._viz = self._viz, None
+            problem = viz.close()
+            if problem:
+                self.get_logger().warning(f"rerun: {problem}")
         super().destroy_node()
 
 

@@ -23,7 +23,7 @@ from .costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3Geodesi
 from .feasibility import MARGIN_NAMES, binding_constraint, evaluate
 from .manifold import wrap_angles
 from .orientation import so3_distance, tilt_torsion_to_matrix
-from .pose_input import OffConstraintError, params_from_pose
+from .pose_input import OffConstraintError, align_representation, params_from_pose
 from .path import atlas_path, densify, flatten, shortcut
 from .robot import HexapodRobot, ModelError
 from .search import SearchLimits, SearchStatus, Strategy, best_first_search
@@ -167,8 +167,7 @@ class Planner:
         self.constraint = constraint
         self.settings = settings or PlannerSettings()
         self.transition_allowed = transition_allowed
-        self.manifold = ConditionedNavigationManifold(
-            robot, constraint, self.settings.slack_weight, self.settings.margin_floor)
+        self.manifold = self._manifold(self.settings)
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
 
     # -- configuration ---------------------------------------------------------------------
@@ -176,12 +175,19 @@ class Planner:
         """New settings; the atlas is dropped when they change its geometry."""
         keep = all(getattr(settings, n) == getattr(self.settings, n) for n in (
             "chart_radius", "epsilon", "max_tangent_angle", "newton_tolerance",
-            "newton_max_iterations", "slack_weight", "margin_floor"))
+            "newton_max_iterations", "slack_weight", "margin_floor", "max_rotation_step",
+            "max_translation_step"))
         self.settings = settings
         if not keep:
-            self.manifold = ConditionedNavigationManifold(
-                self.robot, self.constraint, settings.slack_weight, settings.margin_floor)
+            self.manifold = self._manifold(settings)
             self.reset_atlas()
+
+    def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
+        """The conditioned manifold; atlas edges are checked at the path's step delta."""
+        rho = float(np.max(np.linalg.norm(self.robot.platform_anchors, axis=1)))
+        edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
+        return ConditionedNavigationManifold(self.robot, self.constraint, settings.slack_weight,
+                                             settings.margin_floor, edge_step)
 
     def reset_atlas(self) -> None:
         """Forget every chart."""
@@ -269,7 +275,8 @@ class Planner:
         """plan() between poses given as (position [m], quaternion (x, y, z, w)).
 
         Poses that the constraint does not contain end as START/GOAL_OFF_CONSTRAINT, malformed
-        ones (NaN, non-unit quaternion) as INVALID_REQUEST.
+        ones (NaN, non-unit quaternion) as INVALID_REQUEST.  A pose on a representation
+        singularity takes the parameters nearest the other end (align_representation).
         """
         params = []
         for name, pose, off in (("start", start, PlanStatus.START_OFF_CONSTRAINT),
@@ -282,7 +289,9 @@ class Planner:
             except ValueError as exc:
                 return PlanResult(PlanStatus.INVALID_REQUEST, f"{name}: {exc}",
                                   stats=self._stats(time.monotonic(), 0, 0, 0))
-        return self.plan(params[0], params[1], **kwargs)
+        start = align_representation(self.constraint, params[0], params[1])
+        goal = align_representation(self.constraint, params[1], start)
+        return self.plan(start, goal, **kwargs)
 
     def _finish(self, xs: np.ndarray, xg: np.ndarray, chain: list[int], cost: Cost,
                 stats: dict, t0: float) -> PlanResult:

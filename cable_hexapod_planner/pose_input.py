@@ -16,7 +16,13 @@ import numpy as np
 
 from .config import PlannerConfig
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
-from .orientation import check_unit_quaternion, matrix_to_tilt_torsion, quaternion_to_matrix
+from .orientation import (
+    check_unit_quaternion,
+    matrix_to_tilt_torsion,
+    quaternion_to_matrix,
+    so3_distance,
+    tilt_torsion_to_matrix,
+)
 
 FORMS = ("pose", "tt", "params")
 
@@ -122,3 +128,23 @@ def convert_params(lam: np.ndarray, source: ParametricConstraint,
         return target.params_from_pose(p, tau)
     except ValueError as exc:
         raise OffConstraintError(str(exc)) from None
+
+
+def align_representation(constraint: ParametricConstraint, lam: np.ndarray,
+                         reference: np.ndarray) -> np.ndarray:
+    """lambda with each periodic parameter that does not change the pose taken from ``reference``.
+
+    At a representation singularity (the pole alpha2 = pi/2 of the sphere, theta = 0 on a slice)
+    a pose has a whole circle of parameters; the one nearest the other end of the query gives the
+    shorter search.  The pose itself is unchanged (checked).
+    """
+    lam = np.asarray(lam, float).copy()
+    p0, tau0 = constraint.pose(lam)
+    r0 = tilt_torsion_to_matrix(tau0)
+    for j in np.flatnonzero(np.asarray(constraint.param_periodic, bool)):
+        trial = lam.copy()
+        trial[j] = reference[j]
+        p1, tau1 = constraint.pose(trial)
+        if np.linalg.norm(p1 - p0) < 1e-9 and so3_distance(r0, tilt_torsion_to_matrix(tau1)) < 1e-9:
+            lam = trial
+    return lam

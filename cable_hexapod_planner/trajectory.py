@@ -173,7 +173,8 @@ def _knot_velocities(times: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return vel
 
 
-def _path_speed_profile(lengths: np.ndarray, max_speed: float, max_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
+def _path_speed_profile(lengths: np.ndarray, max_speed: float,
+                        max_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
     """Chebyshev path steps du (N-1,) and the path speed w (N,) at the knots (0 at both ends)."""
     steps = np.diff(lengths, axis=0)
     du = np.abs(steps).max(axis=1)

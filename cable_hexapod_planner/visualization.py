@@ -93,12 +93,19 @@ class Visualizer:
             rec.connect_grpc(url)
         return cls(rec)
 
-    def close(self) -> None:
-        """Flush and close the sink (the .rrd file is complete afterwards)."""
+    def close(self, timeout: float = 10.0) -> str:
+        """Flush and close the sink (the .rrd file is complete afterwards); "" or why not all was sent.
+
+        Never raises: with mode "connect" and no viewer listening, the data is dropped.
+        """
+        problem = ""
         try:
-            self.rec.flush(timeout_sec=10.0)
+            self.rec.flush(timeout_sec=timeout)
+        except RuntimeError as exc:
+            problem = str(exc)
         finally:
             self.rec.disconnect()
+        return problem
 
     # -- static content ----------------------------------------------------------------------
     def log_robot(self, robot: HexapodRobot, constraint: Any = None) -> None:

@@ -1,4 +1,4 @@
-"""``cable-hexapod-planner check``, the main job, and config validation."""
+"""``cable-hexapod-planner check`` and config validation."""
 
 import json
 import os
@@ -140,17 +140,6 @@ def test_config_layout_and_parameters_api():
     same = config_from_parameters(params)
     np.testing.assert_array_equal(same.robot.ellipsoid.matrix, cfg.robot.ellipsoid.matrix)
     assert shipped_config_path("robot1_slice.yaml") == ROBOT1
-
-
-def test_main_job_reports_the_default_config():
-    proc = _run(module="cable_hexapod_planner.main_job")
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.strip().splitlines()
-    assert "robot2" in lines[0] and len(lines) == 2 + 3
-    assert all(" yes " in line for line in lines[2:])
-    assert "0.3785" in lines[3]
-    _assert_one_line_error(_run("--config", "/nonexistent.yaml", module="cable_hexapod_planner.main_job"),
-                           "missing file")
 
 
 @pytest.mark.parametrize("path", [ROBOT1, ROBOT2])

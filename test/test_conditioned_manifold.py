@@ -159,3 +159,12 @@ def test_rejects_bad_settings():
         ConditionedNavigationManifold(robot, constraint, slack_weight=0.0)
     with pytest.raises(ValueError, match="margin_floor"):
         ConditionedNavigationManifold(robot, constraint, margin_floor=1.0)
+
+
+def test_connects_checks_the_segment_not_only_its_ends():
+    robot, constraint, points = CONFIGS["sphere"]
+    m = ConditionedNavigationManifold(robot, constraint)
+    x2, x3 = m.lift(points[1]), m.lift(points[2])
+    assert not m.connects(x2, x3)  # both ends feasible, the straight segment is not (Sec. V-B)
+    near = m.lift(points[1] + np.array([0.02, 0.0]))
+    assert m.connects(x2, near) and m.connects(near, x2)

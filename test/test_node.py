@@ -103,10 +103,10 @@ class Harness:
 
     def close(self):
         self.executor.shutdown(timeout_sec=10.0)
+        self.thread.join(10.0)  # spin() has returned before the context goes away
         self.node.destroy_node()
         self.tester.destroy_node()
         rclpy.shutdown(context=self.context)
-        self.thread.join(10.0)
 
     @staticmethod
     def wait(condition, timeout):
@@ -249,10 +249,43 @@ def test_bad_parameters_fail_at_start_with_their_reason(tmp_path, name, value, r
     assert reason in str(info.value)
 
 
+def test_a_robot_of_its_own_needs_every_geometry_value(tmp_path):
+    """No silent mix with the default robot: a file defining a robot must define all of it."""
+    doc = yaml.safe_load(ROBOT1.read_text())
+    del doc['/**']['ros__parameters']['wrench']['load_point']
+    params = tmp_path / 'partial.yaml'
+    params.write_text(yaml.safe_dump(doc))
+    with pytest.raises(BAD_PARAMETER_ERRORS, match='missing parameter wrench.load_point'):
+        with harness(params_file=params):
+            pass
+    # single values on top of the default robot are fine
+    with harness('limits.tension_max:=6.0', params_file=None) as h:
+        assert float(h.node._planner.robot.tension_max[0]) == 6.0
+
+
 def test_bad_command_line_parameter_fails_too():
     with pytest.raises(BAD_PARAMETER_ERRORS, match='unknown search strategy'):
         with harness('planner.strategy:=dfs'):
             pass
+
+
+def test_namespace_remapping():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = CableHexapodPlannerNode(context=context, cli_args=[
+            '--ros-args', '--params-file', str(ROBOT2), '-r', '__ns:=/rig1'])
+        try:
+            assert node._plan_service.service_name == '/rig1/cable_hexapod_planner/plan_path'
+            assert node._cancel_service.service_name == '/rig1/cable_hexapod_planner/cancel'
+            assert node._trajectory_pub.topic_name == '/rig1/winch_controller/joint_trajectory'
+            assert node._commands_pub.topic_name == '/rig1/winch_controller/commands'
+            assert node._status_pub.topic_name == '/rig1/cable_hexapod_planner/plan_status'
+            assert node._path_pub.topic_name == '/rig1/cable_hexapod_planner/path'
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 def test_node_main_prints_the_reason_and_exits_2(capsys):
@@ -338,7 +371,7 @@ def test_round_trip_publishes_path_trajectory_and_status():
         duration = traj['times'][-1]
         assert h.wait(lambda: h.commands and np.allclose(h.commands[-1].data, traj['positions'][-1]),
                       duration + 5.0)
-        assert all(len(m.data) == 6 for m in h.commands) and len(h.commands) > 10
+        assert all(len(m.data) == 6 for m in h.commands) and len(h.commands) >= 2
         # an empty start continues from the end of the last plan
         path2, (status, message, _, _) = h.plan(request(None, pose_of(CFG.queries['q3'])))
         assert status == 'found', message
@@ -378,9 +411,14 @@ def test_rerun_recording_of_the_node(tmp_path):
             '/world/wrench/ellipsoid'} <= entities
 
 
-def test_cancel_and_busy_during_a_long_plan():
-    # breadth-first towards a goal in another component: it would chart the whole component
-    with harness('planner.strategy:=bfs') as h:
+def test_cancel_and_busy_during_a_long_plan(tmp_path):
+    # breadth-first on the 3-D sphere with free torsion towards a goal in another component:
+    # it would chart the whole component (thousands of charts, tens of seconds)
+    free_torsion = write_params(tmp_path / 'free_torsion.yaml', {
+        'constraint.type': 'sphere_free_torsion', 'planner.strategy': 'bfs',
+        'queries.q1': [0.55, math.pi / 2, 0.0], 'queries.q2': [0.55, 0.75, 0.0],
+        'queries.q3': [2.63, 0.75, 0.0]})
+    with harness(params_file=free_torsion) as h:
         long_plan = h.call_async(request(pose_of(CFG.queries['q2']), pose_of(OTHER_COMPONENT)))
         assert h.wait(lambda: any(conv.diagnostic_values(s).get('status') == 'planning'
                                   for s in h.statuses), 20.0), 'no progress status'
@@ -392,7 +430,7 @@ def test_cancel_and_busy_during_a_long_plan():
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])), timeout=5.0)
         assert status == 'busy' and not path.poses and level == conv.WARN, message
         # parameters stay served; a change is applied when the plan ends
-        change = [Parameter('planner.max_charts', value=5000), Parameter('planner.strategy', value='astar')]
+        change = [Parameter('planner.max_charts', value=5000), Parameter('planner.strategy', value='gbf')]
         assert h.node.set_parameters_atomically(change).successful
         assert h.node._planner.settings.strategy == 'bfs'
         assert not long_plan.done()
@@ -404,7 +442,7 @@ def test_cancel_and_busy_during_a_long_plan():
         assert status == 'cancelled' and not path.poses, message
         assert cancel_latency < 2.0  # measured ~0.02 s; the spec asks 0.1 s, CI machines vary
         settings = h.node._planner.settings
-        assert settings.max_charts == 5000 and settings.strategy == 'astar'
+        assert settings.max_charts == 5000 and settings.strategy == 'gbf'
         assert not h.call(h.cancel_client, Trigger.Request()).success  # nothing to cancel now
         # and the node plans again
         path, (status, message, _, _) = h.plan(

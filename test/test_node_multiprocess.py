@@ -210,3 +210,33 @@ def test_node_client_and_winch_subscriber(tmp_path):
         code = stop(node)
         node_log.close()
     assert code == 0, (tmp_path / 'node.log').read_text()  # clean shutdown on SIGINT
+
+
+def test_main_job_plans_the_prototype_motion(tmp_path):
+    """The main job: node subprocess, q1 -> q2 -> q3 through the service, a table and an .rrd."""
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / 'main.rrd'
+    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.main_job', '--rrd', str(rrd)],
+                           env=ros_multiprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    try:
+        out, err = job.communicate(timeout=180)
+    finally:
+        if job.poll() is None:
+            job.send_signal(signal.SIGINT)  # the job stops its node on the way out
+            try:
+                job.wait(30)
+            except subprocess.TimeoutExpired:
+                job.kill()
+                job.wait()
+    assert job.returncode == 0, out + err
+    lines = out.splitlines()
+    header = next(k for k, line in enumerate(lines) if line.startswith('leg'))
+    for word in ('status', 'seconds', 'charts', 'cost', 'min tension margin'):
+        assert word in lines[header]
+    rows = lines[header + 1:header + 3]
+    assert [r.split()[:4] for r in rows] == [['q1', '->', 'q2', 'found'], ['q2', '->', 'q3', 'found']]
+    entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
+    assert {'/world/platform', '/world/cables', '/world/atlas/centres', '/world/wrench/ellipsoid',
+            '/plots/tension/cable_1/min', '/plots/cable_length/cable_6'} <= entities

@@ -233,3 +233,29 @@ def test_settings_are_validated():
                          ("max_rotation_step", 1.0)):
         with pytest.raises(ValueError, match=field):
             PlannerSettings(**{field: value})
+
+
+def test_atlas_edges_never_hop_over_infeasible_slivers():
+    """Random queries in one kept atlas of Robot 1's slice: every edge of the atlas is a segment
+    of C (no hop across a thin infeasible sliver), so no found chart path fails verification
+    and pairs in different components end with "no path"."""
+    rng = np.random.default_rng(5)
+    con = ROBOT1.constraint
+    lam = np.column_stack([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(0.0, np.pi, 3000)])
+    pos, tau = con.pose(lam)
+    points = lam[evaluate(ROBOT1.robot, pos, tilt_torsion_to_matrix(tau)).feasible]
+    p = planner(ROBOT1, strategy="gbf")
+    statuses = set()
+    for _ in range(12):
+        a, b = points[rng.integers(len(points), size=2)]
+        result = p.plan(a, b)
+        statuses.add(result.status)
+        assert result.status in (PlanStatus.FOUND, PlanStatus.NO_PATH, PlanStatus.START_INFEASIBLE,
+                                 PlanStatus.GOAL_INFEASIBLE), result.message
+        if result.success:
+            assert_verified(result, p, a, b)
+    assert PlanStatus.FOUND in statuses
+    m = p.manifold
+    for chart in p.atlas.charts[:300]:
+        for j in chart.neighbours:
+            assert m.connects(chart.center, p.atlas.charts[j].center)

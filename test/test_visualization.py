@@ -160,6 +160,24 @@ def test_modes():
         Visualizer.create('connect', url='')
 
 
+def test_connect_mode_sends_to_a_grpc_server(two_legs):
+    """Connect to a gRPC server in this process (what a viewer would listen on); no viewer."""
+    import socket
+    with socket.socket() as sock:
+        sock.bind(('127.0.0.1', 0))
+        port = sock.getsockname()[1]
+    server = rr.RecordingStream('test_server')
+    url = server.serve_grpc(grpc_port=port, server_memory_limit='64MB')
+    try:
+        cfg, _, legs = two_legs
+        viz = Visualizer.create('connect', url=url)
+        viz.log_robot(cfg.robot, cfg.constraint)
+        viz.log_plan(cfg.robot, legs[0][0], None, legs[0][1], cfg.constraint)
+        assert viz.close() == ''
+    finally:
+        server.disconnect()
+
+
 def test_only_the_visualization_module_imports_rerun_and_none_spawns():
     pattern = re.compile(r'^\s*(import rerun|from rerun)', re.M)
     users = sorted(p.name for p in PACKAGE_DIR.glob('*.py') if pattern.search(p.read_text()))

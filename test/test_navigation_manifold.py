@@ -11,7 +11,8 @@ from cable_hexapod_planner.constraints import (
     SphereConstraint,
 )
 from cable_hexapod_planner.feasibility import evaluate_tilt_torsion
-from cable_hexapod_planner.navigation_manifold import VARIABLE_BLOCKS, Layout, NavigationManifold
+from cable_hexapod_planner.manifold import Layout
+from cable_hexapod_planner.navigation_manifold import VARIABLE_BLOCKS, NavigationManifold
 from cable_hexapod_planner.robot import ModelError
 
 ROBOT1 = load_config(shipped_config_path("robot1_slice"))

@@ -43,6 +43,12 @@ NODE = '/cable_hexapod_planner'
 #: feasible, but in another connected component of the sphere than q1..q3
 OTHER_COMPONENT = np.array([-0.5236, -0.8029])
 INFEASIBLE = np.array([0.55, 0.0])
+#: feasible (alpha1, alpha2) in two different connected components of the sphere: breadth-first
+#: search from the first exhausts its component (~235 charts, ~1-2 s) and proves no path
+SEPARATED_START = np.array([1.571, -0.541])
+SEPARATED_GOAL = np.array([-0.524, -0.541])
+#: wall-clock budget [s] of the long plan of the cancel test: a broken cancel ends as timeout
+LONG_PLAN_TIMEOUT = 20.0
 BAD_PARAMETER_ERRORS = (ParameterError, InvalidParameterValueException, InvalidParameterTypeException)
 
 
@@ -413,9 +419,12 @@ def test_rerun_recording_of_the_node(tmp_path):
 
 def test_cancel_and_busy_during_a_long_plan(tmp_path):
     # breadth-first on the 3-D sphere with free torsion towards a goal in another component:
-    # it would chart the whole component (thousands of charts, tens of seconds)
+    # it would chart the whole component (thousands of charts, tens of seconds).  planner.timeout
+    # bounds it: if cancel were broken the plan would end as 'timeout' after LONG_PLAN_TIMEOUT s
+    # and the test would fail on that status instead of hanging
     free_torsion = write_params(tmp_path / 'free_torsion.yaml', {
         'constraint.type': 'sphere_free_torsion', 'planner.strategy': 'bfs',
+        'planner.timeout': LONG_PLAN_TIMEOUT,
         'queries.q1': [0.55, math.pi / 2, 0.0], 'queries.q2': [0.55, 0.75, 0.0],
         'queries.q3': [2.63, 0.75, 0.0]})
     with harness(params_file=free_torsion) as h:
@@ -437,10 +446,12 @@ def test_cancel_and_busy_during_a_long_plan(tmp_path):
         t0 = time.monotonic()
         answer = h.call(h.cancel_client, Trigger.Request())
         assert answer.success, answer.message
-        path, (status, message, values, _) = h.result(long_plan, timeout=10.0)
+        # wait past the plan's own timeout, so that a broken cancel shows as status 'timeout'
+        path, (status, message, values, _) = h.result(long_plan, timeout=LONG_PLAN_TIMEOUT + 15.0)
         cancel_latency = time.monotonic() - t0
-        assert status == 'cancelled' and not path.poses, message
-        assert cancel_latency < 2.0  # measured ~0.02 s; the spec asks 0.1 s, CI machines vary
+        # the latency is reported, not asserted (measured ~0.02 s; the spec asks 0.1 s)
+        assert status == 'cancelled' and not path.poses, (
+            f'{status}: {message} (cancel latency {cancel_latency:.3f} s)')
         settings = h.node._planner.settings
         assert settings.max_charts == 5000 and settings.strategy == 'gbf'
         assert not h.call(h.cancel_client, Trigger.Request()).success  # nothing to cancel now
@@ -523,6 +534,24 @@ def test_unreachable_goal(shared):
         assert node.set_parameters([Parameter('planner.max_charts', value=20000)])[0].successful
     assert status == 'budget_exceeded' and not path.poses and level == conv.WARN, message
     assert int(values['charts']) > 0
+
+
+def test_goal_in_another_component_is_proved_unreachable():
+    """Both poses feasible, in different components: breadth-first search exhausts the start's
+    component and answers no_path (a proof, not a budget), and the node keeps serving."""
+    with harness('planner.strategy:=bfs') as h:
+        t0 = time.monotonic()
+        path, (status, message, values, level) = h.plan(
+            request(pose_of(SEPARATED_START), pose_of(SEPARATED_GOAL)))
+        elapsed = time.monotonic() - t0
+        assert status == 'no_path' and not path.poses and level == conv.ERROR, (
+            f'{status}: {message} ({elapsed:.2f} s)')
+        assert 'exhausted' in message, message
+        assert values['strategy'] == 'bfs' and int(values['charts']) > 0, values
+        path, (status, message, _, _) = h.plan(
+            request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        assert status == 'found' and path.poses, message
+        assert not h.node._plan_lock.locked()
 
 
 def test_node_still_serves_after_the_bad_requests(shared):

@@ -32,6 +32,8 @@ the span of dX/dlam.  The generic n-dimensional Newton of the base class gives t
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from .constraints import ParametricConstraint
@@ -40,7 +42,9 @@ from .orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
 
-_ANGLE_PERIODIC = np.array([True, False, True])  # phi and sigma are periodic, theta is not
+_ANGLE_PERIODIC = np.array([True, False, True])
+#: how many recent lifts are remembered (by their normalised lambda)
+_RECENT_LIFTS = 64  # phi and sigma are periodic, theta is not
 
 
 class ConditionedNavigationManifold(Manifold):
@@ -83,25 +87,20 @@ class ConditionedNavigationManifold(Manifold):
         tension = robot.tension_max - robot.tension_min
         length = robot.length_max - robot.length_min
         self.ranges = np.concatenate([tension, tension, length, length])
-        self._last_key: bytes = b""
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     # -- the graph X(lam) ---------------------------------------------------------------------
     def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space).
 
-        The last result is remembered: the atlas asks for the tangent space of the point a
+        Recent lifts are remembered: the atlas asks for the tangent space of the point a
         projection has just produced.
         """
-        key = lam.tobytes()
-        if key == self._last_key:
-            return self._last
+        hit = self._recent.get(lam.tobytes())
+        if hit is not None:
+            return hit
         xs, dxs, ok = self.lift_many_with_jacobian(lam[None])
-        if not ok[0]:
-            return None
-        out = (xs[0], dxs[0])
-        self._last_key, self._last = self.params(out[0]).tobytes(), out
-        return out
+        return (xs[0], dxs[0]) if ok[0] else None
 
     def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
@@ -124,7 +123,12 @@ class ConditionedNavigationManifold(Manifold):
         dx[:, b["position"]] = d_pose[:, :3] / self.rho
         dx[:, b["angles"]] = d_pose[:, 3:]
         dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
-        return wrap_angles(x, self.periodic), dx, ok
+        x = wrap_angles(x, self.periodic)
+        for i in np.flatnonzero(ok):
+            self._recent[self.params(x[i]).tobytes()] = (x[i].copy(), dx[i].copy())
+        while len(self._recent) > _RECENT_LIFTS:
+            self._recent.popitem(last=False)
+        return x, dx, ok
 
     def lift(self, lam: np.ndarray) -> np.ndarray:
         """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""

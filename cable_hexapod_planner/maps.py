@@ -28,7 +28,7 @@ import numpy as np
 
 from .constraints import ParametricConstraint, SliceConstraint, SphereConstraint
 from .feasibility import WrenchFeasibility, evaluate, margin_group
-from .orientation import TWO_PI, quaternion_to_matrix, so3_distance, tilt_torsion_to_matrix, wrap_angle
+from .orientation import quaternion_to_matrix, so3_distance, tilt_torsion_to_matrix, wrap_angle
 from .robot import N_CABLES, HexapodRobot
 
 FEASIBLE, TENSION, LENGTH = 0, 1, 2

@@ -13,8 +13,6 @@ precision while a residual of 1e-10 still bounds v to ~1e-7 N in E's softest dir
 
 from __future__ import annotations
 
-from typing import Sequence
-
 import numpy as np
 
 from .constraints import ImplicitConstraint, ParametricConstraint, PoseConstraint, POSE_ANGULAR

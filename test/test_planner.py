@@ -18,6 +18,8 @@ ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
 #: two feasible (alpha1, alpha2) of Robot 2 in different connected components of the sphere map
 ISLAND_A = np.array([1.571, -0.541])
 ISLAND_B = np.array([-0.524, -0.541])
+#: a feasible (phi, theta) of Robot 1's slice in another component than q_g
+SLICE_ISLAND = np.array([2.33, 2.323])
 
 
 def planner(config, constraint=None, **settings) -> Planner:
@@ -114,6 +116,18 @@ def test_no_path_between_components_after_exhausting_the_start_component():
     assert all(c.expanded for c in p.atlas.charts)
     # A* on the same pair also proves it (the component is finite)
     assert planner(ROBOT2, strategy="astar").plan(ISLAND_A, ISLAND_B).status is PlanStatus.NO_PATH
+
+
+def test_no_path_between_components_of_the_slice():
+    """Sec. V-A's slice: a pose of a small green island and q_g (Fig. 7) are both feasible, in
+    different components of the slice map; breadth-first exhausts the island and says so."""
+    label_of = _component_labels(ROBOT1)
+    goal = ROBOT1.queries["q_g"]
+    assert label_of(SLICE_ISLAND) and label_of(goal) and label_of(SLICE_ISLAND) != label_of(goal)
+    p = planner(ROBOT1, strategy="bfs")
+    result = p.plan(SLICE_ISLAND, goal)
+    assert result.status is PlanStatus.NO_PATH and "exhausted" in result.message
+    assert result.stats["charts_created"] == len(p.atlas) > 10
 
 
 @pytest.mark.parametrize("constraint, start, goal, strategy", [

@@ -1,6 +1,7 @@
 """Table I of the paper, reproduced: the seven planning queries with Greedy Best-First and A*.
 
     .venv/bin/python bench/table1.py [--repeats N] [--astar-6d-cap SECONDS] [--json FILE]
+                                     [--only ROWS] [--strategies gbf,astar]
 
 Prints one row per query and strategy beside the paper's seconds (MacBook Pro, C, 2.66 GHz)
 and the median of OMPL's RRTConnect measured on this machine (pointwise checks, no proof of
@@ -66,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="cap for the 6-D A* row [s] (the paper: > 6000 s)")
     parser.add_argument("--json", type=Path, default=Path("bench/table1.json"))
     parser.add_argument("--only", help="comma-separated row numbers (1-7) to run")
+    parser.add_argument("--strategies", default="gbf,astar", help="comma-separated, of gbf, astar")
     args = parser.parse_args(argv)
     chosen = {int(i) for i in args.only.split(",")} if args.only else set(range(1, 8))
     runs = []
@@ -77,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         if number not in chosen:
             continue
         for strategy, paper in (("gbf", row[4]), ("astar", row[5])):
+            if strategy not in args.strategies.split(","):
+                continue
             six_d_astar = row[3] == "free" and strategy == "astar"
             repeats = 1 if six_d_astar else args.repeats
             timeout = args.astar_6d_cap if six_d_astar else args.timeout

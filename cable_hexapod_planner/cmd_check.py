@@ -70,7 +70,7 @@ def _as_text(cfg: PlannerConfig, p: np.ndarray, rot: np.ndarray, feas: WrenchFea
     rows = [[str(i + 1), f"{feas.lengths[i]:.4f}", f"{feas.f0[i]:.4f}", f"{feas.v[i]:.4f}"]
             + [f"{margin_group(feas.margins, g)[i]:.4f}" for g in MARGIN_GROUPS] for i in range(N_CABLES)]
     widths = [max(len(r[k]) for r in [head] + rows) for k in range(len(head))]
-    name, value = binding_constraint(feas.margins)
+    name, value = binding_constraint(feas.margins, cfg.robot)
     lines = [
         f"{cfg.robot.name}: p = [{p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}] m, "
         f"(phi, theta, sigma) = ({tau[0]:.4f}, {tau[1]:.4f}, {tau[2]:.4f}) rad",

@@ -37,7 +37,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .constraints import ParametricConstraint
-from .feasibility import N_MARGINS, evaluate, margins_with_jacobian, margins_with_jacobian_many
+from .feasibility import N_MARGINS, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
 from .orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
@@ -84,9 +84,7 @@ class ConditionedNavigationManifold(Manifold):
         self.upper[self.periodic] = np.inf
         self.upper[self.blocks["slack"]] = self.slack_weight * -np.log(self.margin_floor)
         self.index_dims = np.arange(min(k, 4))
-        tension = robot.tension_max - robot.tension_min
-        length = robot.length_max - robot.length_min
-        self.ranges = np.concatenate([tension, tension, length, length])
+        self.ranges = margin_widths(robot)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     # -- the graph X(lam) ---------------------------------------------------------------------

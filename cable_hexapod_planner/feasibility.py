@@ -39,9 +39,17 @@ def tension_margins(margins: np.ndarray) -> np.ndarray:
     return margins[..., _TENSION]
 
 
-def binding_constraint(margins: np.ndarray) -> tuple[str, float]:
-    """Name and value of the smallest of the 24 margins of one pose."""
-    k = int(np.argmin(margins))
+def margin_widths(robot: HexapodRobot) -> np.ndarray:
+    """Width of each margin's limit interval (24,): f_max - f_min for tensions, d_max - d_min for lengths."""
+    tension = robot.tension_max - robot.tension_min
+    length = robot.length_max - robot.length_min
+    return np.concatenate([tension, tension, length, length])
+
+
+def binding_constraint(margins: np.ndarray, robot: HexapodRobot) -> tuple[str, float]:
+    """Name and value of the binding margin of one pose: the smallest relative to its interval
+    (newtons and metres are not compared directly)."""
+    k = int(np.argmin(margins / margin_widths(robot)))
     return MARGIN_NAMES[k], float(margins[k])
 
 

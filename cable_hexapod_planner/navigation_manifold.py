@@ -114,7 +114,7 @@ class NavigationManifold(Manifold):
         if not feas.feasible:
             if not feas.nonsingular:
                 raise ModelError("pose is not wrench-feasible: J is singular")
-            name, value = binding_constraint(feas.margins)
+            name, value = binding_constraint(feas.margins, self.robot)
             raise ModelError(f"pose is not wrench-feasible: margin {name} = {value:.4g}")
         return self.layout.pack(
             p=p, tau=tau, dvec=feas.cable_vectors, d=feas.lengths, f0=feas.f0, v=feas.extreme_vectors,

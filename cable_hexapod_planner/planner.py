@@ -380,7 +380,7 @@ class Planner:
             ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
             if not ev.nonsingular:
                 return None, "the force Jacobian is singular"
-            name, value = binding_constraint(ev.margins)
+            name, value = binding_constraint(ev.margins, self.robot)
             return None, f"{name} margin is {value:.4g}"
         if not m.in_bounds(x):
             lo = np.asarray(self.constraint.param_lower)

@@ -118,8 +118,9 @@ def test_margins_are_the_four_groups():
         np.testing.assert_allclose(margin_group(feas.margins, group), expected[group])
     assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == "tension_high[1]"
     np.testing.assert_array_equal(feas.feasible, np.all(feas.margins > 0, axis=-1))
-    name, value = binding_constraint(feas.margins[0])
-    assert value == feas.margins[0].min() and name in MARGIN_NAMES
+    name, value = binding_constraint(feas.margins[0], r)
+    relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2, [r.length_max - r.length_min] * 2].ravel()
+    assert name == MARGIN_NAMES[int(np.argmin(relative))] and value == feas.margins[0][np.argmin(relative)]
 
 
 def test_cable_geometry_and_jacobian_columns():

@@ -54,6 +54,14 @@ class AtlasParameters:
                 raise ValueError(f"atlas parameter {name}={getattr(self, name)!r} must be {rule}")
 
 
+class AtlasInterrupted(Exception):
+    """A stop request arrived while a chart was being clipped into the atlas.
+
+    The atlas is then left inconsistent (``consistent`` False: neighbours carry cuts of a chart
+    that was never added) and must be dropped; the planner does so.
+    """
+
+
 class Atlas:
     """A growing set of charts on one manifold, with their neighbour graph and a spatial index."""
 
@@ -64,6 +72,7 @@ class Atlas:
         dims = getattr(manifold, "index_dims", np.arange(min(manifold.ambient_dim, 4)))
         self.index = SpatialIndex(dims, manifold.periodic, 2.0 * self.params.radius)
         self._centers = np.empty((64, manifold.ambient_dim))
+        self.consistent = True
         self.newton_iterations = 0
         self.failed_projections = 0
         self._cos_max = float(np.cos(self.params.max_tangent_angle))
@@ -73,14 +82,22 @@ class Atlas:
 
     # -- charts -----------------------------------------------------------------------------
     def add_chart(self, x: np.ndarray, parent: Chart | None = None,
-                  basis: np.ndarray | None = None) -> Chart:
-        """Create a chart centred at x (a point of M) and clip it against its neighbours."""
+                  basis: np.ndarray | None = None,
+                  should_stop: Callable[[], bool] = lambda: False) -> Chart:
+        """Create a chart centred at x (a point of M) and clip it against its neighbours.
+
+        ``should_stop`` is checked between neighbours (in six dimensions one chart may take
+        a few hundred milliseconds); a stop raises AtlasInterrupted.
+        """
         center = self.manifold.normalize(x)
         if basis is None:
             basis = self.manifold.tangent_basis(center)
         chart = Chart(len(self.charts), center, basis, self.params.radius,
                       Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
         for other in self.nearby(chart.center, 2.0 * self.params.radius):
+            if should_stop():
+                self.consistent = False
+                raise AtlasInterrupted("stopped while adding a chart")
             if other is parent or (self._compatible(chart, other)
                                    and self.manifold.connects(other.center, chart.center)):
                 self._clip_pair(chart, other)
@@ -151,14 +168,15 @@ class Atlas:
         for _ in range(self.params.max_attempts_per_chart):
             if chart.expanded or should_stop():
                 return created
-            new = self.expand_once(chart)
+            new = self.expand_once(chart, should_stop=should_stop)
             if new is not None:
                 created.append(new)
         # degenerate domain: stop expanding it, but never call it closed
         chart.border = chart.expanded = chart.incomplete = True
         return created
 
-    def expand_once(self, chart: Chart, toward: np.ndarray | None = None) -> Chart | None:
+    def expand_once(self, chart: Chart, toward: np.ndarray | None = None,
+                    should_stop: Callable[[], bool] = lambda: False) -> Chart | None:
         """One expansion step from the boundary of ``chart``: the new chart, or None.
 
         The direction is that of a domain vertex outside the ball: the farthest one, or, given
@@ -182,26 +200,28 @@ class Atlas:
             score = (vertices @ toward) / (norms * np.linalg.norm(toward))
         i = int(np.argmax(np.where(outside, score, -np.inf)))
         direction = vertices[i] / norms[i]
-        new = self._step(chart, direction)
+        new = self._step(chart, direction, should_stop)
         if new is None:
             chart.domain.clip(direction, r * 0.5 ** self.params.step_halvings)
             chart.border = True
         return new
 
-    def _step(self, chart: Chart, direction: np.ndarray) -> Chart | None:
+    def _step(self, chart: Chart, direction: np.ndarray,
+              should_stop: Callable[[], bool]) -> Chart | None:
         """Try the expansion step along ``direction``, halving it; the new chart or None."""
         p = self.params
         step = chart.radius
         for _ in range(p.step_halvings + 1):
             proj = chart.psi(self.manifold, step * direction, p.newton_tolerance, p.newton_max_iterations)
             self.newton_iterations += proj.iterations
-            new = self._accept(chart, proj)
+            new = self._accept(chart, proj, should_stop)
             if new is not None:
                 return new
             step *= 0.5
         return None
 
-    def _accept(self, chart: Chart, proj: Projection) -> Chart | None:
+    def _accept(self, chart: Chart, proj: Projection,
+                should_stop: Callable[[], bool]) -> Chart | None:
         """A new chart at a projected point, if it passes the continuation checks."""
         if not (proj.converged and self.manifold.in_bounds(proj.x)):
             self.failed_projections += 1
@@ -214,4 +234,4 @@ class Atlas:
             return None
         if not self.manifold.connects(chart.center, x):
             return None
-        return self.add_chart(x, parent=chart, basis=basis)
+        return self.add_chart(x, parent=chart, basis=basis, should_stop=should_stop)

@@ -261,6 +261,10 @@ class Planner:
             outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits)
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
+        if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
+            self.reset_atlas()
+            return PlanResult(PlanStatus.CANCELLED, "planning cancelled (the kept atlas was dropped)",
+                              stats=stats)
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
                      search_time=time.monotonic() - t0)
         if outcome.status is not SearchStatus.FOUND:

@@ -20,7 +20,7 @@ from enum import Enum
 
 import numpy as np
 
-from .atlas import Atlas
+from .atlas import Atlas, AtlasInterrupted
 from .chart import Chart
 from .costs import Cost
 
@@ -159,13 +159,17 @@ def best_first_search(
                 _relax(g, hops, parent, heap, tie, priority, i, GOAL, 0.0)
                 near_goal.add(i)
         if grow and not chart.expanded:
-            if strategy is Strategy.GBF:
-                one = atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal))
-                created = [] if one is None else [one]
-                if not chart.expanded:
-                    heapq.heappush(heap, (priority(i, g[i]), next(tie), i))
-            else:
-                created = atlas.expand(chart, limits.cancelled)
+            try:
+                if strategy is Strategy.GBF:
+                    one = atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal),
+                                            should_stop=limits.cancelled)
+                    created = [] if one is None else [one]
+                    if not chart.expanded:
+                        heapq.heappush(heap, (priority(i, g[i]), next(tie), i))
+                else:
+                    created = atlas.expand(chart, limits.cancelled)
+            except AtlasInterrupted:
+                return outcome(SearchStatus.CANCELLED, "planning cancelled")
             expanded += 1
             # a new chart may also neighbour charts closed earlier: their edges to it count too
             for new in created:

@@ -688,3 +688,16 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
         assert len(got) == len(set(got))
         gaps = np.linalg.norm(wrap_angles((pts - q)[:, [0, 1, 3]], periodic[[0, 1, 3]]), axis=1)
         assert set(np.flatnonzero(gaps < cell)) <= set(got)
+
+
+def test_a_stop_while_clipping_a_chart_in_marks_the_atlas_inconsistent():
+    from cable_hexapod_planner.atlas import AtlasInterrupted
+    m = Sphere(2)
+    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    first = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
+    atlas.expand(first)
+    assert atlas.consistent and len(atlas) > 1
+    near = first.psi(m, np.array([0.1, 0.05]), 1e-12, 50).x
+    with pytest.raises(AtlasInterrupted):
+        atlas.add_chart(near, should_stop=lambda: True)
+    assert not atlas.consistent

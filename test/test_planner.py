@@ -273,3 +273,24 @@ def test_atlas_edges_never_hop_over_infeasible_slivers():
     for chart in p.atlas.charts[:300]:
         for j in chart.neighbours:
             assert m.connects(chart.center, p.atlas.charts[j].center)
+
+
+def test_cancel_inside_a_chart_drops_the_atlas_and_the_planner_keeps_working():
+    """A 6-D A* plan cancelled while a chart is being clipped in (the stop flag is checked
+    between neighbours): status cancelled, the half-clipped atlas is dropped, the next plan works."""
+    free = FreeConstraint()
+    start = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q2"]))
+    goal = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q3"]))
+    p = planner(ROBOT2, free, strategy="astar")
+    calls = {"n": 0}
+
+    def cancelled() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 400
+    result = p.plan(start, goal, cancelled=cancelled)
+    assert result.status is PlanStatus.CANCELLED
+    assert p.atlas.consistent
+    # the flag was seen inside a chart (atlas dropped) or between two (atlas kept)
+    assert ("dropped" in result.message) == (len(p.atlas) == 0)
+    again = p.plan(start, goal, strategy="gbf")
+    assert_verified(again, p, start, goal)

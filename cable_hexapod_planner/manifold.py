@@ -161,11 +161,6 @@ class Manifold(ABC):
         """
         return True
 
-    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
-                     max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
-        """project() for every row of ``us`` (subclasses may vectorise this)."""
-        return [self.project(center, basis, u, tol, max_iter, max_step) for u in us]
-
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """A point of M between xa (t = 0) and xb (t = 1): psi_a(t phi_a(xb)) in the chart at xa.
 

@@ -18,7 +18,6 @@ from pathlib import Path
 
 from cable_hexapod_planner.cmd_plan import planner_for
 from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.pose_input import convert_params
 
 # (config, start, goal, constraint variant, strategy): plans that run for many seconds
 ROWS = [
@@ -31,10 +30,10 @@ ROWS = [
 def measure(row: tuple, after: float) -> dict:
     name, start, goal, variant, strategy = row
     config = load_config(shipped_config_path(name))
-    planner, constraint = planner_for(config, variant, {"strategy": strategy, "timeout": 300.0,
-                                                        "max_charts": 10_000_000})
-    s = convert_params(config.queries[start], config.constraint, constraint)
-    g = convert_params(config.queries[goal], config.constraint, constraint)
+    planner, s, g = planner_for(config, variant, {"strategy": strategy, "timeout": 300.0,
+                                                  "max_charts": 10_000_000},
+                                config.queries[start], config.queries[goal])
+    constraint = planner.constraint
     raised: list[float] = []
     timer = threading.Timer(after, lambda: raised.append(time.monotonic()))
     timer.start()

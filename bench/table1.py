@@ -21,7 +21,6 @@ from pathlib import Path
 
 from cable_hexapod_planner.cmd_plan import planner_for
 from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.pose_input import convert_params
 from cable_hexapod_planner.search import Strategy
 
 # (config, start, goal, constraint variant, paper GBF [s], paper A* [s], RRTConnect median [s])
@@ -39,10 +38,10 @@ ROWS = [
 def run_row(row: tuple, strategy: str, timeout: float) -> dict:
     name, start, goal, variant = row[:4]
     config = load_config(shipped_config_path(name))
-    planner, constraint = planner_for(config, variant, {"strategy": strategy, "timeout": timeout,
-                                                        "max_charts": 10_000_000})
-    s = convert_params(config.queries[start], config.constraint, constraint)
-    g = convert_params(config.queries[goal], config.constraint, constraint)
+    planner, s, g = planner_for(config, variant, {"strategy": strategy, "timeout": timeout,
+                                                  "max_charts": 10_000_000},
+                                config.queries[start], config.queries[goal])
+    constraint = planner.constraint
     t0 = time.perf_counter()
     result = planner.plan(s, g)
     seconds = time.perf_counter() - t0

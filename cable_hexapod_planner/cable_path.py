@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .feasibility import evaluate, tension_margins
+from .feasibility import WrenchFeasibility, evaluate, tension_margins
 from .orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
 from .robot import HexapodRobot
 
@@ -42,7 +42,13 @@ class CablePath:
                      angles: np.ndarray) -> "CablePath":
         """Evaluate the model along samples given as params, positions and tilt-torsion angles."""
         rotations = tilt_torsion_to_matrix(angles)
-        ev = evaluate(robot, positions, rotations)
+        return cls.from_feasibility(robot, params, positions, rotations,
+                                    evaluate(robot, positions, rotations))
+
+    @classmethod
+    def from_feasibility(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
+                         rotations: np.ndarray, ev: WrenchFeasibility) -> "CablePath":
+        """The path of samples whose model evaluation ``ev`` the caller already has."""
         rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
         steps = np.zeros(len(positions))
         if len(positions) > 1:

@@ -40,14 +40,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def planner_for(config: PlannerConfig, constraint_kind: str | None,
-                overrides: dict) -> tuple[Planner, object]:
-    """A Planner on the config's constraint or a variant, with the config's settings overridden."""
+def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: dict,
+                start: np.ndarray, goal: np.ndarray) -> tuple[Planner, np.ndarray, np.ndarray]:
+    """A Planner on the config's constraint or a variant of it (``constraint_kind``), with the
+    config's settings overridden, and start and goal (parameters of the config's constraint)
+    as parameters of the constraint planned on."""
     constraint = config.constraint
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)
     settings = PlannerSettings.from_mapping({**config.planner, **overrides})
-    return Planner(config.robot, constraint, settings), constraint
+    return (Planner(config.robot, constraint, settings),
+            convert_params(start, config.constraint, constraint),
+            convert_params(goal, config.constraint, constraint))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
                                    ("timeout", args.timeout)) if v is not None}
     if args.no_smoothing:
         overrides["smoothing"] = False
-    planner, constraint = planner_for(config, args.constraint, overrides)
-    start = convert_params(parse_pose(args.start, config), config.constraint, constraint)
-    goal = convert_params(parse_pose(args.goal, config), config.constraint, constraint)
+    planner, start, goal = planner_for(config, args.constraint, overrides,
+                                       parse_pose(args.start, config), parse_pose(args.goal, config))
+    constraint = planner.constraint
     progress = _progress_line if sys.stderr.isatty() else None
     result = planner.plan(start, goal, progress=progress)
     if progress is not None:

@@ -37,7 +37,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .constraints import ParametricConstraint
-from .feasibility import N_MARGINS, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
+from .feasibility import N_MARGINS, WrenchFeasibility, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
 from .orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
@@ -110,18 +110,12 @@ class ConditionedNavigationManifold(Manifold):
         y = np.where(ok[:, None], y, 1.0)
         d_pose = self.constraint.pose_jacobian(lams)
         w, b = self.slack_weight, self.blocks
-        batch = len(lams)
-        x = np.empty((batch, self.ambient_dim))
-        dx = np.empty((batch, self.ambient_dim, self.dim))
-        x[:, b["lam"]] = lams * self.lam_scale
-        x[:, b["position"]] = p / self.rho
-        x[:, b["angles"]] = tau
-        x[:, b["slack"]] = -w * np.log(y)
+        x = self._assemble(lams, p, tau, y)
+        dx = np.empty((len(lams), self.ambient_dim, self.dim))
         dx[:, b["lam"]] = np.diag(self.lam_scale)
         dx[:, b["position"]] = d_pose[:, :3] / self.rho
         dx[:, b["angles"]] = d_pose[:, 3:]
         dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
-        x = wrap_angles(x, self.periodic)
         for i in np.flatnonzero(ok):
             self._recent[self.params(x[i]).tobytes()] = (x[i].copy(), dx[i].copy())
         while len(self._recent) > _RECENT_LIFTS:
@@ -243,16 +237,8 @@ class ConditionedNavigationManifold(Manifold):
         points = self.interpolate_many(xa, xb, np.array([t]))
         return None if points is None else points[0]
 
-    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
-        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
-        la, lb = self.params(xa), self.params(xb)
-        delta = wrap_angles(lb - la, np.asarray(self.constraint.param_periodic, bool))
-        lams = la + np.asarray(ts, float)[:, None] * delta
-        p, tau = self.constraint.pose(lams)
-        ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
-        y = ev.margins / self.ranges
-        if not np.all(ev.nonsingular) or not np.all(y > 0.0):
-            return None
+    def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0."""
         b = self.blocks
         x = np.empty((len(lams), self.ambient_dim))
         x[:, b["lam"]] = lams * self.lam_scale
@@ -260,6 +246,24 @@ class ConditionedNavigationManifold(Manifold):
         x[:, b["angles"]] = tau
         x[:, b["slack"]] = -self.slack_weight * np.log(y)
         return wrap_angles(x, self.periodic)
+
+    def _segment(self, xa: np.ndarray, xb: np.ndarray,
+                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, WrenchFeasibility]:
+        """lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t: lambdas, poses and
+        the model evaluated there."""
+        la = self.params(xa)
+        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
+        lams = la + np.asarray(ts, float)[:, None] * delta
+        p, tau = self.constraint.pose(lams)
+        return lams, p, tau, evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
+        lams, p, tau, ev = self._segment(xa, xb, ts)
+        y = ev.margins / self.ranges
+        if not np.all(ev.nonsingular) or not np.all(y > 0.0):
+            return None
+        return self._assemble(lams, p, tau, y)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         """The straight segment in lambda between xa and xb stays on M with J of one sign.
@@ -269,11 +273,7 @@ class ConditionedNavigationManifold(Manifold):
         thinner than a chart; this check keeps such hops out of the atlas.
         """
         gap = np.linalg.norm(self.difference(xa, xb)[self.blocks["lam"]])
-        ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
-        la = self.params(xa)
-        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
-        p, tau = self.constraint.pose(la + ts[:, None] * delta)
-        ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+        ev = self._segment(xa, xb, np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
         return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:

@@ -172,22 +172,25 @@ class Planner:
 
     # -- configuration ---------------------------------------------------------------------
     def update_settings(self, settings: PlannerSettings) -> None:
-        """New settings; the atlas is dropped when they change its geometry."""
-        keep = all(getattr(settings, n) == getattr(self.settings, n) for n in (
-            "chart_radius", "epsilon", "max_tangent_angle", "newton_tolerance",
-            "newton_max_iterations", "slack_weight", "margin_floor", "max_rotation_step",
-            "max_translation_step"))
+        """New settings; the atlas is dropped when they change its geometry (the atlas
+        parameters or the manifold's)."""
+        keep = (settings.atlas_parameters() == self.settings.atlas_parameters()
+                and self._manifold_arguments(settings) == self._manifold_arguments(self.settings))
         self.settings = settings
         if not keep:
             self.manifold = self._manifold(settings)
             self.reset_atlas()
 
-    def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
-        """The conditioned manifold; atlas edges are checked at the path's step delta."""
+    def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
+        """slack_weight, margin_floor and edge_step of the conditioned manifold; atlas edges
+        are checked at the path's step delta."""
         rho = float(np.max(np.linalg.norm(self.robot.platform_anchors, axis=1)))
         edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
-        return ConditionedNavigationManifold(self.robot, self.constraint, settings.slack_weight,
-                                             settings.margin_floor, edge_step)
+        return settings.slack_weight, settings.margin_floor, edge_step
+
+    def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
+        return ConditionedNavigationManifold(self.robot, self.constraint,
+                                             *self._manifold_arguments(settings))
 
     def reset_atlas(self) -> None:
         """Forget every chart."""
@@ -329,10 +332,12 @@ class Planner:
         m = self.manifold
         xs = np.array(points)
         params = xs[:, m.blocks["lam"]] / m.lam_scale
-        path = CablePath.from_samples(self.robot, params, xs[:, m.blocks["position"]] * m.rho,
-                                      xs[:, m.blocks["angles"]])
-        check = verify_path(self.robot, path.positions, path.rotations,
-                            self.settings.max_rotation_step, self.settings.max_translation_step)
+        positions = xs[:, m.blocks["position"]] * m.rho
+        rotations = tilt_torsion_to_matrix(xs[:, m.blocks["angles"]])
+        ev = evaluate(self.robot, positions, rotations)
+        path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
+        check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
+                            self.settings.max_translation_step, feasibility=ev)
         return path, check
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray,

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .feasibility import MARGIN_NAMES, evaluate, tension_margins
+from .feasibility import MARGIN_NAMES, WrenchFeasibility, evaluate, tension_margins
 from .orientation import so3_distance
 from .robot import HexapodRobot
 
@@ -30,15 +30,19 @@ class PathVerification:
 
 
 def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarray,
-                max_rotation_step: float, max_translation_step: float) -> PathVerification:
-    """Check samples (N, 3) positions and (N, 3, 3) rotations of one path."""
+                max_rotation_step: float, max_translation_step: float,
+                feasibility: WrenchFeasibility | None = None) -> PathVerification:
+    """Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
+
+    ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it.
+    """
     positions = np.asarray(positions, float)
     rotations = np.asarray(rotations, float)
     if len(positions) == 0 or len(positions) != len(rotations):
         return PathVerification(False, "empty path or mismatched samples", -np.inf, -np.inf, 0, 0)
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(rotations))):
         return PathVerification(False, "path has non-finite samples", -np.inf, -np.inf, 0, 0)
-    ev = evaluate(robot, positions, rotations)
+    ev = evaluate(robot, positions, rotations) if feasibility is None else feasibility
     rot_steps = so3_distance(rotations[:-1], rotations[1:]) if len(rotations) > 1 else np.zeros(1)
     pos_steps = (np.linalg.norm(np.diff(positions, axis=0), axis=1) if len(positions) > 1
                  else np.zeros(1))

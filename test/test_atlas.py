@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import functools
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -192,7 +193,7 @@ def test_breadth_first_exhaustion_reports_the_component_exhausted(name):
 def test_full_atlas_covers_the_manifold_without_holes(name):
     ex = exhausted(name)
     manifold = ex.atlas.manifold
-    points = CASES[name][1](manifold, 1500, np.random.default_rng(abs(hash(name)) % 2 ** 32))
+    points = CASES[name][1](manifold, 1500, np.random.default_rng(zlib.crc32(name.encode())))
     assert np.max(np.abs([manifold.F(x) for x in points])) < 1e-9
     covered, excess = coverage(ex.atlas, points)
     assert covered.all(), f"{(~covered).sum()} of {len(points)} samples over no chart's ball"

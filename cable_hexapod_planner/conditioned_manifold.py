@@ -37,8 +37,8 @@ from collections import OrderedDict
 import numpy as np
 
 from .constraints import ParametricConstraint
-from .feasibility import N_MARGINS, WrenchFeasibility, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
-from .orientation import tilt_torsion_to_matrix
+from . import kernels
+from .feasibility import N_MARGINS, margin_widths, margins_with_jacobian
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from .robot import HexapodRobot, ModelError
 
@@ -85,6 +85,7 @@ class ConditionedNavigationManifold(Manifold):
         self.upper[self.blocks["slack"]] = self.slack_weight * -np.log(self.margin_floor)
         self.index_dims = np.arange(min(k, 4))
         self.ranges = margin_widths(robot)
+        self._model = kernels.RobotArrays(robot)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     # -- the graph X(lam) ---------------------------------------------------------------------
@@ -103,7 +104,7 @@ class ConditionedNavigationManifold(Manifold):
     def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
         p, tau = self.constraint.pose(lams)
-        margins, dmargins, regular = margins_with_jacobian_many(self.robot, p, tau)
+        margins, dmargins, regular = kernels.margins_with_jacobian_many(self._model, p, tau)
         with np.errstate(invalid="ignore"):
             y = margins / self.ranges
             ok = regular & np.all(y > 0.0, axis=1)
@@ -179,58 +180,44 @@ class ConditionedNavigationManifold(Manifold):
 
     def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
                 max_iter: int = 30, max_step: float = np.inf) -> Projection:
-        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u; see project_many."""
-        return self.project_many(center, basis, np.asarray(u, float)[None], tol, max_iter, max_step)[0]
-
-    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
-                     max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
-        """psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
+        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u in lam.
 
         Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
-        up to six times before the projection is declared failed.
+        up to six times before the projection is declared failed.  So is a residual that stops
+        decreasing: inside its basin Newton's residual falls at every step, and a projection
+        that leaves it would otherwise spend all ``max_iter`` iterations there.
         """
-        batch = len(us)
-        guess = center + us @ basis.T
-        lam = guess[:, self.blocks["lam"]] / self.lam_scale
-        x, dx, active = self.lift_many_with_jacobian(lam)
-        x = np.where(active[:, None], x, guess)
-        converged = np.zeros(batch, dtype=bool)
-        iterations = np.zeros(batch, dtype=int)
-        residual = np.full(batch, np.inf)
+        u = np.asarray(u, float)
+        guess = center + basis @ u
+        lam = guess[self.blocks["lam"]] / self.lam_scale
+        lifted = self.lift_with_jacobian(lam)
+        if lifted is None:
+            return Projection(guess, False, 0, np.inf)
+        x, dx = lifted
+        res = np.inf
         for it in range(max_iter + 1):
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            g = self.difference(x[idx], center) @ basis - us[idx]
-            residual[idx] = np.max(np.abs(g), axis=1)
-            done = residual[idx] < tol
-            converged[idx[done]] = True
-            iterations[idx] = it
-            active[idx[done]] = False
-            idx, g = idx[~done], g[~done]
-            if idx.size == 0 or it == max_iter:
-                active[idx] = False
+            g = basis.T @ self.difference(x, center) - u
+            previous, res = res, float(np.max(np.abs(g)))
+            if res < tol:
+                return Projection(x, True, it, res)
+            if it == max_iter or not res < previous:
                 break
             try:
-                step = np.linalg.solve(basis.T @ dx[idx], -g[..., None])[..., 0]
+                step = np.linalg.solve(basis.T @ dx, -g)
             except np.linalg.LinAlgError:
-                active[idx] = False
                 break
-            moved = np.linalg.norm(np.einsum("bnk,bk->bn", dx[idx], step), axis=1)
-            sane = np.all(np.isfinite(step), axis=1) & (moved <= max_step)
-            active[idx[~sane]] = False
-            idx, step = idx[sane], step[sane]
+            if not (np.all(np.isfinite(step)) and np.linalg.norm(dx @ step) <= max_step):
+                break
             for _ in range(7):
-                if idx.size == 0:
+                lifted = self.lift_with_jacobian(lam + step)
+                if lifted is not None:
                     break
-                xs, dxs, ok = self.lift_many_with_jacobian(lam[idx] + step)
-                good = idx[ok]
-                lam[good] += step[ok]
-                x[good], dx[good] = xs[ok], dxs[ok]
-                idx, step = idx[~ok], 0.5 * step[~ok]
-            active[idx] = False
-        return [Projection(x[i], bool(converged[i]), int(iterations[i]), float(residual[i]))
-                for i in range(batch)]
+                step = 0.5 * step
+            if lifted is None:
+                break
+            lam = lam + step
+            x, dx = lifted
+        return Projection(x, False, it, res)
 
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """The point of M over the straight segment in lam (angles wrapped), or None if off C."""
@@ -248,33 +235,42 @@ class ConditionedNavigationManifold(Manifold):
         return wrap_angles(x, self.periodic)
 
     def _segment(self, xa: np.ndarray, xb: np.ndarray,
-                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, WrenchFeasibility]:
-        """lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t: lambdas, poses and
-        the model evaluated there."""
+                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          np.ndarray]:
+        """lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t: lambdas, poses, the
+        margins relative to their intervals and det J (0 where J is singular)."""
         la = self.params(xa)
         delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
         lams = la + np.asarray(ts, float)[:, None] * delta
         p, tau = self.constraint.pose(lams)
-        return lams, p, tau, evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+        margins, det = kernels.margins_many(self._model, p, tau)
+        return lams, p, tau, margins / self.ranges, det
+
+    def _in_search_box(self, y: np.ndarray, det: np.ndarray) -> bool:
+        """Every sample regular, det J of one sign, every margin at least the floor."""
+        return bool(np.all(det != 0.0) and (np.all(det > 0.0) or np.all(det < 0.0))
+                    and np.all(y >= self.margin_floor))
 
     def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
-        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
-        lams, p, tau, ev = self._segment(xa, xb, ts)
-        y = ev.margins / self.ranges
-        if not np.all(ev.nonsingular) or not np.all(y > 0.0):
+        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off
+        C or below the margin floor (outside the search box)."""
+        lams, p, tau, y, det = self._segment(xa, xb, ts)
+        if not self._in_search_box(y, det):
             return None
         return self._assemble(lams, p, tau, y)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
-        """The straight segment in lambda between xa and xb stays on M with J of one sign.
+        """The straight segment in lambda between xa and xb stays on M above the margin floor,
+        with J of one sign.
 
         Sampled every ``edge_step`` (in the scaled lambda of the layout).  Newton iterates are
         lifted only where they land, so an expansion step can hop over an infeasible sliver
-        thinner than a chart; this check keeps such hops out of the atlas.
+        thinner than a chart; this check keeps such hops out of the atlas, and keeps every edge
+        at the clearance the search box promises at the chart centres.
         """
         gap = np.linalg.norm(self.difference(xa, xb)[self.blocks["lam"]])
-        ev = self._segment(xa, xb, np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
-        return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
+        ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
+        return self._in_search_box(*self._segment(xa, xb, ts)[3:])
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""

@@ -1,0 +1,282 @@
+"""Compiled (numba) kernels of the wrench-feasibility model for the planner's inner loops.
+
+Profiled on a proof of non-existence on Robot 1's slice (852 charts, 9.1 s under cProfile),
+nearly all the time went to numpy's per-call overhead on one pose or a few: 5,337 calls of
+:func:`~.feasibility.margins_with_jacobian_many` (0.4 ms each, mostly for a single pose) and
+5,056 segment checks through :func:`~.feasibility.evaluate`.  The same arithmetic on one pose
+is a few microseconds when compiled.  These kernels compute exactly what those functions
+compute (tested against them and against finite differences), pose by pose, with a 6 x 6 LU
+factorisation shared by all right-hand sides.
+
+:func:`~.feasibility.evaluate` stays the independent model that every returned path is
+verified against; the kernels serve the atlas only.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .feasibility import SINGULAR_TOL
+from .robot import HexapodRobot
+
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+class RobotArrays:
+    """The robot's constants as contiguous arrays, in the order the kernels take them."""
+
+    def __init__(self, robot: HexapodRobot) -> None:
+        ell = robot.ellipsoid
+        self.args = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (
+            robot.base_anchors, robot.platform_anchors, robot.tension_min, robot.tension_max,
+            robot.length_min, robot.length_max, ell.center, ell.factor, ell.load_point))
+
+
+@numba.njit(**_JIT)
+def _rotation(tau, rot, d_rot, with_derivatives):
+    """R = Rz(phi) Ry(theta) Rz(sigma - phi) and, if asked, dR/dphi, dR/dtheta, dR/dsigma."""
+    cf, sf = np.cos(tau[0]), np.sin(tau[0])
+    ct, st = np.cos(tau[1]), np.sin(tau[1])
+    psi = tau[2] - tau[0]
+    cp, sp = np.cos(psi), np.sin(psi)
+    rot[0, 0] = cf * ct * cp - sf * sp
+    rot[0, 1] = -cf * ct * sp - sf * cp
+    rot[0, 2] = cf * st
+    rot[1, 0] = sf * ct * cp + cf * sp
+    rot[1, 1] = cf * cp - sf * ct * sp
+    rot[1, 2] = sf * st
+    rot[2, 0] = -st * cp
+    rot[2, 1] = st * sp
+    rot[2, 2] = ct
+    if not with_derivatives:
+        return
+    # dR/dsigma = R [e_z]x ; dR/dphi = [e_z]x R - R [e_z]x
+    for a in range(3):
+        d_rot[2, a, 0] = rot[a, 1]
+        d_rot[2, a, 1] = -rot[a, 0]
+        d_rot[2, a, 2] = 0.0
+    for b in range(3):
+        d_rot[0, 0, b] = -rot[1, b] - d_rot[2, 0, b]
+        d_rot[0, 1, b] = rot[0, b] - d_rot[2, 1, b]
+        d_rot[0, 2, b] = -d_rot[2, 2, b]
+    d_rot[1, 0, 0] = -cf * st * cp
+    d_rot[1, 0, 1] = cf * st * sp
+    d_rot[1, 0, 2] = cf * ct
+    d_rot[1, 1, 0] = -sf * st * cp
+    d_rot[1, 1, 1] = sf * st * sp
+    d_rot[1, 1, 2] = sf * ct
+    d_rot[1, 2, 0] = -ct * cp
+    d_rot[1, 2, 1] = ct * sp
+    d_rot[1, 2, 2] = -st
+
+
+@numba.njit(**_JIT)
+def _lu(a, piv):
+    """In-place LU with partial pivoting of a 6 x 6 matrix; returns det(a)."""
+    n = a.shape[0]
+    det = 1.0
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            det = -det
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+        det *= a[k, k]
+        if a[k, k] == 0.0:
+            return 0.0
+        for i in range(k + 1, n):
+            a[i, k] /= a[k, k]
+            f = a[i, k]
+            for j in range(k + 1, n):
+                a[i, j] -= f * a[k, j]
+    return det
+
+
+@numba.njit(**_JIT)
+def _lu_solve(lu, piv, b):
+    """Solve in place for every column of b (6, m) with the factors of :func:`_lu`."""
+    n = lu.shape[0]
+    m = b.shape[1]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            for j in range(m):
+                b[k, j], b[p, j] = b[p, j], b[k, j]
+    for j in range(m):
+        for i in range(1, n):
+            s = b[i, j]
+            for k in range(i):
+                s -= lu[i, k] * b[k, j]
+            b[i, j] = s
+        for i in range(n - 1, -1, -1):
+            s = b[i, j]
+            for k in range(i + 1, n):
+                s -= lu[i, k] * b[k, j]
+            b[i, j] = s / lu[i, i]
+
+
+@numba.njit(**_JIT)
+def _pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
+                  margins, dmargins, with_jacobian):
+    """Margins (24,) of one pose and, if asked, d margins / d(p, tau) (24, 6).
+
+    Returns det J, or 0.0 where J is singular (|det J| at most SINGULAR_TOL times the product
+    of its column norms, as in feasibility._is_nonsingular); margins are then NaN.
+    """
+    rot = np.empty((3, 3))
+    d_rot = np.empty((3, 3, 3))
+    _rotation(tau, rot, d_rot, with_jacobian)
+    d = np.empty((6, 3))
+    length = np.empty(6)
+    u = np.empty((6, 3))
+    jac = np.empty((6, 6))
+    scale = 1.0
+    for i in range(6):
+        for a in range(3):
+            d[i, a] = p[a] + rot[a, 0] * plat[i, 0] + rot[a, 1] * plat[i, 1] \
+                + rot[a, 2] * plat[i, 2] - base[i, a]
+        length[i] = np.sqrt(d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
+        for a in range(3):
+            u[i, a] = d[i, a] / length[i]
+        jac[0, i], jac[1, i], jac[2, i] = u[i, 0], u[i, 1], u[i, 2]
+        jac[3, i] = base[i, 1] * u[i, 2] - base[i, 2] * u[i, 1]
+        jac[4, i] = base[i, 2] * u[i, 0] - base[i, 0] * u[i, 2]
+        jac[5, i] = base[i, 0] * u[i, 1] - base[i, 1] * u[i, 0]
+        col = 0.0
+        for a in range(6):
+            col += jac[a, i] ** 2
+        scale *= col
+    lu = jac.copy()
+    piv = np.empty(6, dtype=np.int64)
+    det = _lu(lu, piv)
+    if not (np.isfinite(det) and abs(det) > SINGULAR_TOL * np.sqrt(scale)):
+        margins[:] = np.nan
+        if with_jacobian:
+            dmargins[:, :] = np.nan
+        return 0.0
+    # load point r = p + R p_m; rhs = [w0_O, L_O] = [[c_f; c_m + r x c_f], [L_f; L_m + r x L_f]]
+    r = np.empty(3)
+    for a in range(3):
+        r[a] = p[a] + rot[a, 0] * load[0] + rot[a, 1] * load[1] + rot[a, 2] * load[2]
+    sol = np.empty((6, 7))
+    for j in range(7):
+        if j == 0:
+            fx, fy, fz = center[0], center[1], center[2]
+            mx, my, mz = center[3], center[4], center[5]
+        else:
+            fx, fy, fz = factor[0, j - 1], factor[1, j - 1], factor[2, j - 1]
+            mx, my, mz = factor[3, j - 1], factor[4, j - 1], factor[5, j - 1]
+        sol[0, j], sol[1, j], sol[2, j] = fx, fy, fz
+        sol[3, j] = mx + r[1] * fz - r[2] * fy
+        sol[4, j] = my + r[2] * fx - r[0] * fz
+        sol[5, j] = mz + r[0] * fy - r[1] * fx
+    _lu_solve(lu, piv, sol)
+    v = np.empty(6)
+    for i in range(6):
+        s = 0.0
+        for j in range(1, 7):
+            s += sol[i, j] ** 2
+        v[i] = np.sqrt(s)
+        margins[i] = sol[i, 0] - v[i] - f_min[i]
+        margins[6 + i] = f_max[i] - sol[i, 0] - v[i]
+        margins[12 + i] = length[i] - d_min[i]
+        margins[18 + i] = d_max[i] - length[i]
+    if not with_jacobian:
+        return det
+    dd = np.empty((6, 3))
+    du = np.empty((6, 3))
+    dlen = np.empty(6)
+    dr = np.empty(3)
+    rhs = np.empty((6, 7))
+    for k in range(6):
+        # dd_i = dp (k < 3) or dR_k b_i; dr = dp or dR_k p_m
+        for i in range(6):
+            for a in range(3):
+                if k < 3:
+                    dd[i, a] = 1.0 if a == k else 0.0
+                else:
+                    dd[i, a] = d_rot[k - 3, a, 0] * plat[i, 0] + d_rot[k - 3, a, 1] * plat[i, 1] \
+                        + d_rot[k - 3, a, 2] * plat[i, 2]
+            dlen[i] = u[i, 0] * dd[i, 0] + u[i, 1] * dd[i, 1] + u[i, 2] * dd[i, 2]
+            for a in range(3):
+                du[i, a] = (dd[i, a] - u[i, a] * dlen[i]) / length[i]
+        for a in range(3):
+            if k < 3:
+                dr[a] = 1.0 if a == k else 0.0
+            else:
+                dr[a] = d_rot[k - 3, a, 0] * load[0] + d_rot[k - 3, a, 1] * load[1] \
+                    + d_rot[k - 3, a, 2] * load[2]
+        # rhs = d[w0_O, L_O] - dJ sol, dJ columns [du_i; a_i x du_i]
+        for j in range(7):
+            if j == 0:
+                fx, fy, fz = center[0], center[1], center[2]
+            else:
+                fx, fy, fz = factor[0, j - 1], factor[1, j - 1], factor[2, j - 1]
+            rhs[0, j] = rhs[1, j] = rhs[2, j] = 0.0
+            rhs[3, j] = dr[1] * fz - dr[2] * fy
+            rhs[4, j] = dr[2] * fx - dr[0] * fz
+            rhs[5, j] = dr[0] * fy - dr[1] * fx
+            for i in range(6):
+                s = sol[i, j]
+                m0 = base[i, 1] * du[i, 2] - base[i, 2] * du[i, 1]
+                m1 = base[i, 2] * du[i, 0] - base[i, 0] * du[i, 2]
+                m2 = base[i, 0] * du[i, 1] - base[i, 1] * du[i, 0]
+                rhs[0, j] -= du[i, 0] * s
+                rhs[1, j] -= du[i, 1] * s
+                rhs[2, j] -= du[i, 2] * s
+                rhs[3, j] -= m0 * s
+                rhs[4, j] -= m1 * s
+                rhs[5, j] -= m2 * s
+        _lu_solve(lu, piv, rhs)
+        for i in range(6):
+            dv = 0.0
+            for j in range(1, 7):
+                dv += sol[i, j] * rhs[i, j]
+            dv /= v[i]
+            dmargins[i, k] = rhs[i, 0] - dv
+            dmargins[6 + i, k] = -rhs[i, 0] - dv
+            dmargins[12 + i, k] = dlen[i]
+            dmargins[18 + i, k] = -dlen[i]
+    return det
+
+
+@numba.njit(**_JIT)
+def _margins_batch(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
+                   margins, dmargins, det, with_jacobian):
+    for b in range(p.shape[0]):
+        det[b] = _pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
+                               p[b], tau[b], margins[b], dmargins[b if with_jacobian else 0],
+                               with_jacobian)
+
+
+def margins_with_jacobian_many(model: RobotArrays, p: np.ndarray,
+                               tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Same as :func:`~.feasibility.margins_with_jacobian_many`: margins (B, 24), their
+    derivatives (B, 24, 6) w.r.t. (p, tau), and whether J is regular (B,)."""
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    tau = np.ascontiguousarray(tau, dtype=np.float64)
+    batch = len(p)
+    margins = np.empty((batch, 24))
+    dmargins = np.empty((batch, 24, 6))
+    det = np.empty(batch)
+    _margins_batch(*model.args, p, tau, margins, dmargins, det, True)
+    return margins, dmargins, det != 0.0
+
+
+def margins_many(model: RobotArrays, p: np.ndarray,
+                 tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Margins (B, 24) of poses (p, tau) and det J (B,), 0 where J is singular (margins NaN)."""
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    tau = np.ascontiguousarray(tau, dtype=np.float64)
+    batch = len(p)
+    margins = np.empty((batch, 24))
+    det = np.empty(batch)
+    _margins_batch(*model.args, p, tau, margins, np.empty((1, 24, 6)), det, False)
+    return margins, det

@@ -118,10 +118,12 @@ class Atlas:
         return [self.charts[i] for i in ids[gaps < distance]]
 
     def chart_covering(self, x: np.ndarray) -> Chart | None:
-        """A chart whose ball covers x (the nearest such), or None."""
+        """A chart whose ball covers x and whose centre the manifold connects to x (the nearest
+        such), or None."""
         best, best_d = None, np.inf
         for chart in self.nearby(x, self.params.radius + 1e-12):
-            if chart.covers(self.manifold, x, self.params.epsilon):
+            if (chart.covers(self.manifold, x, self.params.epsilon)
+                    and self.manifold.connects(chart.center, x)):
                 d = float(np.linalg.norm(self.manifold.difference(chart.center, x)))
                 if d < best_d:
                     best, best_d = chart, d

@@ -131,12 +131,12 @@ class ConditionedNavigationManifold(Manifold):
         return out[0]
 
     def params(self, x: np.ndarray) -> np.ndarray:
-        """Constraint parameters lam of an ambient point."""
-        return x[self.blocks["lam"]] / self.lam_scale
+        """Constraint parameters lam of an ambient point (or of rows of them)."""
+        return x[..., self.blocks["lam"]] / self.lam_scale
 
     def pose(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(p [m], tau [rad]) of an ambient point."""
-        return x[self.blocks["position"]] * self.rho, x[self.blocks["angles"]]
+        """(p [m], tau [rad]) of an ambient point (or of rows of them)."""
+        return x[..., self.blocks["position"]] * self.rho, x[..., self.blocks["angles"]]
 
     def margins(self, x: np.ndarray) -> np.ndarray:
         """The 24 margins encoded by the slack block (SI units)."""

@@ -1,7 +1,9 @@
 """Transition costs c(x_j, x_k) and heuristics h(x) for the atlas search (Secs. IV and V).
 
 Every cost reads what it needs from an ambient point through a small accessor (a rotation, a
-position, a coordinate vector), so the search itself never knows what x means.
+position, a coordinate vector), so the search itself never knows what x means.  Accessors and
+costs work on rows of points too (leading dimensions), so the cost of a densely sampled curve,
+:meth:`Cost.along`, is one vectorised call.
 """
 
 from __future__ import annotations
@@ -27,8 +29,28 @@ class Cost:
         """Lower bound of the cost to the goal (the paper uses h = c(x, x_g))."""
         return self(x, goal)
 
+    def along(self, points: np.ndarray) -> float:
+        """Cost of a curve sampled densely (rows): c summed over consecutive samples, i.e. the
+        integral of the metric along it for a length metric."""
+        return float(sum(self(a, b) for a, b in zip(points[:-1], points[1:])))
 
-class EuclideanCost(Cost):
+
+class RowCost(Cost):
+    """A cost given by ``steps``, vectorised over the leading dimensions of its arguments."""
+
+    def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
+        """c between corresponding rows of xa and xb."""
+        raise NotImplementedError
+
+    def __call__(self, xa: Vector, xb: Vector) -> float:
+        return float(self.steps(xa, xb))
+
+    def along(self, points: np.ndarray) -> float:
+        points = np.asarray(points, float)
+        return float(np.sum(self.steps(points[:-1], points[1:])))
+
+
+class EuclideanCost(RowCost):
     """Plain Euclidean distance between coordinate vectors (the 6-D case)."""
 
     name = "euclidean"
@@ -38,8 +60,9 @@ class EuclideanCost(Cost):
         self.coordinates = coordinates
         self.difference = difference or (lambda a, b: a - b)
 
-    def __call__(self, xa: Vector, xb: Vector) -> float:
-        return float(np.linalg.norm(self.difference(self.coordinates(xa), self.coordinates(xb))))
+    def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
+        delta = self.difference(self.coordinates(xa), self.coordinates(xb))
+        return np.linalg.norm(delta, axis=-1)
 
 
 class SquaredEuclideanCost(EuclideanCost):
@@ -47,11 +70,11 @@ class SquaredEuclideanCost(EuclideanCost):
 
     name = "squared_euclidean"
 
-    def __call__(self, xa: Vector, xb: Vector) -> float:
-        return super().__call__(xa, xb) ** 2
+    def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
+        return super().steps(xa, xb) ** 2
 
 
-class SO3GeodesicCost(Cost):
+class SO3GeodesicCost(RowCost):
     """c = ||log(R_j^T R_k)||, the rotation angle between two orientations (Sec. V-A)."""
 
     name = "so3_geodesic"
@@ -59,11 +82,11 @@ class SO3GeodesicCost(Cost):
     def __init__(self, rotation: Callable[[Vector], np.ndarray]) -> None:
         self.rotation = rotation
 
-    def __call__(self, xa: Vector, xb: Vector) -> float:
-        return float(so3_distance(self.rotation(xa), self.rotation(xb)))
+    def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
+        return so3_distance(self.rotation(xa), self.rotation(xb))
 
 
-class GreatCircleCost(Cost):
+class GreatCircleCost(RowCost):
     """c = r_s atan2(||n_i x n_j||, n_i . n_j), n = p - r_c: distance on the sphere (Eq. 17)."""
 
     name = "great_circle"
@@ -73,10 +96,11 @@ class GreatCircleCost(Cost):
         self.center = np.asarray(center, float)
         self.radius = float(radius)
 
-    def __call__(self, xa: Vector, xb: Vector) -> float:
+    def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
         na = self.position(xa) - self.center
         nb = self.position(xb) - self.center
-        return self.radius * float(np.arctan2(np.linalg.norm(np.cross(na, nb)), na @ nb))
+        cross = np.linalg.norm(np.cross(na, nb), axis=-1)
+        return self.radius * np.arctan2(cross, np.einsum("...i,...i->...", na, nb))
 
 
 class CheckedCost(Cost):
@@ -96,4 +120,8 @@ class CheckedCost(Cost):
 
     def heuristic(self, x: Vector, goal: Vector) -> float:
         return self.base.heuristic(x, goal)
+
+    def along(self, points: np.ndarray) -> float:
+        """The base cost along a drawn curve (the check is on chart-to-chart transitions)."""
+        return self.base.along(points)
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from .atlas import Atlas
 from .chart import Chart
+from .costs import Cost
 
 Point = np.ndarray
 #: a curve evaluated at an array of t in [0, 1]: rows of points, or None where it is undefined
@@ -71,13 +72,16 @@ def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curve:
     return curve
 
 
-def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point,
-               spacing: Spacing) -> list[list[Point]] | None:
+def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, spacing: Spacing,
+               accept: Callable[[np.ndarray], bool] = lambda samples: True,
+               ) -> tuple[list[list[Point]] | None, int]:
     """Dense legs start -> centres of ``chain`` -> goal (each leg starts where the previous one
-    ended), or None if some leg cannot be drawn.
+    ended), and -1; or None and the index of the first leg that cannot be drawn (0: start to
+    the first centre, len(chain): the last centre to the goal).
 
     Each leg is first drawn by the manifold's own interpolation (vectorised); where that leaves
-    M, by the chart map psi_a(t phi_a(x_b)) of the chart the leg starts from.
+    M, by the chart map psi_a(t phi_a(x_b)) of the chart the leg starts from.  A leg whose
+    samples ``accept`` rejects (e.g. below the clearance the search promised) is not drawn.
     """
     m = atlas.manifold
     charts = [atlas.charts[i] for i in chain]
@@ -85,14 +89,14 @@ def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point,
     ends += [(a, a.center, b.center) for a, b in zip(charts[:-1], charts[1:])]
     ends.append((charts[-1], charts[-1].center, goal))
     legs: list[list[Point]] = []
-    for chart, a, b in ends:
+    for k, (chart, a, b) in enumerate(ends):
         samples = densify(lambda ts, a=a, b=b: m.interpolate_many(a, b, ts), spacing)
         if samples is None:
             samples = densify(chart_curve(atlas, chart, a, b), spacing)
-        if samples is None:
-            return None
+        if samples is None or not accept(samples):
+            return None, k
         legs.append(list(samples))
-    return legs
+    return legs, -1
 
 
 def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
@@ -105,25 +109,29 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
 
 def shortcut(legs: Sequence[list[Point]],
              connect: Callable[[Point, Point, Sequence[list[Point]]], "list[Point] | None"],
-             cost: Callable[[Point, Point], float]) -> list[list[Point]]:
+             cost: Cost) -> list[list[Point]]:
     """Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
     From each kept waypoint i, try the last waypoint, then halve the jump until ``connect``
-    joins i to some j by a verified leg cheaper than the waypoints it skips; without one, keep
-    the original leg.  ``connect(a, b, skipped_legs)`` sees the legs it would replace (e.g. to
-    keep their clearance).  O(log n) attempts per kept waypoint.
+    joins i to some j by a verified leg whose cost *along its samples* is lower than that of
+    the legs it skips; without one, keep the original leg.  The cost between the end points is
+    only a first filter: a straight segment in the constraint's parameters can cost far more
+    than the distance between its ends (near a pole of the angles, say).  ``connect(a, b,
+    skipped_legs)`` sees the legs it would replace (e.g. to keep their clearance).  O(log n)
+    attempts per kept waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
-    prefix = np.concatenate([[0.0], np.cumsum([cost(a, b) for a, b in zip(waypoints[:-1], waypoints[1:])])])
+    prefix = np.concatenate([[0.0], np.cumsum([cost.along(np.array(leg)) for leg in legs])])
     out: list[list[Point]] = []
     i, n = 0, len(waypoints)
     while i < n - 1:
         nxt, leg = i + 1, legs[i]
         j = n - 1
         while j > i + 1:
-            if cost(waypoints[i], waypoints[j]) < prefix[j] - prefix[i]:
+            skipped = prefix[j] - prefix[i]
+            if cost(waypoints[i], waypoints[j]) < skipped:
                 samples = connect(waypoints[i], waypoints[j], legs[i:j])
-                if samples is not None:
+                if samples is not None and cost.along(np.array(samples)) < skipped:
                     nxt, leg = j, samples
                     break
             j = i + (j - i) // 2

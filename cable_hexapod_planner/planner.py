@@ -26,7 +26,7 @@ from .orientation import so3_distance, tilt_torsion_to_matrix
 from .pose_input import OffConstraintError, align_representation, params_from_pose
 from .path import atlas_path, densify, flatten, shortcut
 from .robot import HexapodRobot, ModelError
-from .search import SearchLimits, SearchStatus, Strategy, best_first_search
+from .search import GOAL, SearchLimits, SearchStatus, Strategy, best_first_search
 from .verification import PathVerification, verify_path
 
 COST_NAMES = ("so3", "great_circle", "euclidean", "squared_euclidean")
@@ -211,7 +211,7 @@ class Planner:
             pose_block = np.r_[m.blocks["position"], m.blocks["angles"]]
             periodic = m.periodic[pose_block]
             kind = SquaredEuclideanCost if name == "squared_euclidean" else EuclideanCost
-            cost = kind(lambda x: x[pose_block], lambda a, b: wrap_angles(a - b, periodic))
+            cost = kind(lambda x: x[..., pose_block], lambda a, b: wrap_angles(a - b, periodic))
         if self.transition_allowed is not None:
             cost = CheckedCost(cost, self.transition_allowed)
         return cost
@@ -252,16 +252,32 @@ class Planner:
                               cancelled=cancelled, progress=progress,
                               goal_tolerance=goal_tolerance)
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
-        outcome, kept = None, False
         start_chart = self.atlas.chart_covering(xs)
-        if start_chart is not None and self.atlas.chart_covering(xg) is not None:
-            outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR, limits,
-                                        grow=False)
-            kept = outcome.status is SearchStatus.FOUND
-        if not kept:
-            if start_chart is None:
+        kept_first = start_chart is not None and self.atlas.chart_covering(xg) is not None
+        forbidden: set[tuple[int, int]] = set()
+        while True:
+            kept = kept_first
+            if kept:
+                outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR,
+                                            limits, grow=False, forbidden=frozenset(forbidden))
+                kept = outcome.status is SearchStatus.FOUND
+            if not kept:
+                if start_chart is None:
+                    start_chart = self.atlas.add_chart(xs)
+                outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits,
+                                            forbidden=frozenset(forbidden))
+            if outcome.status is not SearchStatus.FOUND or not self.atlas.consistent:
+                break
+            chain = outcome.charts
+            end = xg if outcome.reached_goal else self.atlas.charts[chain[-1]].center
+            legs, bad = atlas_path(self.atlas, chain, xs, end, self._spacing, self._above_floor)
+            if legs is not None:
+                break
+            # a transition that cannot be drawn on M above the floor is not one: search again
+            if bad == 0:  # from the start to a covering chart: start from a chart at xs itself
                 start_chart = self.atlas.add_chart(xs)
-            outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits)
+            else:
+                forbidden.add((chain[bad - 1], chain[bad] if bad < len(chain) else GOAL))
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
         if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
@@ -269,13 +285,12 @@ class Planner:
             return PlanResult(PlanStatus.CANCELLED, "planning cancelled (the kept atlas was dropped)",
                               stats=stats)
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
-                     search_time=time.monotonic() - t0)
+                     search_time=time.monotonic() - t0, transitions_not_drawn=len(forbidden))
         if outcome.status is not SearchStatus.FOUND:
             return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
-        end = xg if outcome.reached_goal else self.atlas.charts[outcome.charts[-1]].center
         if not outcome.reached_goal:
             stats["goal_error"] = cost(end, xg)
-        return self._finish(xs, end, outcome.charts, cost, stats, t0)
+        return self._finish(legs, cost, stats, t0, len(chain))
 
     def plan_poses(self, start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.ndarray],
                    **kwargs) -> PlanResult:
@@ -300,15 +315,9 @@ class Planner:
         goal = align_representation(self.constraint, params[1], start)
         return self.plan(start, goal, **kwargs)
 
-    def _finish(self, xs: np.ndarray, xg: np.ndarray, chain: list[int], cost: Cost,
-                stats: dict, t0: float) -> PlanResult:
-        """Draw the chart path on M, smooth it, verify it, and package the result."""
-        legs = atlas_path(self.atlas, chain, xs, xg, self._spacing)
-        if legs is None:
-            stats["wall_time"] = time.monotonic() - t0
-            return PlanResult(PlanStatus.VERIFICATION_FAILED,
-                              "the chart sequence could not be drawn as a continuous path on M",
-                              stats=stats)
+    def _finish(self, legs: list[list[np.ndarray]], cost: Cost, stats: dict, t0: float,
+                n_charts: int) -> PlanResult:
+        """Smooth the drawn chart path, verify it, and package the result."""
         candidates = []
         if self.settings.smoothing:
             candidates.append((shortcut(legs, self._connect, cost), True))
@@ -318,15 +327,18 @@ class Planner:
             points = flatten(option)
             path, check = self._verified_path(points)
             if check.ok:
-                total = sum(cost(a, b) for a, b in zip(points[:-1], points[1:]))
                 stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
                              min_margin=check.min_margin, min_tension_margin=check.min_tension_margin)
-                return PlanResult(PlanStatus.FOUND, f"path found through {len(chain)} charts",
-                                  path, float(total), stats)
+                return PlanResult(PlanStatus.FOUND, f"path found through {n_charts} charts",
+                                  path, cost.along(np.array(points)), stats)
             failure = check.reason
         stats["wall_time"] = time.monotonic() - t0
         return PlanResult(PlanStatus.VERIFICATION_FAILED,
                           f"the path failed verification: {failure}", stats=stats)
+
+    def _above_floor(self, samples: np.ndarray) -> bool:
+        """Every sample (a point of M) keeps each margin at least margin_floor of its interval."""
+        return bool(self.manifold.clearance(samples).min() >= self.settings.margin_floor)
 
     def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
         m = self.manifold
@@ -337,7 +349,8 @@ class Planner:
         ev = evaluate(self.robot, positions, rotations)
         path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
         check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
-                            self.settings.max_translation_step, feasibility=ev)
+                            self.settings.max_translation_step, feasibility=ev,
+                            margin_floor=self.settings.margin_floor)
         return path, check
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray,

@@ -80,13 +80,16 @@ class SearchLimits:
 
 
 def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
-    """The goal lies over the chart's ball and psi maps its tangent coordinates back onto it."""
+    """The goal lies over the chart's ball, psi maps its tangent coordinates back onto it, and
+    the manifold connects the centre to it (the last leg of a path is an edge like the others:
+    a goal across a thin infeasible strip is covered by the chart but not reached)."""
     if not chart.covers(atlas.manifold, goal, atlas.params.epsilon):
         return False
     proj = chart.psi(atlas.manifold, chart.phi(atlas.manifold, goal),
                      atlas.params.newton_tolerance, atlas.params.newton_max_iterations)
     gap = np.linalg.norm(atlas.manifold.difference(proj.x, goal))
-    return bool(proj.converged and gap <= 1e3 * atlas.params.newton_tolerance + 1e-9)
+    return bool(proj.converged and gap <= 1e3 * atlas.params.newton_tolerance + 1e-9
+                and atlas.manifold.connects(chart.center, goal))
 
 
 def best_first_search(
@@ -97,8 +100,13 @@ def best_first_search(
     strategy: Strategy,
     limits: SearchLimits,
     grow: bool = True,
+    forbidden: frozenset[tuple[int, int]] = frozenset(),
 ) -> SearchOutcome:
-    """Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``."""
+    """Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``.
+
+    ``forbidden`` transitions (i, j) (j may be GOAL) are never taken: the planner adds those
+    it could not draw as a continuous path on M and searches again.
+    """
     strategy = Strategy.parse(strategy)
     tie = itertools.count()
     g: dict[int, float] = {start.index: 0.0}
@@ -113,6 +121,10 @@ def best_first_search(
         if i not in h_cache:
             h_cache[i] = cost.heuristic(atlas.charts[i].center, goal)
         return h_cache[i]
+
+    def relax(i: int, j: int, step: float) -> None:
+        if (i, j) not in forbidden:
+            _relax(g, hops, parent, heap, tie, priority, i, j, step)
 
     def priority(i: int, g_i: float) -> float:
         if strategy is Strategy.ASTAR:
@@ -154,9 +166,9 @@ def best_first_search(
             goal_checked.add(i)
             to_goal = cost(chart.center, goal)
             if reaches_goal(atlas, chart, goal):
-                _relax(g, hops, parent, heap, tie, priority, i, GOAL, to_goal)
+                relax(i, GOAL, to_goal)
             elif to_goal <= limits.goal_tolerance:
-                _relax(g, hops, parent, heap, tie, priority, i, GOAL, 0.0)
+                relax(i, GOAL, 0.0)
                 near_goal.add(i)
         if grow and not chart.expanded:
             try:
@@ -174,8 +186,7 @@ def best_first_search(
             # a new chart may also neighbour charts closed earlier: their edges to it count too
             for new in created:
                 for j in new.neighbours & closed:
-                    _relax(g, hops, parent, heap, tie, priority, j, new.index,
-                           cost(atlas.charts[j].center, new.center))
+                    relax(j, new.index, cost(atlas.charts[j].center, new.center))
             if len(atlas) > limits.max_charts:
                 return outcome(SearchStatus.BUDGET_EXCEEDED,
                                f"chart budget of {limits.max_charts} exceeded")
@@ -183,7 +194,7 @@ def best_first_search(
             closed.add(i)
         for j in chart.neighbours:
             if j not in closed:
-                _relax(g, hops, parent, heap, tie, priority, i, j, cost(chart.center, atlas.charts[j].center))
+                relax(i, j, cost(chart.center, atlas.charts[j].center))
     if grow:
         holes = sum(atlas.charts[i].incomplete for i in closed)
         if holes:

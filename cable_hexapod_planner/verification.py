@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .feasibility import MARGIN_NAMES, WrenchFeasibility, evaluate, tension_margins
+from .feasibility import MARGIN_NAMES, WrenchFeasibility, evaluate, margin_widths, tension_margins
 from .orientation import so3_distance
 from .robot import HexapodRobot
 
@@ -31,10 +31,13 @@ class PathVerification:
 
 def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarray,
                 max_rotation_step: float, max_translation_step: float,
-                feasibility: WrenchFeasibility | None = None) -> PathVerification:
+                feasibility: WrenchFeasibility | None = None,
+                margin_floor: float = 0.0) -> PathVerification:
     """Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
 
     ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it.
+    ``margin_floor`` is the clearance asked of every sample: each margin at least that fraction
+    of its limit interval (the planner's ``margin_floor``).
     """
     positions = np.asarray(positions, float)
     rotations = np.asarray(rotations, float)
@@ -56,6 +59,12 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
         k = int(np.argmin(ev.margins[i]))
         return PathVerification(False, f"sample {i} is not wrench-feasible: {MARGIN_NAMES[k]} "
                                 f"margin {ev.margins[i, k]:.4g}", **result)
+    relative = ev.margins / margin_widths(robot)
+    if margin_floor > 0.0 and relative.min() < margin_floor:
+        i, k = np.unravel_index(int(np.argmin(relative)), relative.shape)
+        return PathVerification(False, f"sample {i}: {MARGIN_NAMES[k]} margin "
+                                f"{ev.margins[i, k]:.4g} is below the margin floor ({margin_floor:g} of its interval)",
+                                **result)
     if np.unique(np.sign(ev.det_J)).size != 1:
         return PathVerification(False, "det J changes sign along the path", **result)
     if result["max_rotation_step"] > max_rotation_step * (1 + 1e-9):

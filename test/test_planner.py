@@ -8,7 +8,7 @@ import scipy.ndimage as ndi
 
 from cable_hexapod_planner.config import load_config, shipped_config_path
 from cable_hexapod_planner.constraints import FreeConstraint, SphereConstraint
-from cable_hexapod_planner.feasibility import evaluate
+from cable_hexapod_planner.feasibility import evaluate, margin_widths
 from cable_hexapod_planner.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
 from cable_hexapod_planner.planner import Planner, PlannerSettings, PlanStatus
 from cable_hexapod_planner.verification import verify_path
@@ -20,6 +20,12 @@ ISLAND_A = np.array([1.571, -0.541])
 ISLAND_B = np.array([-0.524, -0.541])
 #: a feasible (phi, theta) of Robot 1's slice in another component than q_g
 SLICE_ISLAND = np.array([2.33, 2.323])
+#: (phi, theta) pairs of Robot 1's slice 0.05-0.08 rad apart on either side of a thin strip
+#: where some margin is below the floor: the first end's component is small (~450 charts),
+#: the second pair starts in the large one (~900 charts); the third lies elsewhere on the map
+STRIP_PAIRS = [(np.array([-1.8806, 1.455]), np.array([-1.9373, 1.4113]), "astar"),
+               (np.array([-1.9373, 1.4288]), np.array([-1.8893, 1.4725]), "gbf"),
+               (np.array([1.5664, 1.7565]), np.array([1.5053, 1.7827]), "astar")]
 
 
 def planner(config, constraint=None, **settings) -> Planner:
@@ -87,14 +93,16 @@ def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
     assert_verified(third, p, *inner)
 
 
-def _component_labels(config, n1: int = 240, n2: int = 120):
-    """Connected components of the feasible grid of a 2-parameter constraint, alpha1 periodic."""
+def _component_labels(config, n1: int = 240, n2: int = 120, floor: float = 0.0):
+    """Connected components of the feasible grid of a 2-parameter constraint, alpha1 periodic;
+    with ``floor``, of the poses whose every margin is at least that fraction of its interval."""
     con = config.constraint
     a = np.linspace(-np.pi, np.pi, n1, endpoint=False)
     b = np.linspace(con.param_lower[1], con.param_upper[1], n2)
     lam = np.stack(np.meshgrid(a, b, indexing="ij"), -1)
     p, tau = con.pose(lam)
-    feasible = evaluate(config.robot, p, tilt_torsion_to_matrix(tau)).feasible
+    ev = evaluate(config.robot, p, tilt_torsion_to_matrix(tau))
+    feasible = ev.feasible & np.all(ev.margins / margin_widths(config.robot) >= floor, axis=-1)
     labels, _ = ndi.label(feasible)
     for j in range(n2):  # glue the periodic seam
         left, right = labels[0, j], labels[-1, j]
@@ -128,6 +136,65 @@ def test_no_path_between_components_of_the_slice():
     result = p.plan(SLICE_ISLAND, goal)
     assert result.status is PlanStatus.NO_PATH and "exhausted" in result.message
     assert result.stats["charts_created"] == len(p.atlas) > 10
+
+
+@pytest.fixture(scope="module")
+def slice_labels_at_the_floor():
+    return _component_labels(ROBOT1, 720, 360, floor=PlannerSettings().margin_floor)
+
+
+@pytest.mark.parametrize("start, goal, strategy", STRIP_PAIRS)
+def test_no_path_across_a_thin_infeasible_strip(slice_labels_at_the_floor, start, goal, strategy):
+    """Start and goal a few hundredths of a radian apart, in different components of an
+    independent dense grid of C at the margin floor: the chart at the start covers the goal,
+    but the segment to it crosses the strip, so the search goes on and proves no path (it
+    never hands over a chart sequence that cannot be drawn on M)."""
+    label_of = slice_labels_at_the_floor
+    assert label_of(start) and label_of(goal) and label_of(start) != label_of(goal)
+    assert 0.05 <= np.linalg.norm(start - goal) <= 0.08
+    p = planner(ROBOT1, strategy=strategy)
+    result = p.plan(start, goal)
+    assert result.status is PlanStatus.NO_PATH and "exhausted" in result.message, result.message
+    # the same atlas then answers a query inside the start's component
+    inner = p.manifold.params(p.atlas.charts[len(p.atlas) // 2].center)
+    assert_verified(p.plan(start, inner), p, start, inner)
+
+
+def test_found_paths_keep_the_margin_floor_along_the_whole_path(robot1_astar):
+    """The clearance a user sets holds at every sample of the returned path, edges included,
+    not only at chart centres."""
+    p, result = robot1_astar
+    floor = p.settings.margin_floor
+    relative = result.path.margins / margin_widths(p.robot)
+    assert relative.min() >= floor
+    gbf = planner(ROBOT1, strategy="gbf").plan(ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+    assert (gbf.path.margins / margin_widths(ROBOT1.robot)).min() >= floor
+    for chart in p.atlas.charts[:200]:
+        for j in chart.neighbours:
+            assert p.manifold.connects(chart.center, p.atlas.charts[j].center)
+    # and verification holds a path to it
+    path = result.path
+    s = p.settings
+    check = verify_path(p.robot, path.positions, path.rotations, s.max_rotation_step,
+                        s.max_translation_step, margin_floor=1.01 * relative.min())
+    assert not check.ok and "margin floor" in check.reason
+
+
+@pytest.mark.parametrize("start", [np.array([0.5, 0.02]), np.array([-1.0, 0.05]),
+                                   ROBOT1.queries["q_s_prime"]])
+def test_smoothing_never_raises_the_cost_and_the_cost_is_the_integral(start):
+    """Near the theta = 0 pole a straight segment in (phi, theta) turns the platform far more
+    than the distance between its ends: a shortcut is taken only if the rotation along it is
+    shorter, and the reported cost is the SO(3) length of the returned path."""
+    goal = ROBOT1.queries["q_g"]
+    rough = planner(ROBOT1, strategy="astar", smoothing=False).plan(start, goal)
+    p = planner(ROBOT1, strategy="astar")
+    smooth = p.plan(start, goal)
+    assert_verified(smooth, p, start, goal)
+    assert smooth.cost <= rough.cost + 1e-9
+    for result in (rough, smooth):
+        rotation = so3_distance(result.path.rotations[:-1], result.path.rotations[1:]).sum()
+        assert result.cost == pytest.approx(rotation, rel=1e-9)
 
 
 @pytest.mark.parametrize("constraint, start, goal, strategy", [

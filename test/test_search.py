@@ -168,8 +168,8 @@ def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(a
     (atlas, _, out), goal = astar_runs[(r, angle)]
     delta = 0.02
     spacing = sphere_spacing(delta)
-    legs = atlas_path(atlas, out.charts, NORTH, goal, spacing)
-    assert legs is not None
+    legs, bad = atlas_path(atlas, out.charts, NORTH, goal, spacing)
+    assert legs is not None and bad == -1
     dense = flatten(legs)
     # the dense path runs through the centres along great circles: same length as the chain
     assert polyline_arc_length(dense) == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
@@ -511,7 +511,7 @@ def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
 def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs):
     (atlas, _, out), goal = astar_runs[(0.3, 2.5)]
     delta = 0.03
-    legs = atlas_path(atlas, out.charts, NORTH, goal, sphere_spacing(delta))
+    legs, _ = atlas_path(atlas, out.charts, NORTH, goal, sphere_spacing(delta))
     assert legs is not None and len(legs) == len(out.charts) + 1
     ends = waypoints(atlas, out, NORTH, goal)
     for i, leg in enumerate(legs):
@@ -537,8 +537,8 @@ def test_manifold_interpolate_never_returns_a_wrong_end_point():
         assert end is None or np.linalg.norm(end - xb) < 1e-8, f"angle {angle}: ended at {end}"
 
 
-def _waypoint_cost(legs, cost):
-    return sum(cost(leg[0], leg[-1]) for leg in legs)
+def _path_cost(legs, cost):
+    return sum(cost.along(np.array(leg)) for leg in legs)
 
 
 def _assert_chained(legs, start, goal):
@@ -551,7 +551,7 @@ def _assert_chained(legs, start, goal):
 def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, accept):
     (atlas, _, out), goal = astar_runs[(0.15, 3.0)]
     spacing = sphere_spacing(0.05)
-    legs = atlas_path(atlas, out.charts, NORTH, goal, spacing)
+    legs, _ = atlas_path(atlas, out.charts, NORTH, goal, spacing)
     good = verified_sphere_connect(atlas, spacing)
     rng = np.random.default_rng(0)
     tried = []
@@ -569,8 +569,8 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
 
     smooth = shortcut(legs, connect, GREAT_CIRCLE)
     _assert_chained(smooth, NORTH, goal)
-    before = _waypoint_cost(legs, GREAT_CIRCLE)
-    after = _waypoint_cost(smooth, GREAT_CIRCLE)
+    before = _path_cost(legs, GREAT_CIRCLE)
+    after = _path_cost(smooth, GREAT_CIRCLE)
     assert after <= before + 1e-12
     assert polyline_arc_length(flatten(smooth)) <= polyline_arc_length(flatten(legs)) + 1e-9
     if accept == "never":
@@ -584,3 +584,32 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     kept = [leg[0] for leg in smooth] + [smooth[-1][-1]]
     idx = [min(range(len(original)), key=lambda j: np.linalg.norm(original[j] - p)) for p in kept]
     assert idx == sorted(idx) and idx[0] == 0 and idx[-1] == len(original) - 1
+
+
+def test_forbidden_transitions_are_never_taken_and_the_search_goes_round_them():
+    goal = on_sphere(2.0)
+    atlas, start, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR)
+    assert out.status is SearchStatus.FOUND and len(out.charts) > 2
+    first = (out.charts[0], out.charts[1])
+    again = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR,
+                              SearchLimits(max_charts=5000), forbidden=frozenset({first}))
+    assert again.status is SearchStatus.FOUND
+    assert first not in set(zip(again.charts[:-1], again.charts[1:]))
+    assert again.cost >= out.cost - 1e-12
+    # every way into the goal forbidden: nothing reaches it
+    every = frozenset((c.index, -1) for c in atlas.charts)
+    none = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR,
+                             SearchLimits(max_charts=len(atlas)), grow=False, forbidden=every)
+    assert none.status is SearchStatus.NO_PATH
+
+
+def test_cost_along_a_curve_is_the_sum_over_its_samples():
+    rng = np.random.default_rng(7)
+    points = rng.normal(size=(40, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    loop = sum(GREAT_CIRCLE(a, b) for a, b in zip(points[:-1], points[1:]))
+    assert GREAT_CIRCLE.along(points) == pytest.approx(loop, rel=1e-12)
+    assert ARC.along(points) == pytest.approx(loop, rel=1e-9)
+    euclid = EuclideanCost(lambda x: x)
+    assert euclid.along(points) == pytest.approx(
+        np.linalg.norm(np.diff(points, axis=0), axis=1).sum(), rel=1e-12)

@@ -63,7 +63,8 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
     if margin_floor > 0.0 and relative.min() < margin_floor:
         i, k = np.unravel_index(int(np.argmin(relative)), relative.shape)
         return PathVerification(False, f"sample {i}: {MARGIN_NAMES[k]} margin "
-                                f"{ev.margins[i, k]:.4g} is below the margin floor ({margin_floor:g} of its interval)",
+                                f"{ev.margins[i, k]:.4g} is below the margin floor "
+                                f"({margin_floor:g} of its interval)",
                                 **result)
     if np.unique(np.sign(ev.det_J)).size != 1:
         return PathVerification(False, "det J changes sign along the path", **result)

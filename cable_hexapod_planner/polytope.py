@@ -19,9 +19,15 @@ import itertools
 
 import numpy as np
 
+from . import polytope_kernels as kernels
+
 
 class Polytope:
-    """A bounded convex polytope {u : |u_j| <= w, A u <= b} in R^k with its vertex list."""
+    """A bounded convex polytope {u : |u_j| <= w, A u <= b} in R^k with its vertex list.
+
+    The vertex rows live in arrays with spare capacity; the clip itself is compiled
+    (polytope_kernels.py).
+    """
 
     def __init__(self, dim: int, half_width: float) -> None:
         if not 1 <= dim <= 6:
@@ -29,12 +35,14 @@ class Polytope:
         self.dim = dim
         self.half_width = float(half_width)
         corners = np.array(list(itertools.product((-1.0, 1.0), repeat=dim)))
-        self._coords = corners * half_width
-        self._faces = (2 * np.arange(dim) + (corners > 0)).astype(np.int64)
-        self._alive = np.ones(len(corners), dtype=bool)
-        self._edges: dict[tuple[int, ...], list[int]] = {}
-        for v in range(len(corners)):
-            self._link(v)
+        self._n = len(corners)
+        self._coords = np.empty((4 * self._n, dim))
+        self._faces = np.empty((4 * self._n, dim), dtype=np.int64)
+        self._alive = np.zeros(4 * self._n, dtype=bool)
+        self._coords[:self._n] = corners * half_width
+        self._faces[:self._n] = 2 * np.arange(dim) + (corners > 0)
+        self._alive[:self._n] = True
+        self._link_all()
         self.normals = np.zeros((0, dim))
         self.offsets = np.zeros(0)
         self.n_cuts = 0
@@ -43,12 +51,12 @@ class Polytope:
     @property
     def vertices(self) -> np.ndarray:
         """The vertices, one per row."""
-        return self._coords[self._alive]
+        return self._coords[:self._n][self._alive[:self._n]]
 
     @property
     def vertex_faces(self) -> np.ndarray:
         """The k faces of each vertex (rows in the order of ``vertices``)."""
-        return self._faces[self._alive]
+        return self._faces[:self._n][self._alive[:self._n]]
 
     @property
     def incidence(self) -> np.ndarray:
@@ -79,59 +87,57 @@ class Polytope:
         scale = float(np.linalg.norm(normal))
         if scale == 0.0:
             return False
-        normal = normal / scale
+        normal = np.asarray(normal, dtype=float) / scale
         offset = offset / scale
         # Deterministic perturbation keeps the polytope simple (see module docstring).
         offset -= 1e-9 * (1.0 + abs(offset)) * (((self.n_cuts + 1) * 0.6180339887) % 1.0)
-        alive = np.flatnonzero(self._alive)
-        side = np.full(len(self._coords), -np.inf)
-        side[alive] = self._coords[alive] @ normal - offset
-        outside = alive[side[alive] > 0.0]
-        if outside.size == 0:
-            return False
         face = 2 * self.dim + self.n_cuts
+        if face >= kernels.MAX_FACES:
+            raise ValueError(f"a polytope has at most {kernels.MAX_FACES} faces")
+        while True:
+            e = self._edges
+            n, removed = kernels.clip(self._coords, self._faces, self._alive, self._n,
+                                      e.keys, e.slots, e.used, normal, offset, face)
+            if n >= 0:
+                break
+            # too little room for what cutting ``removed`` vertices may create
+            if self._n + removed * self.dim > len(self._coords):
+                self._grow()
+            self._link_all(removed * self.dim ** 2)
+        if removed == 0:
+            return False
+        self._n = n
         self.n_cuts += 1
         self.normals = np.vstack([self.normals, normal])
         self.offsets = np.append(self.offsets, offset)
-        new_coords, new_faces = [], []
-        for b in outside.tolist():
-            for key in self._keys(b):
-                partners = self._edges[key]
-                partners.remove(b)
-                if not partners:
-                    del self._edges[key]
-                    continue
-                a = partners[0]
-                if side[a] <= 0.0:  # the edge a-b crosses the plane
-                    t = side[a] / (side[a] - side[b])
-                    new_coords.append(self._coords[a] + t * (self._coords[b] - self._coords[a]))
-                    new_faces.append(key + (face,))
-        self._alive[outside] = False
-        if new_coords:
-            first = len(self._coords)
-            self._coords = np.vstack([self._coords, new_coords])
-            self._faces = np.vstack([self._faces, np.array(new_faces, dtype=np.int64)])
-            self._alive = np.concatenate([self._alive, np.ones(len(new_coords), dtype=bool)])
-            for v in range(first, len(self._coords)):
-                self._link(v)
-        if len(self._coords) > 4 * max(int(self._alive.sum()), 16):
+        live = int(np.count_nonzero(self._alive[:n]))
+        if n > 4 * max(live, 16):
             self._compact()
         return True
 
-    def _keys(self, v: int) -> list[tuple[int, ...]]:
-        """The k edges of vertex v, each as the sorted k - 1 faces it shares with its neighbour."""
-        faces = sorted(self._faces[v].tolist())
-        return [tuple(faces[:i] + faces[i + 1:]) for i in range(len(faces))]
+    def _grow(self) -> None:
+        """Twice the rows."""
+        rows = 2 * len(self._coords)
+        for name in ("_coords", "_faces", "_alive"):
+            old = getattr(self, name)
+            new = np.zeros((rows,) + old.shape[1:], dtype=old.dtype)
+            new[:len(old)] = old
+            setattr(self, name, new)
 
-    def _link(self, v: int) -> None:
-        for key in self._keys(v):
-            self._edges.setdefault(key, []).append(v)
+    def _link_all(self, extra: int = 0) -> None:
+        """A new edge table holding the edges of the live vertices, with room for as many
+        again and ``extra`` more (small tables stay in cache: lookups are random accesses)."""
+        live = int(np.count_nonzero(self._alive[:self._n]))
+        self._edges = kernels.EdgeTable(2 * live * self.dim + extra)
+        e = self._edges
+        kernels.link_all(e.keys, e.slots, e.used, self._faces, self._alive, self._n)
 
     def _compact(self) -> None:
         """Drop dead vertices from the arrays and renumber the edges."""
-        keep = np.flatnonzero(self._alive)
-        self._coords, self._faces = self._coords[keep], self._faces[keep]
-        self._alive = np.ones(len(keep), dtype=bool)
-        self._edges = {}
-        for v in range(len(keep)):
-            self._link(v)
+        keep = np.flatnonzero(self._alive[:self._n])
+        self._n = len(keep)
+        self._coords[:self._n] = self._coords[keep]
+        self._faces[:self._n] = self._faces[keep]
+        self._alive[:] = False
+        self._alive[:self._n] = True
+        self._link_all()

@@ -224,3 +224,27 @@ def test_many_henderson_cuts_around_the_ball_close_the_domain(k):
     norms = np.linalg.norm(p.vertices, axis=1)
     assert norms.min() >= 0.5 * r - 1e-6
     assert p.farthest_vertex()[1] < r
+
+
+def test_many_compiled_clips_in_six_dimensions_keep_every_vertex_on_its_k_faces():
+    """Many random cuts of a six-dimensional box (rows and edge table grow, dead rows are
+    compacted): every vertex satisfies every constraint, and exactly the k faces recorded for
+    it are tight there."""
+    rng = np.random.default_rng(11)
+    k, r = 6, 0.25
+    p = Polytope(k, r)
+    for _ in range(120):
+        n = rng.normal(size=k)
+        p.clip(n / np.linalg.norm(n), rng.uniform(0.08, 0.22))
+    v = p.vertices
+    assert len(v) > 500
+    a = np.vstack([np.eye(k), -np.eye(k), p.normals])
+    b = np.concatenate([np.full(2 * k, p.half_width), p.offsets])
+    slack = b[None, :] - v @ a.T
+    assert slack.min() > -1e-9
+    tight = np.abs(slack) < 1e-7
+    assert np.all(tight.sum(axis=1) == k)
+    # the faces recorded for each vertex are the tight ones
+    box = np.concatenate([2 * np.arange(k) + 1, 2 * np.arange(k)])  # +w rows, then -w rows
+    order = np.concatenate([box, 2 * k + np.arange(p.n_cuts)])
+    assert np.array_equal(p.incidence[:, order], tight)

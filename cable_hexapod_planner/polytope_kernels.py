@@ -1,0 +1,175 @@
+"""Compiled (numba) clipping of the simple polytopes of polytope.py.
+
+Profiled on six-dimensional A* (free-flying Robot 2): charts have about 70-110 neighbours and
+1,700-2,400 vertices on average (5,000 at most), and 95 % of the time (200 ms a chart) went to
+the Python loops of the incremental double-description step: the dictionary of edges, the key
+tuples of every new vertex.  The algorithm is unchanged, only compiled:
+
+* vertex v lies on the k faces ``faces[v]`` (sorted ascending; a new face always has the
+  largest number so far, so appending it keeps rows sorted);
+* an edge is the k - 1 faces two vertices share, packed into one int64 key (12 bits a face,
+  so at most ``MAX_FACES`` faces), kept in an open-addressing hash table of plain arrays
+  (:class:`EdgeTable`) with the edge's vertices in the order they were entered (-1: none).
+  A simple polytope has exactly two; up to ``SLOTS`` are kept, as the Python lists did, for
+  the rare cut that numerically passes through a vertex (symmetric charts on analytic spheres
+  do that), and the first one left is taken as the partner.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: faces a polytope may have (box faces and cuts): 12 bits each in an edge key
+MAX_FACES = 4096
+#: vertices an edge key may hold (2 on a simple polytope)
+SLOTS = 4
+_EMPTY, _GONE = -1, -2
+_JIT = dict(cache=True, nogil=True)
+
+
+class EdgeTable:
+    """Hash table edge key -> vertices: ``keys`` (C,), ``slots`` (C, SLOTS), ``used`` [1]
+    (keys ever entered since the last rebuild, deleted ones included); C a power of two."""
+
+    def __init__(self, capacity: int) -> None:
+        size = 64
+        while size < 2 * capacity:
+            size *= 2
+        self.keys = np.full(size, _EMPTY, dtype=np.int64)
+        self.slots = np.full((size, SLOTS), -1, dtype=np.int64)
+        self.used = np.zeros(1, dtype=np.int64)
+
+    def room(self) -> int:
+        """Keys that can still be entered before the table is half full."""
+        return len(self.keys) // 2 - int(self.used[0])
+
+
+@numba.njit(**_JIT)
+def _home(key, mask):
+    h = np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)
+    return np.int64(h >> np.uint64(20)) & mask
+
+
+@numba.njit(**_JIT)
+def _find(keys, key):
+    """Slot of key, or of the first free place for it when it is absent (-(place) - 1)."""
+    mask = keys.shape[0] - 1
+    i = _home(key, mask)
+    free = -1
+    while True:
+        k = keys[i]
+        if k == key:
+            return i
+        if k == _EMPTY:
+            return -(i if free < 0 else free) - 1
+        if k == _GONE and free < 0:
+            free = i
+        i = (i + 1) & mask
+
+
+@numba.njit(**_JIT)
+def _edge_key(row, skip):
+    key = np.int64(0)
+    for j in range(row.shape[0]):
+        if j != skip:
+            key = key * MAX_FACES + row[j]
+    return key
+
+
+@numba.njit(**_JIT)
+def _link(keys, slots, used, faces, v):
+    for i in range(faces.shape[1]):
+        key = _edge_key(faces[v], i)
+        at = _find(keys, key)
+        if at < 0:
+            at = -at - 1
+            if keys[at] == _EMPTY:
+                used[0] += 1
+            keys[at] = key
+            slots[at, :] = -1
+        for s in range(SLOTS):
+            if slots[at, s] < 0:
+                slots[at, s] = v
+                break
+        else:
+            raise ValueError("more than SLOTS vertices on one polytope edge")
+
+
+@numba.njit(**_JIT)
+def _unlink(keys, slots, key, v):
+    """Remove v from an edge; the first vertex left on it, or -1 (the key is then dropped)."""
+    at = _find(keys, key)
+    m = 0
+    for s in range(SLOTS):
+        x = slots[at, s]
+        if x >= 0 and x != v:
+            slots[at, m] = x
+            m += 1
+    for s in range(m, SLOTS):
+        slots[at, s] = -1
+    if m == 0:
+        keys[at] = _GONE
+        return np.int64(-1)
+    return slots[at, 0]
+
+
+@numba.njit(**_JIT)
+def link_all(keys, slots, used, faces, alive, n):
+    """Enter every live vertex of the first n rows into an empty edge table."""
+    for v in range(n):
+        if alive[v]:
+            _link(keys, slots, used, faces, v)
+
+
+@numba.njit(**_JIT)
+def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
+    """Cut the polytope (first n rows) by {u : normal . u <= offset}; the new face is ``face``.
+
+    Returns the new row count and the number of vertices cut off; -1 and that number, with
+    nothing changed, when the arrays have too few rows, or the edge table too little room,
+    for what the cut could create.
+    """
+    k = coords.shape[1]
+    side = np.empty(n)
+    n_out = 0
+    for v in range(n):
+        if alive[v]:
+            s = 0.0
+            for j in range(k):
+                s += coords[v, j] * normal[j]
+            side[v] = s - offset
+            if side[v] > 0.0:
+                n_out += 1
+        else:
+            side[v] = -np.inf
+    if n_out == 0:
+        return n, 0
+    if n + n_out * k > coords.shape[0] or used[0] + n_out * k * k > keys.shape[0] // 2:
+        return -1, n_out
+    first = n
+    for b in range(first):
+        if not side[b] > 0.0:
+            continue
+        for i in range(k):
+            partner = _unlink(keys, slots, _edge_key(faces[b], i), b)
+            if partner < 0:
+                continue
+            if side[partner] <= 0.0:  # the edge partner-b crosses the plane
+                t = side[partner] / (side[partner] - side[b])
+                for j in range(k):
+                    coords[n, j] = coords[partner, j] + t * (coords[b, j] - coords[partner, j])
+                m = 0
+                for j in range(k):
+                    if j != i:
+                        faces[n, m] = faces[b, j]
+                        m += 1
+                faces[n, k - 1] = face
+                alive[n] = True
+                n += 1
+    for b in range(first):
+        if side[b] > 0.0:
+            alive[b] = False
+    for v in range(first, n):
+        _link(keys, slots, used, faces, v)
+    return n, n_out

@@ -102,12 +102,19 @@ class Atlas:
                                    and self.manifold.connects(other.center, chart.center)):
                 self._clip_pair(chart, other)
         self._clip_box(chart)
+        self.insert(chart)
+        return chart
+
+    def insert(self, chart: Chart) -> None:
+        """Append a chart already clipped against its neighbours (made by add_chart, or read
+        back from a file by atlas_store.py); its index must be the next one."""
+        if chart.index != len(self.charts):
+            raise ValueError(f"chart index {chart.index} is not the next one ({len(self.charts)})")
         if chart.index == len(self._centers):
             self._centers = np.vstack([self._centers, np.empty_like(self._centers)])
         self._centers[chart.index] = chart.center
         self.charts.append(chart)
         self.index.insert(chart.index, chart.center)
-        return chart
 
     def nearby(self, x: np.ndarray, distance: float) -> list[Chart]:
         """Charts whose centre is within ``distance`` of x."""

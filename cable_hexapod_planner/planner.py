@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 
 import numpy as np
 
 from .atlas import Atlas, AtlasParameters
+from .atlas_store import AtlasStamp, load_atlas, save_atlas
 from .cable_path import CablePath
 from .conditioned_manifold import ConditionedNavigationManifold
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
@@ -195,6 +197,24 @@ class Planner:
     def reset_atlas(self) -> None:
         """Forget every chart."""
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+
+    def atlas_stamp(self) -> AtlasStamp:
+        """What the kept atlas is built for (robot, limits, wrench, constraint, settings)."""
+        slack_weight, margin_floor, edge_step = self._manifold_arguments(self.settings)
+        return AtlasStamp.of(self.robot, self.constraint,
+                             {"slack_weight": slack_weight, "margin_floor": margin_floor,
+                              "edge_step": edge_step}, self.settings.atlas_parameters())
+
+    def save_atlas(self, path: str | Path) -> None:
+        """Write the kept atlas, stamped, to ``path`` (.npz)."""
+        save_atlas(path, self.atlas, self.atlas_stamp())
+
+    def load_atlas(self, path: str | Path) -> None:
+        """Replace the kept atlas by the one at ``path``; AtlasFileError (and the atlas kept
+        as it was) if that file was built for another robot, constraint or settings, or is
+        not a readable atlas file."""
+        self.atlas = load_atlas(path, self.manifold, self.settings.atlas_parameters(),
+                                self.atlas_stamp())
 
     def cost_function(self, strategy: Strategy) -> Cost:
         """c and h of Sec. V for this constraint (or the configured one)."""

@@ -81,6 +81,29 @@ class Polytope:
         i = int(np.argmax(norms))
         return vertices[i], float(norms[i])
 
+    # -- persistence ---------------------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """The polytope as arrays (live vertices, their faces, the cuts), for from_state."""
+        return {"vertices": self.vertices, "faces": self.vertex_faces,
+                "normals": self.normals, "offsets": self.offsets}
+
+    @classmethod
+    def from_state(cls, dim: int, half_width: float, vertices: np.ndarray, faces: np.ndarray,
+                   normals: np.ndarray, offsets: np.ndarray) -> "Polytope":
+        """The polytope that state() described (its edges are rebuilt from the faces)."""
+        out = cls(dim, half_width)
+        n = len(vertices)
+        out._coords = np.zeros((max(2 * n, 16), dim))
+        out._faces = np.zeros((max(2 * n, 16), dim), dtype=np.int64)
+        out._alive = np.zeros(max(2 * n, 16), dtype=bool)
+        out._coords[:n], out._faces[:n], out._alive[:n] = vertices, faces, True
+        out._n = n
+        out.normals = np.array(normals, dtype=float).reshape(-1, dim)
+        out.offsets = np.array(offsets, dtype=float).reshape(-1)
+        out.n_cuts = len(out.offsets)
+        out._link_all()
+        return out
+
     # -- clipping ------------------------------------------------------------------------------
     def clip(self, normal: np.ndarray, offset: float) -> bool:
         """Intersect with {u : normal . u <= offset}; returns whether any vertex was removed."""

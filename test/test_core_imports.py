@@ -9,7 +9,8 @@ REPO = Path(__file__).resolve().parents[1]
 CORE = ["orientation", "robot", "feasibility", "constraints", "manifold", "navigation_manifold",
         "conditioned_manifold", "polytope", "chart", "spatial_index", "atlas", "costs", "search", "path",
         "verification", "cable_path", "planner", "pose_input", "config", "trajectory", "maps",
-        "cli", "cmd_check", "cmd_plan", "cmd_map", "kernels", "polytope_kernels"]
+        "cli", "cmd_check", "cmd_plan", "cmd_map", "kernels", "polytope_kernels",
+        "atlas_store"]
 
 
 def test_core_modules_import_without_rclpy():

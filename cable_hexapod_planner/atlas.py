@@ -80,6 +80,11 @@ class Atlas:
     def __len__(self) -> int:
         return len(self.charts)
 
+    @property
+    def centers(self) -> np.ndarray:
+        """Chart centres, one row per chart (a view)."""
+        return self._centers[:len(self.charts)]
+
     # -- charts -----------------------------------------------------------------------------
     def add_chart(self, x: np.ndarray, parent: Chart | None = None,
                   basis: np.ndarray | None = None,

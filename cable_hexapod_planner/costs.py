@@ -34,6 +34,14 @@ class Cost:
         integral of the metric along it for a length metric."""
         return float(sum(self(a, b) for a, b in zip(points[:-1], points[1:])))
 
+    def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
+        """c(x, y) for every row y of ys."""
+        return np.array([self(x, y) for y in ys], dtype=float)
+
+    def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
+        """h(x) for every row x of xs."""
+        return np.array([self.heuristic(x, goal) for x in xs], dtype=float)
+
 
 class RowCost(Cost):
     """A cost given by ``steps``, vectorised over the leading dimensions of its arguments."""
@@ -48,6 +56,12 @@ class RowCost(Cost):
     def along(self, points: np.ndarray) -> float:
         points = np.asarray(points, float)
         return float(np.sum(self.steps(points[:-1], points[1:])))
+
+    def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
+        return np.asarray(self.steps(np.asarray(x, float)[None], np.asarray(ys, float)), float)
+
+    def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
+        return self.many(goal, xs)
 
 
 class EuclideanCost(RowCost):
@@ -124,4 +138,11 @@ class CheckedCost(Cost):
     def along(self, points: np.ndarray) -> float:
         """The base cost along a drawn curve (the check is on chart-to-chart transitions)."""
         return self.base.along(points)
+
+    def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
+        allowed = np.array([self.allowed(x, y) for y in ys], dtype=bool)
+        return np.where(allowed, self.base.many(x, ys), np.inf)
+
+    def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
+        return self.base.heuristic_many(xs, goal)
 

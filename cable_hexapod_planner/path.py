@@ -74,6 +74,7 @@ def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curve:
 
 def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, spacing: Spacing,
                accept: Callable[[np.ndarray], bool] = lambda samples: True,
+               memo: dict[tuple[int, int], np.ndarray | None] | None = None,
                ) -> tuple[list[list[Point]] | None, int]:
     """Dense legs start -> centres of ``chain`` -> goal (each leg starts where the previous one
     ended), and -1; or None and the index of the first leg that cannot be drawn (0: start to
@@ -82,6 +83,8 @@ def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, sp
     Each leg is first drawn by the manifold's own interpolation (vectorised); where that leaves
     M, by the chart map psi_a(t phi_a(x_b)) of the chart the leg starts from.  A leg whose
     samples ``accept`` rejects (e.g. below the clearance the search promised) is not drawn.
+    ``memo`` keeps the legs between chart centres (the same for every query of one atlas,
+    spacing and ``accept``), by their pair of charts.
     """
     m = atlas.manifold
     charts = [atlas.charts[i] for i in chain]
@@ -89,11 +92,20 @@ def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, sp
     ends += [(a, a.center, b.center) for a, b in zip(charts[:-1], charts[1:])]
     ends.append((charts[-1], charts[-1].center, goal))
     legs: list[list[Point]] = []
+    memo = {} if memo is None else memo
     for k, (chart, a, b) in enumerate(ends):
-        samples = densify(lambda ts, a=a, b=b: m.interpolate_many(a, b, ts), spacing)
+        key = (chain[k - 1], chain[k]) if 0 < k < len(chain) else None
+        if key in memo:
+            samples = memo[key]
+        else:
+            samples = densify(lambda ts, a=a, b=b: m.interpolate_many(a, b, ts), spacing)
+            if samples is None:
+                samples = densify(chart_curve(atlas, chart, a, b), spacing)
+            if samples is not None and not accept(samples):
+                samples = None
+            if key is not None:
+                memo[key] = samples
         if samples is None:
-            samples = densify(chart_curve(atlas, chart, a, b), spacing)
-        if samples is None or not accept(samples):
             return None, k
         legs.append(list(samples))
     return legs, -1
@@ -108,7 +120,8 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
 
 
 def shortcut(legs: Sequence[list[Point]],
-             connect: Callable[[Point, Point, Sequence[list[Point]]], "list[Point] | None"],
+             connect: Callable[[Point, Point, Sequence[list[Point]], float],
+                               "list[Point] | None"],
              cost: Cost) -> list[list[Point]]:
     """Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
@@ -117,8 +130,9 @@ def shortcut(legs: Sequence[list[Point]],
     the legs it skips; without one, keep the original leg.  The cost between the end points is
     only a first filter: a straight segment in the constraint's parameters can cost far more
     than the distance between its ends (near a pole of the angles, say).  ``connect(a, b,
-    skipped_legs)`` sees the legs it would replace (e.g. to keep their clearance).  O(log n)
-    attempts per kept waypoint.
+    skipped_legs, budget)`` sees the legs it would replace (e.g. to keep their clearance) and
+    the cost along them, which the new leg must beat (it may give up early when it cannot).
+    O(log n) attempts per kept waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
     prefix = np.concatenate([[0.0], np.cumsum([cost.along(np.array(leg)) for leg in legs])])
@@ -130,7 +144,7 @@ def shortcut(legs: Sequence[list[Point]],
         while j > i + 1:
             skipped = prefix[j] - prefix[i]
             if cost(waypoints[i], waypoints[j]) < skipped:
-                samples = connect(waypoints[i], waypoints[j], legs[i:j])
+                samples = connect(waypoints[i], waypoints[j], legs[i:j], skipped)
                 if samples is not None and cost.along(np.array(samples)) < skipped:
                     nxt, leg = j, samples
                     break

@@ -8,6 +8,7 @@ cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -171,6 +172,8 @@ class Planner:
         self.transition_allowed = transition_allowed
         self.manifold = self._manifold(self.settings)
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        self._memo_atlas: Atlas | None = None
+        self._memos: dict[str, dict] = {}
 
     # -- configuration ---------------------------------------------------------------------
     def update_settings(self, settings: PlannerSettings) -> None:
@@ -279,18 +282,21 @@ class Planner:
             kept = kept_first
             if kept:
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR,
-                                            limits, grow=False, forbidden=frozenset(forbidden))
+                                            limits, grow=False, forbidden=frozenset(forbidden),
+                                            edge_costs=self._memo("cost " + cost.name))
                 kept = outcome.status is SearchStatus.FOUND
             if not kept:
                 if start_chart is None:
                     start_chart = self.atlas.add_chart(xs)
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits,
-                                            forbidden=frozenset(forbidden))
+                                            forbidden=frozenset(forbidden),
+                                            edge_costs=self._memo("cost " + cost.name))
             if outcome.status is not SearchStatus.FOUND or not self.atlas.consistent:
                 break
             chain = outcome.charts
             end = xg if outcome.reached_goal else self.atlas.charts[chain[-1]].center
-            legs, bad = atlas_path(self.atlas, chain, xs, end, self._spacing, self._above_floor)
+            legs, bad = atlas_path(self.atlas, chain, xs, end, self._spacing, self._above_floor,
+                                   self._memo("legs"))
             if legs is not None:
                 break
             # a transition that cannot be drawn on M above the floor is not one: search again
@@ -340,7 +346,8 @@ class Planner:
         """Smooth the drawn chart path, verify it, and package the result."""
         candidates = []
         if self.settings.smoothing:
-            candidates.append((shortcut(legs, self._connect, cost), True))
+            connect = functools.partial(self._connect, cost=cost)
+            candidates.append((shortcut(legs, connect, cost), True))
         candidates.append((legs, False))
         failure = ""
         for option, smoothed in candidates:
@@ -355,6 +362,13 @@ class Planner:
         stats["wall_time"] = time.monotonic() - t0
         return PlanResult(PlanStatus.VERIFICATION_FAILED,
                           f"the path failed verification: {failure}", stats=stats)
+
+    def _memo(self, name: str) -> dict:
+        """A memo of something the kept atlas's edges always give (a cost between chart
+        centres, the drawn leg): new with every new atlas."""
+        if self._memo_atlas is not self.atlas:
+            self._memo_atlas, self._memos = self.atlas, {}
+        return self._memos.setdefault(name, {})
 
     def _above_floor(self, samples: np.ndarray) -> bool:
         """Every sample (a point of M) keeps each margin at least margin_floor of its interval."""
@@ -373,22 +387,25 @@ class Planner:
                             margin_floor=self.settings.margin_floor)
         return path, check
 
-    def _connect(self, xa: np.ndarray, xb: np.ndarray,
-                 skipped: list[list[np.ndarray]]) -> list[np.ndarray] | None:
-        """A verified straight connection in lambda for shortcutting, or None.
+    def _connect(self, xa: np.ndarray, xb: np.ndarray, skipped: list[list[np.ndarray]],
+                 budget: float, cost: Cost) -> list[np.ndarray] | None:
+        """A straight connection in lambda for shortcutting, on M above the floor, or None.
 
         The shortcut must keep at least the clearance of the legs it replaces, so smoothing
-        never brings the path closer to a limit than the atlas path was.
+        never brings the path closer to a limit than the atlas path was.  The smoothed path is
+        verified as a whole against the direct model (_finish).  A coarse polyline along the
+        segment first: its cost is a lower bound of the dense one's (triangle inequality), so
+        a segment it already prices at ``budget`` or more is given up before densifying.
         """
         m = self.manifold
+        coarse = m.interpolate_many(xa, xb, np.linspace(0.0, 1.0, 17))
+        if coarse is None or cost.along(coarse) >= budget:
+            return None
         samples = densify(lambda ts: m.interpolate_many(xa, xb, ts), self._spacing)
         if samples is None:
             return None
         required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
-        if float(m.clearance(samples).min()) < required:
-            return None
-        _, check = self._verified_path(list(samples))
-        return list(samples) if check.ok else None
+        return None if float(m.clearance(samples).min()) < required else list(samples)
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
         """Steps between consecutive rows of xs as ratios of the allowed step delta (<= 1 is fine)."""

@@ -101,12 +101,16 @@ def best_first_search(
     limits: SearchLimits,
     grow: bool = True,
     forbidden: frozenset[tuple[int, int]] = frozenset(),
+    edge_costs: dict[tuple[int, int], float] | None = None,
 ) -> SearchOutcome:
     """Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``.
 
     ``forbidden`` transitions (i, j) (j may be GOAL) are never taken: the planner adds those
-    it could not draw as a continuous path on M and searches again.
+    it could not draw as a continuous path on M and searches again.  ``edge_costs`` memoises
+    c between chart centres across searches of one atlas with one cost (the caller keeps it
+    as long as both); the costs of a chart's edges are computed in one vectorised call.
     """
+    memo = {} if edge_costs is None else edge_costs
     strategy = Strategy.parse(strategy)
     tie = itertools.count()
     g: dict[int, float] = {start.index: 0.0}
@@ -116,11 +120,31 @@ def best_first_search(
     near_goal: set[int] = set()
     goal_checked: set[int] = set()
     h_cache: dict[int, float] = {}
+    if not grow:  # the whole graph is known: every heuristic in one call
+        h_cache = dict(enumerate(cost.heuristic_many(atlas.centers, goal).tolist()))
+    # only a centre within sqrt(r^2 + eps^2) of the goal can have it over its ball
+    reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
+    near = np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach
+
+    def may_cover_goal(i: int) -> bool:
+        if i < len(near):
+            return bool(near[i])
+        return bool(np.linalg.norm(atlas.manifold.difference(atlas.charts[i].center, goal))
+                    <= reach)
 
     def h(i: int) -> float:
         if i not in h_cache:
             h_cache[i] = cost.heuristic(atlas.charts[i].center, goal)
         return h_cache[i]
+
+    def relax_all(i: int, js: list[int]) -> None:
+        """Edges from chart i to charts js, their costs from the memo or computed at once."""
+        todo = [j for j in js if (i, j) not in memo]
+        if todo:
+            steps = cost.many(atlas.charts[i].center, atlas.centers[todo])
+            memo.update(zip(((i, j) for j in todo), steps.tolist()))
+        for j in js:
+            relax(i, j, memo[(i, j)])
 
     def relax(i: int, j: int, step: float) -> None:
         if (i, j) not in forbidden:
@@ -164,10 +188,9 @@ def best_first_search(
         best_h = min(best_h, h(i))
         if i not in goal_checked:
             goal_checked.add(i)
-            to_goal = cost(chart.center, goal)
-            if reaches_goal(atlas, chart, goal):
-                relax(i, GOAL, to_goal)
-            elif to_goal <= limits.goal_tolerance:
+            if may_cover_goal(i) and reaches_goal(atlas, chart, goal):
+                relax(i, GOAL, cost(chart.center, goal))
+            elif limits.goal_tolerance > 0.0 and cost(chart.center, goal) <= limits.goal_tolerance:
                 relax(i, GOAL, 0.0)
                 near_goal.add(i)
         if grow and not chart.expanded:
@@ -186,15 +209,13 @@ def best_first_search(
             # a new chart may also neighbour charts closed earlier: their edges to it count too
             for new in created:
                 for j in new.neighbours & closed:
-                    relax(j, new.index, cost(atlas.charts[j].center, new.center))
+                    relax_all(j, [new.index])
             if len(atlas) > limits.max_charts:
                 return outcome(SearchStatus.BUDGET_EXCEEDED,
                                f"chart budget of {limits.max_charts} exceeded")
         if chart.expanded or not grow:
             closed.add(i)
-        for j in chart.neighbours:
-            if j not in closed:
-                relax(i, j, cost(chart.center, atlas.charts[j].center))
+        relax_all(i, [j for j in chart.neighbours if j not in closed])
     if grow:
         holes = sum(atlas.charts[i].incomplete for i in closed)
         if holes:

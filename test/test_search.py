@@ -105,7 +105,7 @@ def verified_sphere_connect(atlas, spacing):
     if it really ends at b, stays on M and every sample lies over a chart of the atlas."""
     m = atlas.manifold
 
-    def connect(a, b, skipped):
+    def connect(a, b, skipped, budget):
         samples = densify(lambda ts: m.interpolate_many(a, b, ts), spacing)
         if samples is None:
             return None
@@ -556,16 +556,17 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     rng = np.random.default_rng(0)
     tried = []
 
-    def connect(a, b, skipped):
+    def connect(a, b, skipped, budget):
         tried.append((a, b))
         assert np.allclose(skipped[0][0], a) and np.allclose(skipped[-1][-1], b)
+        assert budget == pytest.approx(_path_cost(skipped, GREAT_CIRCLE), rel=1e-12)
         if accept == "never":
             return None
         if accept == "random" and rng.uniform() < 0.7:
             return None
         if accept == "short_only" and great_circle_angle(a, b) > 0.6:
             return None
-        return good(a, b, skipped)
+        return good(a, b, skipped, budget)
 
     smooth = shortcut(legs, connect, GREAT_CIRCLE)
     _assert_chained(smooth, NORTH, goal)

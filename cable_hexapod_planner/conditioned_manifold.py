@@ -104,21 +104,11 @@ class ConditionedNavigationManifold(Manifold):
     def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
         p, tau = self.constraint.pose(lams)
-        margins, dmargins, regular = kernels.margins_with_jacobian_many(self._model, p, tau)
-        with np.errstate(invalid="ignore"):
-            y = margins / self.ranges
-            ok = regular & np.all(y > 0.0, axis=1)
-        y = np.where(ok[:, None], y, 1.0)
         d_pose = self.constraint.pose_jacobian(lams)
-        w, b = self.slack_weight, self.blocks
-        x = self._assemble(lams, p, tau, y)
-        dx = np.empty((len(lams), self.ambient_dim, self.dim))
-        dx[:, b["lam"]] = np.diag(self.lam_scale)
-        dx[:, b["position"]] = d_pose[:, :3] / self.rho
-        dx[:, b["angles"]] = d_pose[:, 3:]
-        dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
+        x, dx, ok = kernels.lift_many(self._model, p, tau, d_pose, lams, self.lam_scale,
+                                      self.rho, self.ranges, self.slack_weight, self.periodic)
         for i in np.flatnonzero(ok):
-            self._recent[self.params(x[i]).tobytes()] = (x[i].copy(), dx[i].copy())
+            self._recent[self.params(x[i]).tobytes()] = (x[i], dx[i])
         while len(self._recent) > _RECENT_LIFTS:
             self._recent.popitem(last=False)
         return x, dx, ok

@@ -70,3 +70,25 @@ def test_kernel_jacobian_matches_central_differences(cfg):
         fd[:, :, k] = (plus - minus) / (2 * h)
     for got, want in zip(jac[ok], fd):
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-7 * np.abs(want).max())
+
+
+def test_compiled_lift_is_the_graph_of_the_conditioned_manifold():
+    """kernels.lift_many assembles x = X(lam) and dX/dlam: F(x) = 0 and J_F dX/dlam = 0 with
+    the numpy model of conditioned_manifold, and dX/dlam matches central differences."""
+    from cable_hexapod_planner.conditioned_manifold import ConditionedNavigationManifold
+
+    m = ConditionedNavigationManifold(ROBOT2.robot, ROBOT2.constraint)
+    lams = np.array([ROBOT2.queries[q] for q in ("q1", "q2", "q3")])
+    x, dx, ok = m.lift_many_with_jacobian(lams)
+    assert ok.all()
+    h = 1e-6
+    for xi, dxi, lam in zip(x, dx, lams):
+        assert np.max(np.abs(m.F(xi))) < 1e-10
+        assert np.max(np.abs(m.jacobian(xi) @ dxi)) < 1e-8
+        for j in range(len(lam)):
+            e = np.zeros(len(lam))
+            e[j] = h
+            fd = m.difference(m.lift(lam + e), m.lift(lam - e)) / (2 * h)
+            np.testing.assert_allclose(dxi[:, j], fd, rtol=1e-5, atol=1e-6)
+    off = m.lift_many_with_jacobian(np.array([[0.0, 0.0]]))[2]  # infeasible (test_planner)
+    assert not off[0]

@@ -134,7 +134,7 @@ class Polytope:
         self.normals = np.vstack([self.normals, normal])
         self.offsets = np.append(self.offsets, offset)
         live = int(np.count_nonzero(self._alive[:n]))
-        if n > 4 * max(live, 16):
+        if n > 2 * max(live, 16):
             self._compact()
         return True
 
@@ -148,19 +148,23 @@ class Polytope:
             setattr(self, name, new)
 
     def _link_all(self, extra: int = 0) -> None:
-        """A new edge table holding the edges of the live vertices, with room for as many
-        again and ``extra`` more (small tables stay in cache: lookups are random accesses)."""
+        """A new edge table holding the edges of the live vertices (k / 2 a vertex), with room
+        for as many again and ``extra`` more (small tables stay in cache: lookups are random
+        accesses, and a six-dimensional chart has thousands of vertices)."""
         live = int(np.count_nonzero(self._alive[:self._n]))
-        self._edges = kernels.EdgeTable(2 * live * self.dim + extra)
+        self._edges = kernels.EdgeTable(live * self.dim + extra)
         e = self._edges
         kernels.link_all(e.keys, e.slots, e.used, self._faces, self._alive, self._n)
 
     def _compact(self) -> None:
-        """Drop dead vertices from the arrays and renumber the edges."""
+        """Drop dead vertices (and the spare rows beyond twice the live ones) from the arrays
+        and renumber the edges."""
         keep = np.flatnonzero(self._alive[:self._n])
         self._n = len(keep)
-        self._coords[:self._n] = self._coords[keep]
-        self._faces[:self._n] = self._faces[keep]
-        self._alive[:] = False
+        rows = max(2 * self._n, 16)
+        self._coords = np.concatenate([self._coords[keep], np.zeros((rows - self._n, self.dim))])
+        self._faces = np.concatenate([self._faces[keep],
+                                      np.zeros((rows - self._n, self.dim), dtype=np.int64)])
+        self._alive = np.zeros(rows, dtype=bool)
         self._alive[:self._n] = True
         self._link_all()

@@ -37,7 +37,7 @@ class EdgeTable:
         while size < 2 * capacity:
             size *= 2
         self.keys = np.full(size, _EMPTY, dtype=np.int64)
-        self.slots = np.full((size, SLOTS), -1, dtype=np.int64)
+        self.slots = np.full((size, SLOTS), -1, dtype=np.int32)
         self.used = np.zeros(1, dtype=np.int64)
 
     def room(self) -> int:
@@ -90,7 +90,7 @@ def _link(keys, slots, used, faces, v):
             slots[at, :] = -1
         for s in range(SLOTS):
             if slots[at, s] < 0:
-                slots[at, s] = v
+                slots[at, s] = np.int32(v)
                 break
         else:
             raise ValueError("more than SLOTS vertices on one polytope edge")
@@ -111,7 +111,7 @@ def _unlink(keys, slots, key, v):
     if m == 0:
         keys[at] = _GONE
         return np.int64(-1)
-    return slots[at, 0]
+    return np.int64(slots[at, 0])
 
 
 @numba.njit(**_JIT)

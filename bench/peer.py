@@ -41,19 +41,19 @@ from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
 #: id -> (config, start, goal, constraint variant, kind); starts and goals are query names or
 #: constraint parameters of the config's constraint
 ROWS = {
-    "r1_qs_qg": ("robot1_slice", "q_s", "q_g", None, "path"),
-    "r1_pole_qg": ("robot1_slice", "q_s_prime", "q_g", None, "path"),
-    "r2_q1_q2": ("robot2_sphere", "q1", "q2", None, "path"),
-    "r2_q2_q3": ("robot2_sphere", "q2", "q3", None, "path"),
-    "r2_q2_q3_3d": ("robot2_sphere", "q2", "q3", "sphere-free-torsion", "path"),
-    "r2_q2_q3_6d": ("robot2_sphere", "q2", "q3", "free", "path"),
-    "no_path_sphere": ("robot2_sphere", [1.571, -0.541], [-0.524, -0.541], None, "no_path"),
-    "no_path_slice_island": ("robot1_slice", [2.33, 2.323], "q_g", None, "no_path"),
-    "no_path_slice_main": ("robot1_slice", "q_g", [2.33, 2.323], None, "no_path"),
-    "no_path_slice_strip": ("robot1_slice", [-1.9373, 1.4288], [-1.8893, 1.4725], None,
-                            "no_path"),
-    "kept_r1_qs_qg": ("robot1_slice", "q_s", "q_g", None, "kept"),
-    "kept_r2_q2_q3": ("robot2_sphere", "q2", "q3", None, "kept"),
+    'r1_qs_qg': ('robot1_slice', 'q_s', 'q_g', None, 'path'),
+    'r1_pole_qg': ('robot1_slice', 'q_s_prime', 'q_g', None, 'path'),
+    'r2_q1_q2': ('robot2_sphere', 'q1', 'q2', None, 'path'),
+    'r2_q2_q3': ('robot2_sphere', 'q2', 'q3', None, 'path'),
+    'r2_q2_q3_3d': ('robot2_sphere', 'q2', 'q3', 'sphere-free-torsion', 'path'),
+    'r2_q2_q3_6d': ('robot2_sphere', 'q2', 'q3', 'free', 'path'),
+    'no_path_sphere': ('robot2_sphere', [1.571, -0.541], [-0.524, -0.541], None, 'no_path'),
+    'no_path_slice_island': ('robot1_slice', [2.33, 2.323], 'q_g', None, 'no_path'),
+    'no_path_slice_main': ('robot1_slice', 'q_g', [2.33, 2.323], None, 'no_path'),
+    'no_path_slice_strip': ('robot1_slice', [-1.9373, 1.4288], [-1.8893, 1.4725], None,
+                            'no_path'),
+    'kept_r1_qs_qg': ('robot1_slice', 'q_s', 'q_g', None, 'kept'),
+    'kept_r2_q2_q3': ('robot2_sphere', 'q2', 'q3', None, 'kept'),
 }
 
 
@@ -64,30 +64,30 @@ def _query(config, value) -> np.ndarray:
 def _planner(row: tuple, strategy: str, timeout: float):
     name, start, goal, variant = row[:4]
     config = load_config(shipped_config_path(name))
-    return planner_for(config, variant, {"strategy": strategy, "timeout": timeout,
-                                         "max_charts": 10_000_000},
+    return planner_for(config, variant, {'strategy': strategy, 'timeout': timeout,
+                                         'max_charts': 10_000_000},
                        _query(config, start), _query(config, goal))
 
 
 def run_ours(row: tuple, strategy: str, timeout: float) -> dict:
     planner, start, goal = _planner(row, strategy, timeout)
-    if row[4] == "kept":  # build the atlas first, then time the query answered from it
+    if row[4] == 'kept':  # build the atlas first, then time the query answered from it
         planner.plan(start, goal)
     t0 = time.perf_counter()
     result = planner.plan(start, goal)
     seconds = time.perf_counter() - t0
-    return {"status": result.status.value, "seconds": seconds,
-            "charts": result.stats.get("charts_created"),
-            "kept_atlas": result.stats.get("kept_atlas"),
-            "cost": result.cost if result.success else None}
+    return {'status': result.status.value, 'seconds': seconds,
+            'charts': result.stats.get('charts_created'),
+            'kept_atlas': result.stats.get('kept_atlas'),
+            'cost': result.cost if result.success else None}
 
 
-def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = "kernel") -> dict:
+def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = 'kernel') -> dict:
     from ompl import base as ob, geometric as og, util as ou
 
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(seed)
-    planner, start, goal = _planner(row, "gbf", timeout)
+    planner, start, goal = _planner(row, 'gbf', timeout)
     con, m = planner.constraint, planner.manifold
     model, widths = kernels.RobotArrays(planner.robot), m.ranges
     floor = planner.settings.margin_floor
@@ -96,8 +96,8 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = "kernel")
     unbounded = ~np.isfinite(lower) | ~np.isfinite(upper)
     lower = np.where(unbounded, np.minimum(start, goal) - 0.2, lower)  # positions, in metres
     upper = np.where(unbounded, np.maximum(start, goal) + 0.2, upper)
-    if "theta" in con.param_names:  # the free-flying tilt: one cover of SO(3)
-        k = con.param_names.index("theta")
+    if 'theta' in con.param_names:  # the free-flying tilt: one cover of SO(3)
+        k = con.param_names.index('theta')
         lower[k], upper[k] = 0.0, np.pi
     for k, periodic in enumerate(con.param_periodic):
         if periodic:
@@ -117,7 +117,7 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = "kernel")
 
     def valid(state) -> bool:
         p, tau = con.pose(read(state)[None])
-        if check == "numpy":
+        if check == 'numpy':
             ev = evaluate(planner.robot, p, tilt_torsion_to_matrix(tau))
             return bool(ev.feasible[0] and np.all(ev.margins[0] / widths >= floor))
         margins, det = kernels.margins_many(model, p, tau)
@@ -141,35 +141,35 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = "kernel")
     solved = setup.solve(timeout)
     seconds = time.perf_counter() - t0
     exact = bool(solved) and setup.haveExactSolutionPath()
-    return {"status": "found" if exact else "timeout", "seconds": seconds}
+    return {'status': 'found' if exact else 'timeout', 'seconds': seconds}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--timeout", type=float, default=120.0, help="per run [s]")
-    parser.add_argument("--astar-6d-cap", type=float, default=60.0,
-                        help="cap of the 6-D A* row [s] (the goal: 60 s; the paper: > 6000 s)")
-    parser.add_argument("--json", type=Path, default=Path("bench/peer.json"))
-    parser.add_argument("--only", help="comma-separated row ids")
-    parser.add_argument("--rrt-check", choices=("kernel", "numpy"), default="kernel",
+    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--timeout', type=float, default=120.0, help='per run [s]')
+    parser.add_argument('--astar-6d-cap', type=float, default=60.0,
+                        help='cap of the 6-D A* row [s] (the goal: 60 s; the paper: > 6000 s)')
+    parser.add_argument('--json', type=Path, default=Path('bench/peer.json'))
+    parser.add_argument('--only', help='comma-separated row ids')
+    parser.add_argument('--rrt-check', choices=('kernel', 'numpy'), default='kernel',
                         help="RRTConnect's state check: the compiled kernel the atlas uses "
-                             "(default, ~10 us) or feasibility.evaluate (numpy, ~150 us)")
+                             '(default, ~10 us) or feasibility.evaluate (numpy, ~150 us)')
     args = parser.parse_args(argv)
-    chosen = args.only.split(",") if args.only else list(ROWS)
+    chosen = args.only.split(',') if args.only else list(ROWS)
     runs: dict[str, dict[str, list[dict]]] = {r: {} for r in chosen}
     # load the compiled kernels and OMPL once, outside every timing
-    run_ours(ROWS["r2_q1_q2"], "gbf", args.timeout)
-    run_rrtconnect(ROWS["r2_q1_q2"], args.timeout, seed=0)
+    run_ours(ROWS['r2_q1_q2'], 'gbf', args.timeout)
+    run_rrtconnect(ROWS['r2_q1_q2'], args.timeout, seed=0)
     for rep in range(args.repeats):
         for rid in chosen:
             row = ROWS[rid]
-            entrants = ["gbf", "astar"] + (["rrtconnect"] if row[4] == "path" else [])
+            entrants = ['gbf', 'astar'] + (['rrtconnect'] if row[4] == 'path' else [])
             for who in entrants:
-                if who == "rrtconnect":
+                if who == 'rrtconnect':
                     out = run_rrtconnect(row, args.timeout, 1 + rep, args.rrt_check)
                 else:
-                    six_d_astar = row[3] == "free" and who == "astar"
+                    six_d_astar = row[3] == 'free' and who == 'astar'
                     out = run_ours(row, who, args.astar_6d_cap if six_d_astar else args.timeout)
                 runs[rid].setdefault(who, []).append(out)
                 print(f"rep {rep + 1} {rid:22} {who:10} {out['status']:10} "
@@ -178,28 +178,28 @@ def main(argv: list[str] | None = None) -> int:
     header = (f"{'row':22} {'GBF s':>8} {'A* s':>8} {'RRTC s':>8} {'GBF/RRTC':>9} "
               f"{'A*/RRTC':>8}  status (GBF, A*, RRTC)")
     print(header)
-    print("-" * len(header))
+    print('-' * len(header))
     for rid in chosen:
-        med = {who: statistics.median(r["seconds"] for r in rs) for who, rs in runs[rid].items()}
-        statuses = {who: sorted({r["status"] for r in rs}) for who, rs in runs[rid].items()}
-        rrtc = med.get("rrtconnect")
-        ratio = {who: (med[who] / rrtc if rrtc else None) for who in ("gbf", "astar")}
-        table.append({"row": rid, "config": ROWS[rid][0], "kind": ROWS[rid][4],
-                      "median_seconds": med, "ratio_to_rrtconnect": ratio,
-                      "statuses": statuses, "runs": runs[rid]})
+        med = {who: statistics.median(r['seconds'] for r in rs) for who, rs in runs[rid].items()}
+        statuses = {who: sorted({r['status'] for r in rs}) for who, rs in runs[rid].items()}
+        rrtc = med.get('rrtconnect')
+        ratio = {who: (med[who] / rrtc if rrtc else None) for who in ('gbf', 'astar')}
+        table.append({'row': rid, 'config': ROWS[rid][0], 'kind': ROWS[rid][4],
+                      'median_seconds': med, 'ratio_to_rrtconnect': ratio,
+                      'statuses': statuses, 'runs': runs[rid]})
 
         def fmt(value, digits=3):
-            return "-" if value is None else f"{value:.{digits}f}"
+            return '-' if value is None else f'{value:.{digits}f}'
         print(f"{rid:22} {fmt(med['gbf']):>8} {fmt(med['astar']):>8} {fmt(rrtc):>8} "
               f"{fmt(ratio['gbf'], 2):>9} {fmt(ratio['astar'], 2):>8}  "
               f"{'/'.join(statuses['gbf'])}, {'/'.join(statuses['astar'])}, "
               f"{'/'.join(statuses.get('rrtconnect', ['-']))}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"repeats": args.repeats, "rrt_check": args.rrt_check,
-                                     "rows": table}, indent=1))
-    print(f"wrote {args.json}")
+    args.json.write_text(json.dumps({'repeats': args.repeats, 'rrt_check': args.rrt_check,
+                                     'rows': table}, indent=1))
+    print(f'wrote {args.json}')
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 SLICE_OTHER_COMPONENT = [2.33, 2.323]
-DIMENSION_ROWS = {2: None, 3: "sphere-free-torsion", 6: "free"}
+DIMENSION_ROWS = {2: None, 3: 'sphere-free-torsion', 6: 'free'}
 
 
 def _rss_mb() -> float:
@@ -38,16 +38,16 @@ def measure(kind: str, value: float) -> dict:
     from cable_hexapod_planner.cmd_plan import planner_for
     from cable_hexapod_planner.config import load_config, shipped_config_path
 
-    if kind == "size":
-        config = load_config(shipped_config_path("robot1_slice"))
-        settings = {"strategy": "bfs", "chart_radius": value, "epsilon": value,
-                    "max_charts": 400_000, "timeout": 3600.0}
-        start, goal, variant = config.queries["q_g"], np.array(SLICE_OTHER_COMPONENT), None
+    if kind == 'size':
+        config = load_config(shipped_config_path('robot1_slice'))
+        settings = {'strategy': 'bfs', 'chart_radius': value, 'epsilon': value,
+                    'max_charts': 400_000, 'timeout': 3600.0}
+        start, goal, variant = config.queries['q_g'], np.array(SLICE_OTHER_COMPONENT), None
     else:
-        config = load_config(shipped_config_path("robot2_sphere"))
-        settings = {"strategy": "bfs", "max_charts": 400, "timeout": 3600.0}
-        start, goal, variant = config.queries["q2"], config.queries["q3"], DIMENSION_ROWS[value]
-    warm, s, g = planner_for(config, variant, {**settings, "max_charts": 5}, start, goal)
+        config = load_config(shipped_config_path('robot2_sphere'))
+        settings = {'strategy': 'bfs', 'max_charts': 400, 'timeout': 3600.0}
+        start, goal, variant = config.queries['q2'], config.queries['q3'], DIMENSION_ROWS[value]
+    warm, s, g = planner_for(config, variant, {**settings, 'max_charts': 5}, start, goal)
     warm.plan(s, g)
     planner, s, g = planner_for(config, variant, settings, start, goal)
     rss0 = _rss_mb()
@@ -62,34 +62,34 @@ def measure(kind: str, value: float) -> dict:
     t1 = time.perf_counter()
     found = sum(len(atlas.nearby(x, reach)) for x in probes)
     lookup = (time.perf_counter() - t1) / len(probes)
-    return {"kind": kind, "value": value, "status": result.status.value, "charts": charts,
-            "seconds": seconds, "ms_per_chart": 1e3 * seconds / charts,
-            "added_peak_rss_mb": _rss_mb() - rss0,
-            "kb_per_chart": 1024.0 * (_rss_mb() - rss0) / charts,
-            "vertices_per_chart": float(np.mean([len(c.domain.vertices) for c in atlas.charts])),
-            "neighbours_per_chart": float(np.mean([len(c.neighbours) for c in atlas.charts])),
-            "lookup_us": 1e6 * lookup, "neighbours_found_per_lookup": found / len(probes)}
+    return {'kind': kind, 'value': value, 'status': result.status.value, 'charts': charts,
+            'seconds': seconds, 'ms_per_chart': 1e3 * seconds / charts,
+            'added_peak_rss_mb': _rss_mb() - rss0,
+            'kb_per_chart': 1024.0 * (_rss_mb() - rss0) / charts,
+            'vertices_per_chart': float(np.mean([len(c.domain.vertices) for c in atlas.charts])),
+            'neighbours_per_chart': float(np.mean([len(c.neighbours) for c in atlas.charts])),
+            'lookup_us': 1e6 * lookup, 'neighbours_found_per_lookup': found / len(probes)}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--radii", default="0.25,0.125,0.06,0.03,0.025")
-    parser.add_argument("--dimensions", default="2,3,6")
-    parser.add_argument("--json", type=Path, default=Path("bench/scaling.json"))
-    parser.add_argument("--one", nargs=2, metavar=("KIND", "VALUE"), help=argparse.SUPPRESS)
+    parser.add_argument('--radii', default='0.25,0.125,0.06,0.03,0.025')
+    parser.add_argument('--dimensions', default='2,3,6')
+    parser.add_argument('--json', type=Path, default=Path('bench/scaling.json'))
+    parser.add_argument('--one', nargs=2, metavar=('KIND', 'VALUE'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.one:
         print(json.dumps(measure(args.one[0], float(args.one[1]))))
         return 0
-    configs = [("size", float(r)) for r in args.radii.split(",") if r]
-    configs += [("dimension", float(d)) for d in args.dimensions.split(",") if d]
+    configs = [('size', float(r)) for r in args.radii.split(',') if r]
+    configs += [('dimension', float(d)) for d in args.dimensions.split(',') if d]
     rows = []
     header = (f"{'kind':9} {'value':>6} {'status':10} {'charts':>7} {'s':>8} {'ms/chart':>8} "
               f"{'kB/chart':>8} {'vertices':>8} {'neigh.':>6} {'lookup us':>9}")
     print(header)
-    print("-" * len(header))
+    print('-' * len(header))
     for kind, value in configs:
-        out = subprocess.run([sys.executable, __file__, "--one", kind, str(value)],
+        out = subprocess.run([sys.executable, __file__, '--one', kind, str(value)],
                              capture_output=True, text=True, check=True)
         row = json.loads(out.stdout.strip().splitlines()[-1])
         rows.append(row)
@@ -99,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['lookup_us']:9.1f}", flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(rows, indent=1))
-    print(f"wrote {args.json}")
+    print(f'wrote {args.json}')
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

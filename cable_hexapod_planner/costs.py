@@ -20,7 +20,7 @@ Vector = np.ndarray
 class Cost:
     """c(x_a, x_b) between neighbouring charts and the heuristic h(x) = c(x, x_goal)."""
 
-    name = "cost"
+    name = 'cost'
 
     def __call__(self, xa: Vector, xb: Vector) -> float:
         raise NotImplementedError
@@ -67,7 +67,7 @@ class RowCost(Cost):
 class EuclideanCost(RowCost):
     """Plain Euclidean distance between coordinate vectors (the 6-D case)."""
 
-    name = "euclidean"
+    name = 'euclidean'
 
     def __init__(self, coordinates: Callable[[Vector], Vector],
                  difference: Callable[[Vector, Vector], Vector] | None = None) -> None:
@@ -82,7 +82,7 @@ class EuclideanCost(RowCost):
 class SquaredEuclideanCost(EuclideanCost):
     """Squared Euclidean distance, h = ||x - x_g||^2 of the free-flying GBF run (Sec. V-B)."""
 
-    name = "squared_euclidean"
+    name = 'squared_euclidean'
 
     def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
         return super().steps(xa, xb) ** 2
@@ -91,7 +91,7 @@ class SquaredEuclideanCost(EuclideanCost):
 class SO3GeodesicCost(RowCost):
     """c = ||log(R_j^T R_k)||, the rotation angle between two orientations (Sec. V-A)."""
 
-    name = "so3_geodesic"
+    name = 'so3_geodesic'
 
     def __init__(self, rotation: Callable[[Vector], np.ndarray]) -> None:
         self.rotation = rotation
@@ -103,7 +103,7 @@ class SO3GeodesicCost(RowCost):
 class GreatCircleCost(RowCost):
     """c = r_s atan2(||n_i x n_j||, n_i . n_j), n = p - r_c: distance on the sphere (Eq. 17)."""
 
-    name = "great_circle"
+    name = 'great_circle'
 
     def __init__(self, position: Callable[[Vector], Vector], center: Vector, radius: float) -> None:
         self.position = position
@@ -114,7 +114,7 @@ class GreatCircleCost(RowCost):
         na = self.position(xa) - self.center
         nb = self.position(xb) - self.center
         cross = np.linalg.norm(np.cross(na, nb), axis=-1)
-        return self.radius * np.arctan2(cross, np.einsum("...i,...i->...", na, nb))
+        return self.radius * np.arctan2(cross, np.einsum('...i,...i->...', na, nb))
 
 
 class CheckedCost(Cost):

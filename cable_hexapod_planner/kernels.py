@@ -20,7 +20,7 @@ import numpy as np
 from .feasibility import SINGULAR_TOL
 from .robot import HexapodRobot
 
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model='numpy')
 
 
 class RobotArrays:

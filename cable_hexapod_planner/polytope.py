@@ -31,7 +31,7 @@ class Polytope:
 
     def __init__(self, dim: int, half_width: float) -> None:
         if not 1 <= dim <= 6:
-            raise ValueError(f"chart dimension must be between 1 and 6, got {dim}")
+            raise ValueError(f'chart dimension must be between 1 and 6, got {dim}')
         self.dim = dim
         self.half_width = float(half_width)
         corners = np.array(list(itertools.product((-1.0, 1.0), repeat=dim)))
@@ -84,12 +84,12 @@ class Polytope:
     # -- persistence ---------------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:
         """The polytope as arrays (live vertices, their faces, the cuts), for from_state."""
-        return {"vertices": self.vertices, "faces": self.vertex_faces,
-                "normals": self.normals, "offsets": self.offsets}
+        return {'vertices': self.vertices, 'faces': self.vertex_faces,
+                'normals': self.normals, 'offsets': self.offsets}
 
     @classmethod
     def from_state(cls, dim: int, half_width: float, vertices: np.ndarray, faces: np.ndarray,
-                   normals: np.ndarray, offsets: np.ndarray) -> "Polytope":
+                   normals: np.ndarray, offsets: np.ndarray) -> 'Polytope':
         """The polytope that state() described (its edges are rebuilt from the faces)."""
         out = cls(dim, half_width)
         n = len(vertices)
@@ -116,7 +116,7 @@ class Polytope:
         offset -= 1e-9 * (1.0 + abs(offset)) * (((self.n_cuts + 1) * 0.6180339887) % 1.0)
         face = 2 * self.dim + self.n_cuts
         if face >= kernels.MAX_FACES:
-            raise ValueError(f"a polytope has at most {kernels.MAX_FACES} faces")
+            raise ValueError(f'a polytope has at most {kernels.MAX_FACES} faces')
         while True:
             e = self._edges
             n, removed = kernels.clip(self._coords, self._faces, self._alive, self._n,
@@ -141,7 +141,7 @@ class Polytope:
     def _grow(self) -> None:
         """Twice the rows."""
         rows = 2 * len(self._coords)
-        for name in ("_coords", "_faces", "_alive"):
+        for name in ('_coords', '_faces', '_alive'):
             old = getattr(self, name)
             new = np.zeros((rows,) + old.shape[1:], dtype=old.dtype)
             new[:len(old)] = old

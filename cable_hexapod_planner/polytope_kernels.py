@@ -93,7 +93,7 @@ def _link(keys, slots, used, faces, v):
                 slots[at, s] = np.int32(v)
                 break
         else:
-            raise ValueError("more than SLOTS vertices on one polytope edge")
+            raise ValueError('more than SLOTS vertices on one polytope edge')
 
 
 @numba.njit(**_JIT)

@@ -16,21 +16,21 @@ from cable_hexapod_planner.constraints import SphereConstraint
 from cable_hexapod_planner.planner import Planner, PlannerSettings, PlanStatus
 from cable_hexapod_planner.robot import HexapodRobot, WrenchEllipsoid
 
-ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
-Q1, Q2, Q3 = (ROBOT2.queries[q] for q in ("q1", "q2", "q3"))
+ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
+Q1, Q2, Q3 = (ROBOT2.queries[q] for q in ('q1', 'q2', 'q3'))
 
 
 def planner(robot=None, constraint=None, **settings) -> Planner:
-    merged = {**ROBOT2.planner, "strategy": "astar", **settings}
+    merged = {**ROBOT2.planner, 'strategy': 'astar', **settings}
     return Planner(robot or ROBOT2.robot, constraint or ROBOT2.constraint,
                    PlannerSettings.from_mapping(merged))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def saved(tmp_path_factory):
     p = planner()
     assert p.plan(Q2, Q3).success
-    path = tmp_path_factory.mktemp("atlas") / "atlas.npz"
+    path = tmp_path_factory.mktemp('atlas') / 'atlas.npz'
     p.save_atlas(path)
     return p, path
 
@@ -47,11 +47,11 @@ def test_a_loaded_atlas_is_the_saved_one_and_answers_from_it(saved):
         assert np.array_equal(a.domain.vertices, b.domain.vertices)
         assert np.array_equal(a.domain.incidence, b.domain.incidence)
     result = q.plan(Q2, Q3)
-    assert result.status is PlanStatus.FOUND and result.stats["kept_atlas"]
-    assert result.stats["charts_created"] == 0
+    assert result.status is PlanStatus.FOUND and result.stats['kept_atlas']
+    assert result.stats['charts_created'] == 0
     # the loaded polytopes clip and expand like the originals: the atlas keeps growing
     grown = q.plan(Q3, Q1)
-    assert grown.status is PlanStatus.FOUND and grown.stats["charts_created"] > 0
+    assert grown.status is PlanStatus.FOUND and grown.stats['charts_created'] > 0
 
 
 def _robot(**changes) -> HexapodRobot:
@@ -62,22 +62,22 @@ def _robot(**changes) -> HexapodRobot:
 
 ell = ROBOT2.robot.ellipsoid
 MISMATCHES = {
-    "robot geometry differs: base_anchors": dict(
+    'robot geometry differs: base_anchors': dict(
         robot=_robot(base_anchors=ROBOT2.robot.base_anchors * 1.01)),
-    "limits differ: tension_max": dict(robot=_robot(tension_max=6.0)),
-    "wrench differs: center": dict(robot=_robot(ellipsoid=WrenchEllipsoid(
+    'limits differ: tension_max': dict(robot=_robot(tension_max=6.0)),
+    'wrench differs: center': dict(robot=_robot(ellipsoid=WrenchEllipsoid(
         ell.center * 1.1, ell.matrix, ell.load_point))),
-    "pose constraint differs: radius": dict(constraint=SphereConstraint(
+    'pose constraint differs: radius': dict(constraint=SphereConstraint(
         ROBOT2.constraint.center, 0.131)),
-    "pose constraint differs: free_torsion": dict(constraint=SphereConstraint(
+    'pose constraint differs: free_torsion': dict(constraint=SphereConstraint(
         ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True)),
-    "atlas setting differs: radius": dict(chart_radius=0.2),
-    "manifold setting differs: margin_floor": dict(margin_floor=2e-3),
-    "manifold setting differs: slack_weight": dict(slack_weight=0.3),
+    'atlas setting differs: radius': dict(chart_radius=0.2),
+    'manifold setting differs: margin_floor': dict(margin_floor=2e-3),
+    'manifold setting differs: slack_weight': dict(slack_weight=0.3),
 }
 
 
-@pytest.mark.parametrize("reason", list(MISMATCHES))
+@pytest.mark.parametrize('reason', list(MISMATCHES))
 def test_a_file_built_for_something_else_is_refused_with_the_reason(saved, reason):
     _, path = saved
     q = planner(**MISMATCHES[reason])
@@ -95,7 +95,7 @@ def _tampered(path, tmp_path, **changes):
     arrays.update(changes)
     for name in [n for n, v in changes.items() if v is None]:
         del arrays[name]
-    out = tmp_path / "tampered.npz"
+    out = tmp_path / 'tampered.npz'
     np.savez_compressed(out, **arrays)
     return out
 
@@ -103,23 +103,23 @@ def _tampered(path, tmp_path, **changes):
 def test_corrupt_or_foreign_files_are_refused(saved, tmp_path):
     _, path = saved
     data = path.read_bytes()
-    truncated = tmp_path / "truncated.npz"
+    truncated = tmp_path / 'truncated.npz'
     truncated.write_bytes(data[: len(data) // 2])
-    garbage = tmp_path / "garbage.npz"
+    garbage = tmp_path / 'garbage.npz'
     garbage.write_bytes(bytes(range(256)) * 10)
-    foreign = tmp_path / "foreign.npz"
+    foreign = tmp_path / 'foreign.npz'
     np.savez(foreign, x=np.zeros(3))
     with np.load(path) as d:
-        centers, edges = d["centers"], d["edges"]
+        centers, edges = d['centers'], d['edges']
     cases = {
-        truncated: "not a readable atlas file",
-        garbage: "not a readable atlas file",
-        tmp_path / "missing.npz": "not a readable atlas file",
-        foreign: "not an atlas file",
-        _tampered(path, tmp_path, stamp=np.array("{")): "unreadable stamp",
-        _tampered(path, tmp_path, centers=centers[:, :-1]): "corrupt atlas data",
-        _tampered(path, tmp_path, edges=edges + len(centers)): "corrupt atlas data",
-        _tampered(path, tmp_path, vertices_counts=None): "corrupt atlas data",
+        truncated: 'not a readable atlas file',
+        garbage: 'not a readable atlas file',
+        tmp_path / 'missing.npz': 'not a readable atlas file',
+        foreign: 'not an atlas file',
+        _tampered(path, tmp_path, stamp=np.array('{')): 'unreadable stamp',
+        _tampered(path, tmp_path, centers=centers[:, :-1]): 'corrupt atlas data',
+        _tampered(path, tmp_path, edges=edges + len(centers)): 'corrupt atlas data',
+        _tampered(path, tmp_path, vertices_counts=None): 'corrupt atlas data',
     }
     q = planner()
     for bad, reason in cases.items():
@@ -131,5 +131,5 @@ def test_corrupt_or_foreign_files_are_refused(saved, tmp_path):
 def test_an_inconsistent_atlas_is_not_saved(tmp_path):
     p = planner()
     p.atlas.consistent = False
-    with pytest.raises(AtlasFileError, match="inconsistent"):
+    with pytest.raises(AtlasFileError, match='inconsistent'):
         p.save_atlas(io.BytesIO())

@@ -8,8 +8,8 @@ from cable_hexapod_planner.config import load_config, shipped_config_path
 from cable_hexapod_planner.feasibility import evaluate, margins_with_jacobian_many
 from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
 
-ROBOT1 = load_config(shipped_config_path("robot1_slice"))
-ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
+ROBOT1 = load_config(shipped_config_path('robot1_slice'))
+ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 
 
 def _poses(cfg, n=300, seed=3):
@@ -24,7 +24,7 @@ def _poses(cfg, n=300, seed=3):
     return p, tau
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_margins_and_jacobian_equal_the_numpy_model(cfg):
     p, tau = _poses(cfg)
     model = kernels.RobotArrays(cfg.robot)
@@ -38,7 +38,7 @@ def test_margins_and_jacobian_equal_the_numpy_model(cfg):
     np.testing.assert_allclose(got_d[got_ok], want_d[got_ok], rtol=1e-7, atol=1e-10 * scale.max())
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_margins_and_det_sign_equal_evaluate(cfg):
     p, tau = _poses(cfg, seed=4)
     margins, det = kernels.margins_many(kernels.RobotArrays(cfg.robot), p, tau)
@@ -54,7 +54,7 @@ def test_margins_and_det_sign_equal_evaluate(cfg):
     assert ev.feasible.any() and not ev.feasible.all()
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_kernel_jacobian_matches_central_differences(cfg):
     model = kernels.RobotArrays(cfg.robot)
     p, tau = _poses(cfg, n=40, seed=6)
@@ -78,7 +78,7 @@ def test_compiled_lift_is_the_graph_of_the_conditioned_manifold():
     from cable_hexapod_planner.conditioned_manifold import ConditionedNavigationManifold
 
     m = ConditionedNavigationManifold(ROBOT2.robot, ROBOT2.constraint)
-    lams = np.array([ROBOT2.queries[q] for q in ("q1", "q2", "q3")])
+    lams = np.array([ROBOT2.queries[q] for q in ('q1', 'q2', 'q3')])
     x, dx, ok = m.lift_many_with_jacobian(lams)
     assert ok.all()
     h = 1e-6

@@ -5,19 +5,15 @@ Works three ways:
     package.xml and config/*.yaml under share/cable_hexapod_planner/.
   * pip install . (and plain colcon build): the same YAML files also land in
     the package directory, <site-packages>/cable_hexapod_planner/config/, by
-    declaring the source folder config/ (no __init__.py) as the data-only
-    sub-package ``cable_hexapod_planner.config`` through package_dir.  The
-    importable module of that name is cable_hexapod_planner/config.py (the
-    config loader); a module wins over a folder without __init__.py, so the two
-    coexist.  Do NOT add config/__init__.py: the folder would then shadow
-    config.py in non-editable installs.
+    declaring the source folder config/ (data only, no __init__.py) as the
+    sub-package ``cable_hexapod_planner.config`` through package_dir.
   * pip install -e .: pip installs no data_files; the code finds the YAML
     files in the source tree (<repo>/config/).
-The loader's shipped_config_path() tries these places in turn.
+files.params_file.shipped_config_path() tries these places in turn.
 """
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = 'cable_hexapod_planner'
 
@@ -25,7 +21,7 @@ setup(
     name=package_name,
     version='0.1.0',
     # '.config': data only (the YAML files), see the docstring
-    packages=[package_name, package_name + '.config'],
+    packages=find_packages(include=[package_name, package_name + '.*']) + [package_name + '.config'],
     package_dir={package_name + '.config': 'config'},
     package_data={package_name + '.config': ['*.yaml']},
     data_files=[
@@ -45,9 +41,9 @@ setup(
     extras_require={'test': ['pytest'], 'rerun': ['rerun-sdk']},
     entry_points={
         'console_scripts': [
-            'cable-hexapod-planner = cable_hexapod_planner.cli:main',
-            'cable-hexapod-planner-node = cable_hexapod_planner.node:main',
-            'cable-hexapod-plan = cable_hexapod_planner.client:main',
+            'cable-hexapod-planner = cable_hexapod_planner.cli.main:main',
+            'cable-hexapod-planner-node = cable_hexapod_planner.ros.node:main',
+            'cable-hexapod-plan = cable_hexapod_planner.ros.client:main',
         ],
     },
 )

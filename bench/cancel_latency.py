@@ -16,8 +16,8 @@ import threading
 import time
 from pathlib import Path
 
-from cable_hexapod_planner.cmd_plan import planner_for
-from cable_hexapod_planner.config import load_config, shipped_config_path
+from cable_hexapod_planner.cli.plan import planner_for
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 
 # (config, start, goal, constraint variant, strategy): plans that run for many seconds
 ROWS = [

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cable_hexapod_planner.manifold import Manifold
+from cable_hexapod_planner.manifold.manifold import Manifold
 
 
 class Sphere(Manifold):

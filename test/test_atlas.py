@@ -21,10 +21,10 @@ import pytest
 
 from analytic_manifolds import (AngleCircle, Circle, Hyperboloid, ParallelPlanes, Plane, Sphere,
                                 Torus, WavyTorus, random_sphere_points)
-from cable_hexapod_planner.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.chart import tangent_cosine
-from cable_hexapod_planner.costs import EuclideanCost
-from cable_hexapod_planner.search import SearchLimits, SearchStatus, Strategy, best_first_search
+from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
+from cable_hexapod_planner.atlas.chart import tangent_cosine
+from cable_hexapod_planner.planning.costs import EuclideanCost
+from cable_hexapod_planner.planning.search import SearchLimits, SearchStatus, Strategy, best_first_search
 
 #: largest amount [fraction of r] by which a covered point may lie outside every covering
 #: chart's polytope: the bisector planes of two charts live in two different tangent spaces,
@@ -562,8 +562,8 @@ def test_expansion_guard_does_not_claim_an_open_chart_closed():
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(chart)
     assert chart.incomplete and not closed(chart)
-    from cable_hexapod_planner.costs import EuclideanCost
-    from cable_hexapod_planner.search import SearchLimits, SearchStatus, Strategy, best_first_search
+    from cable_hexapod_planner.planning.costs import EuclideanCost
+    from cable_hexapod_planner.planning.search import SearchLimits, SearchStatus, Strategy, best_first_search
     fresh = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     start = fresh.add_chart(np.array([0.0, 0.0, 1.0]))
     out = best_first_search(fresh, start, np.array([0.0, 0.0, 5.0]), EuclideanCost(lambda x: x),
@@ -672,8 +672,8 @@ def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
 def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
     """SpatialIndex directly: one periodic and two plain coordinates, cells from small to wider
     than half the period (one or two cells around the circle)."""
-    from cable_hexapod_planner.spatial_index import SpatialIndex
-    from cable_hexapod_planner.manifold import wrap_angles
+    from cable_hexapod_planner.atlas.spatial_index import SpatialIndex
+    from cable_hexapod_planner.manifold.manifold import wrap_angles
 
     periodic = np.array([True, False, False, True])
     index = SpatialIndex(np.array([0, 1, 3]), periodic, cell)
@@ -691,7 +691,7 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
 
 
 def test_a_stop_while_clipping_a_chart_in_marks_the_atlas_inconsistent():
-    from cable_hexapod_planner.atlas import AtlasInterrupted
+    from cable_hexapod_planner.atlas.atlas import AtlasInterrupted
     m = Sphere(2)
     atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
     first = atlas.add_chart(np.array([0.0, 0.0, 1.0]))

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from cable_hexapod_planner.config import config_from_parameters, flatten, load_config, shipped_config_path
-from cable_hexapod_planner.robot import ModelError
+from cable_hexapod_planner.model.parameters import config_from_parameters, flatten
+
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.robot import ModelError
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT1 = shipped_config_path("robot1_slice")
@@ -19,7 +21,7 @@ ROBOT2 = shipped_config_path("robot2_sphere")
 SIGMA = str(17 * np.pi / 90)
 
 
-def _run(*args, module="cable_hexapod_planner.cli"):
+def _run(*args, module="cable_hexapod_planner.cli.main"):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, env=env,
                           cwd=REPO, timeout=120)

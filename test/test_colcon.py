@@ -79,7 +79,8 @@ def test_colcon_build_and_test(tmp_path):
     assert (share / PACKAGE / 'config' / 'robot2_sphere.yaml').is_file()
     site = install / 'lib' / f'python{sys.version_info[0]}.{sys.version_info[1]}' / 'site-packages'
     assert (site / PACKAGE / 'config' / 'robot2_sphere.yaml').is_file()
-    assert (site / PACKAGE / 'config.py').is_file()
+    for sub in _subpackages():
+        assert (site / PACKAGE / sub / '__init__.py').is_file(), sub
 
     test = _run([COLCON, 'test', *handlers, '--pytest-args', '-m', 'colcon_smoke'],
                 ws, env, timeout=600)
@@ -99,6 +100,11 @@ def test_colcon_build_and_test(tmp_path):
     assert tests > 0, report
 
 
+def _subpackages():
+    """The code subpackages of the source tree (model, manifold, ...)."""
+    return sorted(p.parent.name for p in (ROOT / PACKAGE).glob('*/__init__.py'))
+
+
 def test_wheel_ships_configs(tmp_path):
     """A non-editable install (a wheel) has the YAMLs as package data and in share/."""
     import zipfile
@@ -116,5 +122,6 @@ def test_wheel_ships_configs(tmp_path):
     for name in configs:
         assert f'{PACKAGE}/config/{name}' in names, sorted(names)
         assert f'{data}/data/share/{PACKAGE}/config/{name}' in names, sorted(names)
-    assert f'{PACKAGE}/config.py' in names
-    assert f'{PACKAGE}/config/__init__.py' not in names, 'config/__init__.py would shadow config.py'
+    for sub in _subpackages():
+        assert f'{PACKAGE}/{sub}/__init__.py' in names, sub
+    assert f'{PACKAGE}/config/__init__.py' not in names, 'config/ holds data only'

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.constraints import (
+from cable_hexapod_planner.model.constraints import (
     FixedCoordinates,
     FreeConstraint,
     ImplicitConstraint,
     SliceConstraint,
     SphereConstraint,
 )
-from cable_hexapod_planner.orientation import so3_distance, tilt_torsion_to_matrix, wrap_angle
+from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix, wrap_angle
 
 SIGMA = 17 * np.pi / 90
 SLICE = SliceConstraint([0.0, 0.0, 0.35], SIGMA)

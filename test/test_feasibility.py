@@ -5,8 +5,8 @@ import warnings
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import (
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import (
     MARGIN_GROUPS,
     MARGIN_NAMES,
     binding_constraint,
@@ -16,8 +16,8 @@ from cable_hexapod_planner.feasibility import (
     margins_with_jacobian,
     tension_margins,
 )
-from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
-from cable_hexapod_planner.robot import HexapodRobot, ModelError, WrenchEllipsoid
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.robot import HexapodRobot, ModelError, WrenchEllipsoid
 
 ROBOT1 = load_config(shipped_config_path("robot1_slice"))
 ROBOT2 = load_config(shipped_config_path("robot2_sphere"))

@@ -1,4 +1,4 @@
-"""The ``map`` subcommand and cable_hexapod_planner.maps (Figs. 7 and 8): classes, sizes, bad input.
+"""The ``map`` subcommand and cable_hexapod_planner.viz.map_figure (Figs. 7 and 8): classes, sizes, bad input.
 
 path.json fixtures are made at test time: one by the planner itself, others from hand-made
 parameter curves through CablePath (the same code that writes the planner's path.json).
@@ -11,12 +11,15 @@ import numpy as np
 import pytest
 import yaml
 
-from cable_hexapod_planner import cli, maps
-from cable_hexapod_planner.cable_path import CablePath
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate, margin_group
-from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
-from cable_hexapod_planner.planner import Planner, PlannerSettings
+from cable_hexapod_planner.cli import main as cli
+from cable_hexapod_planner.files import path_document
+from cable_hexapod_planner.model import cspace
+from cable_hexapod_planner.viz import map_figure, polylines
+from cable_hexapod_planner.planning.cable_path import CablePath
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import evaluate, margin_group
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
 
 CONFIGS = ("robot1_slice", "robot2_sphere")
 
@@ -97,22 +100,22 @@ def _check_json(config, lam, capsys):
 def _class_of_check(doc):
     """The map's class as read from `check --json`: feasible, else length, else tension."""
     if doc["feasible"]:
-        return maps.FEASIBLE
+        return cspace.FEASIBLE
     if any(c["margins"]["length_low"] <= 0 or c["margins"]["length_high"] <= 0 for c in doc["cables"]):
-        return maps.LENGTH
-    return maps.TENSION
+        return cspace.LENGTH
+    return cspace.TENSION
 
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_query_classes_agree_with_check(name, capsys):
     config = shipped_config_path(name)
     cfg = load_config(config)
-    cmap = maps.compute_map(cfg.robot, cfg.constraint, 120)
+    cmap = cspace.compute_map(cfg.robot, cfg.constraint, 120)
     for qname, lam in cfg.queries.items():
         code, doc = _check_json(config, lam, capsys)
         expected = _class_of_check(doc)
-        assert (code == 0) == (expected == maps.FEASIBLE)
-        classes, _ = maps.classify_params(cfg.robot, cfg.constraint, lam[None])
+        assert (code == 0) == (expected == cspace.FEASIBLE)
+        classes, _ = cspace.classify_params(cfg.robot, cfg.constraint, lam[None])
         assert classes[0] == expected, qname
         # the pixel holding the query, unless the query sits on a class boundary of the grid
         r, c = cmap.cell_of(lam)
@@ -124,11 +127,11 @@ def test_query_classes_agree_with_check(name, capsys):
 def test_one_cell_of_each_class_agrees_with_check(tmp_path, capsys):
     config = _tight_lengths(tmp_path)
     cfg = load_config(config)
-    cmap = maps.compute_map(cfg.robot, cfg.constraint, 40)
+    cmap = cspace.compute_map(cfg.robot, cfg.constraint, 40)
     rng = np.random.default_rng(5)
-    for k in (maps.FEASIBLE, maps.TENSION, maps.LENGTH):
+    for k in (cspace.FEASIBLE, cspace.TENSION, cspace.LENGTH):
         rows, cols = np.nonzero(cmap.classes == k)
-        assert len(rows), f"class {maps.CLASS_NAMES[k]} missing from the test slice"
+        assert len(rows), f"class {cspace.CLASS_NAMES[k]} missing from the test slice"
         for i in rng.choice(len(rows), size=min(3, len(rows)), replace=False):
             lam = [cmap.x[cols[i]], cmap.y[rows[i]]]
             _, doc = _check_json(config, lam, capsys)
@@ -139,7 +142,7 @@ def test_one_cell_of_each_class_agrees_with_check(tmp_path, capsys):
 def test_coarse_map_counts_match_pose_by_pose_model(variant, tmp_path):
     cfg = load_config(_tight_lengths(tmp_path) if variant == "robot1_tight"
                       else shipped_config_path("robot2_sphere"))
-    cmap = maps.compute_map(cfg.robot, cfg.constraint, 24)
+    cmap = cspace.compute_map(cfg.robot, cfg.constraint, 24)
     assert cmap.shape == (12, 24)
     direct = np.empty(cmap.shape, dtype=int)
     det = np.empty(cmap.shape)
@@ -149,9 +152,9 @@ def test_coarse_map_counts_match_pose_by_pose_model(variant, tmp_path):
             ev = evaluate(cfg.robot, p, tilt_torsion_to_matrix(tau))
             lengths_ok = bool(np.all(margin_group(ev.margins, "length_low") > 0)
                               and np.all(margin_group(ev.margins, "length_high") > 0))
-            direct[r, c] = maps.FEASIBLE if ev.feasible else (maps.TENSION if lengths_ok else maps.LENGTH)
+            direct[r, c] = cspace.FEASIBLE if ev.feasible else (cspace.TENSION if lengths_ok else cspace.LENGTH)
             det[r, c] = ev.det_J
-    expected = {name: int(np.sum(direct == k)) for k, name in enumerate(maps.CLASS_NAMES)}
+    expected = {name: int(np.sum(direct == k)) for k, name in enumerate(cspace.CLASS_NAMES)}
     assert cmap.counts() == expected
     np.testing.assert_array_equal(cmap.classes, direct)
     np.testing.assert_allclose(cmap.det_J, det, rtol=1e-9, atol=1e-15)
@@ -160,7 +163,7 @@ def test_coarse_map_counts_match_pose_by_pose_model(variant, tmp_path):
 
 def test_map_has_singularity_curves_and_resolution_default():
     cfg = load_config(shipped_config_path("robot1_slice"))
-    cmap = maps.compute_map(cfg.robot, cfg.constraint, 60)
+    cmap = cspace.compute_map(cfg.robot, cfg.constraint, 60)
     assert cmap.shape == (30, 60)
     assert np.nanmin(cmap.det_J) < 0.0 < np.nanmax(cmap.det_J)  # det J = 0 crosses the slice (Fig. 7)
     assert cmap.x_range == (-np.pi, np.pi) and cmap.y_range == (0.0, np.pi)
@@ -204,10 +207,10 @@ def test_several_paths_are_legs_of_one_query(tmp_path, capsys):
     t = np.linspace(0.0, 1.0, 30)[:, None]
     leg1 = _write(tmp_path / "a.json", _path_doc(cfg, (1 - t) * q["q1"] + t * q["q2"]))
     leg2 = _write(tmp_path / "b.json", _path_doc(cfg, (1 - t) * q["q2"] + t * q["q3"]))
-    docs = [maps.load_path(p, cfg.constraint) for p in (leg1, leg2)]
-    legs = maps.chain_names(docs, cfg.queries, [True, False])
+    docs = [path_document.load_path(p, cfg.constraint) for p in (leg1, leg2)]
+    legs = map_figure.chain_names(docs, cfg.queries, [True, False])
     assert legs == [("q1", "q2"), ("q2", "q3")]
-    assert maps.query_title(legs) == "q1 \u2192 q2 \u2192 q3"
+    assert map_figure.query_title(legs) == "q1 \u2192 q2 \u2192 q3"
     code, _, err = _run(["map", "--config", shipped_config_path("robot2_sphere"), "--resolution", 40,
                          "--path", leg1, "--path", leg2, "--out", tmp_path / "m.png"], capsys)
     assert code == 0, err
@@ -216,8 +219,8 @@ def test_several_paths_are_legs_of_one_query(tmp_path, capsys):
 
 def test_periodic_polyline_breaks_at_the_seam():
     pts = np.array([[3.0, 0.1], [3.1, 0.2], [-3.1, 0.3], [-3.0, 0.4]])
-    line = maps.periodic_polyline(pts, [True, False], [(-np.pi, np.pi), (0.0, np.pi)])
-    pieces = maps.polyline_pieces(line)
+    line = polylines.periodic_polyline(pts, [True, False], [(-np.pi, np.pi), (0.0, np.pi)])
+    pieces = polylines.polyline_pieces(line)
     assert len(pieces) == 2
     assert pieces[0][-1, 0] == pytest.approx(np.pi) and pieces[1][0, 0] == pytest.approx(-np.pi)
     assert pieces[0][-1, 1] == pytest.approx(0.25) and pieces[1][0, 1] == pytest.approx(0.25)
@@ -225,7 +228,7 @@ def test_periodic_polyline_breaks_at_the_seam():
         assert np.all(np.abs(np.diff(piece[:, 0])) < 0.5)
         assert np.all((piece[:, 0] >= -np.pi - 1e-12) & (piece[:, 0] <= np.pi + 1e-12))
     # a path that does not cross stays one piece
-    assert len(maps.polyline_pieces(maps.periodic_polyline(pts[:2], [True, False],
+    assert len(polylines.polyline_pieces(polylines.periodic_polyline(pts[:2], [True, False],
                                                            [(-np.pi, np.pi), (0.0, np.pi)]))) == 1
 
 

@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.constraints import (
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.constraints import (
     FixedCoordinates,
     FreeConstraint,
     ImplicitConstraint,
     SphereConstraint,
 )
-from cable_hexapod_planner.feasibility import evaluate_tilt_torsion
-from cable_hexapod_planner.manifold import Layout
-from cable_hexapod_planner.navigation_manifold import VARIABLE_BLOCKS, NavigationManifold
-from cable_hexapod_planner.robot import ModelError
+from cable_hexapod_planner.model.feasibility import evaluate_tilt_torsion
+from cable_hexapod_planner.manifold.manifold import Layout
+from cable_hexapod_planner.manifold.navigation_manifold import VARIABLE_BLOCKS, NavigationManifold
+from cable_hexapod_planner.model.robot import ModelError
 
 ROBOT1 = load_config(shipped_config_path("robot1_slice"))
 ROBOT2 = load_config(shipped_config_path("robot2_sphere"))

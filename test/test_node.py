@@ -27,14 +27,15 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
-from cable_hexapod_planner import node as node_module  # noqa: E402
-from cable_hexapod_planner import ros_conversions as conv  # noqa: E402
-from cable_hexapod_planner.config import flatten, load_config, shipped_config_path  # noqa: E402
-from cable_hexapod_planner.constraints import SliceConstraint, SphereConstraint  # noqa: E402
-from cable_hexapod_planner.feasibility import evaluate  # noqa: E402
-from cable_hexapod_planner.node import CableHexapodPlannerNode, ParameterError  # noqa: E402
-from cable_hexapod_planner.orientation import matrix_to_quaternion, tilt_torsion_to_matrix  # noqa: E402
-from cable_hexapod_planner.trajectory import TrajectoryCheck  # noqa: E402
+from cable_hexapod_planner.ros import node as node_module  # noqa: E402
+from cable_hexapod_planner.ros import conversions as conv  # noqa: E402
+from cable_hexapod_planner.model.parameters import flatten  # noqa: E402
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path  # noqa: E402
+from cable_hexapod_planner.model.constraints import SliceConstraint, SphereConstraint  # noqa: E402
+from cable_hexapod_planner.model.feasibility import evaluate  # noqa: E402
+from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError  # noqa: E402
+from cable_hexapod_planner.model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix  # noqa: E402
+from cable_hexapod_planner.planning.trajectory import TrajectoryCheck  # noqa: E402
 
 ROBOT2 = shipped_config_path('robot2_sphere')
 ROBOT1 = shipped_config_path('robot1_slice')
@@ -363,7 +364,7 @@ def test_round_trip_publishes_path_trajectory_and_status():
         assert traj['joint_names'] == [f'winch_{i}' for i in range(1, 7)] and traj['stamp'] == (0, 0)
         assert traj['times'][0] > 0 and np.all(np.diff(traj['times']) > 0)
         assert np.all(traj['velocities'][-1] == 0)
-        from cable_hexapod_planner.orientation import quaternion_to_matrix
+        from cable_hexapod_planner.model.orientation import quaternion_to_matrix
         lengths = evaluate(h.node._planner.robot, positions, quaternion_to_matrix(quats)).lengths
         np.testing.assert_allclose(traj['positions'], lengths, atol=1e-9)
         # ~/path is latched: a late subscriber gets the last plan

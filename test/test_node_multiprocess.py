@@ -17,9 +17,9 @@ import pytest
 
 from conftest import ros_multiprocess_env
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.orientation import quaternion_to_matrix
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import quaternion_to_matrix
 
 BIN = Path(sys.executable).parent
 NODE_SCRIPT = BIN / 'cable-hexapod-planner-node'
@@ -37,7 +37,7 @@ RECORDER = textwrap.dedent('''
     from nav_msgs.msg import Path
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
-    from cable_hexapod_planner import ros_conversions as conv
+    from cable_hexapod_planner.ros import conversions as conv
 
     out, expected, timeout = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
@@ -217,7 +217,7 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     from rerun.chunk import RrdReader
 
     rrd = tmp_path / 'main.rrd'
-    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.main_job', '--rrd', str(rrd)],
+    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.ros.main_job', '--rrd', str(rrd)],
                            env=ros_multiprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
     try:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.orientation import (
+from cable_hexapod_planner.model.orientation import (
     canonical_tilt_torsion,
     check_unit_quaternion,
     matrix_to_quaternion,

@@ -18,9 +18,9 @@ pytestmark = pytest.mark.colcon_smoke
 
 PACKAGE = 'cable_hexapod_planner'
 CONSOLE_SCRIPTS = {
-    'cable-hexapod-planner': 'cable_hexapod_planner.cli:main',
-    'cable-hexapod-planner-node': 'cable_hexapod_planner.node:main',
-    'cable-hexapod-plan': 'cable_hexapod_planner.client:main',
+    'cable-hexapod-planner': 'cable_hexapod_planner.cli.main:main',
+    'cable-hexapod-planner-node': 'cable_hexapod_planner.ros.node:main',
+    'cable-hexapod-plan': 'cable_hexapod_planner.ros.client:main',
 }
 CONFIGS = ('robot1_slice.yaml', 'robot2_sphere.yaml')
 
@@ -77,7 +77,7 @@ def test_config_reachable(name):
 
 @pytest.mark.parametrize('name', CONFIGS)
 def test_shipped_config_path(name):
-    from cable_hexapod_planner.config import shipped_config_path
+    from cable_hexapod_planner.files.params_file import shipped_config_path
     path = Path(shipped_config_path(name))
     assert path.is_file() and path.name == name
 

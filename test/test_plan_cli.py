@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.orientation import matrix_to_quaternion, quaternion_to_matrix, tilt_torsion_to_matrix
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import matrix_to_quaternion, quaternion_to_matrix, tilt_torsion_to_matrix
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
@@ -21,7 +21,7 @@ ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
 
 def plan(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-m", "cable_hexapod_planner.cli", "plan", *args],
+    return subprocess.run([sys.executable, "-m", "cable_hexapod_planner.cli.main", "plan", *args],
                           capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
 
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import scipy.ndimage as ndi
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.constraints import FreeConstraint, SphereConstraint
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
-from cable_hexapod_planner.planner import Planner, PlannerSettings, PlanStatus
-from cable_hexapod_planner.verification import verify_path
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
+from cable_hexapod_planner.planning.planner import Planner, PlannerSettings, PlanStatus
+from cable_hexapod_planner.planning.verification import verify_path
 
 ROBOT1 = load_config(shipped_config_path("robot1_slice"))
 ROBOT2 = load_config(shipped_config_path("robot2_sphere"))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from cable_hexapod_planner.polytope import Polytope
+from cable_hexapod_planner.atlas.polytope import Polytope
 
 DIMS = [1, 2, 3, 4, 5, 6]
 TOL = 1e-9

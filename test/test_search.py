@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from analytic_manifolds import AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
-from cable_hexapod_planner.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
-from cable_hexapod_planner.path import atlas_path, chart_curve, densify, flatten, shortcut
-from cable_hexapod_planner.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
+from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
+from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
+from cable_hexapod_planner.planning.path import atlas_path, chart_curve, densify, flatten, shortcut
+from cable_hexapod_planner.planning.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
                                           reaches_goal)
 
 NORTH = np.array([0.0, 0.0, 1.0])

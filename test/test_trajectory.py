@@ -4,10 +4,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.planner import Planner, PlannerSettings
-from cable_hexapod_planner.trajectory import (TimedTrajectory, check_trajectory, hermite_extrema,
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
+from cable_hexapod_planner.planning.trajectory import (TimedTrajectory, check_trajectory, hermite_extrema,
                                               time_cable_path, time_parameterize)
 
 V_MAX, A_MAX = 0.05, 0.2

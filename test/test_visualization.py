@@ -1,18 +1,17 @@
 """Rerun output: a saved .rrd read back with rerun.chunk.RrdReader holds what the viewer needs."""
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.planner import Planner, PlannerSettings
-from cable_hexapod_planner.trajectory import time_cable_path
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
+from cable_hexapod_planner.planning.trajectory import time_cable_path
 
 rr = pytest.importorskip('rerun')
 from rerun.chunk import RrdReader  # noqa: E402
 
-from cable_hexapod_planner.visualization import Visualizer  # noqa: E402
+from cable_hexapod_planner.viz.rerun_recording import Visualizer  # noqa: E402
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'cable_hexapod_planner'
 
@@ -178,8 +177,7 @@ def test_connect_mode_sends_to_a_grpc_server(two_legs):
         server.disconnect()
 
 
-def test_only_the_visualization_module_imports_rerun_and_none_spawns():
-    pattern = re.compile(r'^\s*(import rerun|from rerun)', re.M)
-    users = sorted(p.name for p in PACKAGE_DIR.glob('*.py') if pattern.search(p.read_text()))
-    assert users == ['visualization.py']
-    assert '.spawn(' not in (PACKAGE_DIR / 'visualization.py').read_text()
+def test_no_viewer_is_ever_spawned():
+    """Headless only (the layering test checks that viz/ alone imports rerun)."""
+    for path in PACKAGE_DIR.rglob('*.py'):
+        assert '.spawn(' not in path.read_text(), path

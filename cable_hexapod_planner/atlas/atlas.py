@@ -1,0 +1,237 @@
+"""Henderson's higher-dimensional continuation [36]: an atlas of charts grown over M (Sec. IV).
+
+The atlas knows nothing of cable robots: it talks to :class:`~.manifold.Manifold` only.  Charts
+are created on the boundary of the charted region, clipped against their neighbours, and a chart
+whose domain lies inside its ball is closed.  Neighbouring charts form the graph G of Sec. IV.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .chart import Chart, tangent_cosine
+from ..manifold.manifold import Manifold, Projection
+from .polytope import Polytope
+from .spatial_index import SpatialIndex
+
+
+@dataclass(frozen=True)
+class AtlasParameters:
+    """Continuation settings.  Lengths are in the manifold's (scaled, unitless) ambient metric.
+
+    radius            r, chart radius (the paper: 0.15)
+    epsilon           largest distance of a new centre from its parent's tangent plane (0.15)
+    max_tangent_angle largest principal angle [rad] between neighbouring tangent spaces
+    newton_tolerance  residual at which a Newton projection has converged
+    newton_max_iterations  iterations before a projection is declared failed
+    step_halvings     how often an expansion step is halved before the direction is given up
+    max_attempts_per_chart  guard on expansion attempts of one chart
+    """
+
+    radius: float = 0.15
+    epsilon: float = 0.15
+    max_tangent_angle: float = 0.5
+    newton_tolerance: float = 1e-9
+    newton_max_iterations: int = 20
+    step_halvings: int = 4
+    max_attempts_per_chart: int = 400
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("radius", 1e-6 <= self.radius <= 10.0, "in [1e-6, 10]"),
+            ("epsilon", 1e-6 <= self.epsilon <= 10.0, "in [1e-6, 10]"),
+            ("max_tangent_angle", 0.0 < self.max_tangent_angle < np.pi / 2, "in (0, pi/2) rad"),
+            ("newton_tolerance", 0.0 < self.newton_tolerance <= 1e-3, "in (0, 1e-3]"),
+            ("newton_max_iterations", 1 <= self.newton_max_iterations <= 1000, "in [1, 1000]"),
+            ("step_halvings", 0 <= self.step_halvings <= 20, "in [0, 20]"),
+            ("max_attempts_per_chart", 1 <= self.max_attempts_per_chart, ">= 1"),
+        ]
+        for name, ok, rule in checks:
+            if not ok:
+                raise ValueError(f"atlas parameter {name}={getattr(self, name)!r} must be {rule}")
+
+
+class AtlasInterrupted(Exception):
+    """A stop request arrived while a chart was being clipped into the atlas.
+
+    The atlas is then left inconsistent (``consistent`` False: neighbours carry cuts of a chart
+    that was never added) and must be dropped; the planner does so.
+    """
+
+
+class Atlas:
+    """A growing set of charts on one manifold, with their neighbour graph and a spatial index."""
+
+    def __init__(self, manifold: Manifold, params: AtlasParameters | None = None) -> None:
+        self.manifold = manifold
+        self.params = params or AtlasParameters()
+        self.charts: list[Chart] = []
+        dims = getattr(manifold, "index_dims", np.arange(min(manifold.ambient_dim, 4)))
+        self.index = SpatialIndex(dims, manifold.periodic, 2.0 * self.params.radius)
+        self._centers = np.empty((64, manifold.ambient_dim))
+        self.consistent = True
+        self.newton_iterations = 0
+        self.failed_projections = 0
+        self._cos_max = float(np.cos(self.params.max_tangent_angle))
+
+    def __len__(self) -> int:
+        return len(self.charts)
+
+    # -- charts -----------------------------------------------------------------------------
+    def add_chart(self, x: np.ndarray, parent: Chart | None = None,
+                  basis: np.ndarray | None = None,
+                  should_stop: Callable[[], bool] = lambda: False) -> Chart:
+        """Create a chart centred at x (a point of M) and clip it against its neighbours.
+
+        ``should_stop`` is checked between neighbours (in six dimensions one chart may take
+        a few hundred milliseconds); a stop raises AtlasInterrupted.
+        """
+        center = self.manifold.normalize(x)
+        if basis is None:
+            basis = self.manifold.tangent_basis(center)
+        chart = Chart(len(self.charts), center, basis, self.params.radius,
+                      Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
+        for other in self.nearby(chart.center, 2.0 * self.params.radius):
+            if should_stop():
+                self.consistent = False
+                raise AtlasInterrupted("stopped while adding a chart")
+            if other is parent or (self._compatible(chart, other)
+                                   and self.manifold.connects(other.center, chart.center)):
+                self._clip_pair(chart, other)
+        self._clip_box(chart)
+        if chart.index == len(self._centers):
+            self._centers = np.vstack([self._centers, np.empty_like(self._centers)])
+        self._centers[chart.index] = chart.center
+        self.charts.append(chart)
+        self.index.insert(chart.index, chart.center)
+        return chart
+
+    def nearby(self, x: np.ndarray, distance: float) -> list[Chart]:
+        """Charts whose centre is within ``distance`` of x."""
+        ids = np.asarray(self.index.candidates(x, distance), dtype=int)
+        if ids.size == 0:
+            return []
+        gaps = np.linalg.norm(self.manifold.difference(self._centers[ids], x), axis=1)
+        return [self.charts[i] for i in ids[gaps < distance]]
+
+    def chart_covering(self, x: np.ndarray) -> Chart | None:
+        """A chart whose ball covers x (the nearest such), or None."""
+        best, best_d = None, np.inf
+        for chart in self.nearby(x, self.params.radius + 1e-12):
+            if chart.covers(self.manifold, x, self.params.epsilon):
+                d = float(np.linalg.norm(self.manifold.difference(chart.center, x)))
+                if d < best_d:
+                    best, best_d = chart, d
+        return best
+
+    def _compatible(self, a: Chart, b: Chart) -> bool:
+        """Whether two nearby charts map the same sheet of M (Henderson's neighbour test; the
+        segment between them is checked by the manifold's ``connects`` as well)."""
+        eps = self.params.epsilon
+        return (tangent_cosine(a.basis, b.basis) >= self._cos_max
+                and a.distance_to_tangent(self.manifold, b.center) <= eps
+                and b.distance_to_tangent(self.manifold, a.center) <= eps)
+
+    def _clip_box(self, chart: Chart) -> None:
+        """Cut the domain by the search box, linearised at the centre: x_c + basis u within bounds.
+
+        Only bounds the ball could reach are used; a chart cut this way is a border chart.  The
+        expansion still checks every new centre against the exact box.
+        """
+        reach = np.linalg.norm(chart.basis, axis=1) * chart.radius
+        finite = ~self.manifold.periodic
+        for sign, bound in ((1.0, self.manifold.upper), (-1.0, self.manifold.lower)):
+            slack = sign * (bound - chart.center)
+            for j in np.flatnonzero(finite & np.isfinite(bound) & (slack < reach)):
+                if chart.domain.clip(sign * chart.basis[j], max(slack[j], 0.0)):
+                    chart.border = True
+
+    def _clip_pair(self, a: Chart, b: Chart) -> None:
+        """Cut both domains by the plane where the two balls meet, and link the charts."""
+        for p, q in ((a, b), (b, a)):
+            t = p.phi(self.manifold, q.center)
+            p.domain.clip(t, 0.5 * (t @ t + p.radius ** 2 - q.radius ** 2))
+        a.neighbours.add(b.index)
+        b.neighbours.add(a.index)
+
+    # -- expansion ----------------------------------------------------------------------------
+    def expand(self, chart: Chart, should_stop: Callable[[], bool] = lambda: False) -> list[Chart]:
+        """Grow new charts from the boundary of ``chart`` until it is closed; returns them.
+
+        Farthest vertex first: each step removes the most uncovered part of the domain, which
+        keeps the atlas sparse (projecting every outside vertex at once makes it denser).
+        """
+        created: list[Chart] = []
+        for _ in range(self.params.max_attempts_per_chart):
+            if chart.expanded or should_stop():
+                return created
+            new = self.expand_once(chart, should_stop=should_stop)
+            if new is not None:
+                created.append(new)
+        # degenerate domain: stop expanding it, but never call it closed
+        chart.border = chart.expanded = chart.incomplete = True
+        return created
+
+    def expand_once(self, chart: Chart, toward: np.ndarray | None = None,
+                    should_stop: Callable[[], bool] = lambda: False) -> Chart | None:
+        """One expansion step from the boundary of ``chart``: the new chart, or None.
+
+        The direction is that of a domain vertex outside the ball: the farthest one, or, given
+        tangent coordinates ``toward``, the one best aligned with them (greedy growth towards a
+        goal).  The step is halved when the projection fails, leaves the search box, lands more
+        than epsilon from the tangent plane, or on a tangent space turned more than
+        max_tangent_angle.  A direction that fails at every step length is cut off the domain,
+        and the chart marked border.  A chart with no vertex left outside its ball is closed
+        (``expanded``).
+        """
+        r = chart.radius
+        vertices = chart.domain.vertices
+        norms = np.linalg.norm(vertices, axis=1)
+        outside = norms > r * (1.0 + 1e-9)
+        if not outside.any():
+            chart.expanded = True
+            return None
+        if toward is None or not np.linalg.norm(toward) > 0.0:
+            score = norms
+        else:
+            score = (vertices @ toward) / (norms * np.linalg.norm(toward))
+        i = int(np.argmax(np.where(outside, score, -np.inf)))
+        direction = vertices[i] / norms[i]
+        new = self._step(chart, direction, should_stop)
+        if new is None:
+            chart.domain.clip(direction, r * 0.5 ** self.params.step_halvings)
+            chart.border = True
+        return new
+
+    def _step(self, chart: Chart, direction: np.ndarray,
+              should_stop: Callable[[], bool]) -> Chart | None:
+        """Try the expansion step along ``direction``, halving it; the new chart or None."""
+        p = self.params
+        step = chart.radius
+        for _ in range(p.step_halvings + 1):
+            proj = chart.psi(self.manifold, step * direction, p.newton_tolerance, p.newton_max_iterations)
+            self.newton_iterations += proj.iterations
+            new = self._accept(chart, proj, should_stop)
+            if new is not None:
+                return new
+            step *= 0.5
+        return None
+
+    def _accept(self, chart: Chart, proj: Projection,
+                should_stop: Callable[[], bool]) -> Chart | None:
+        """A new chart at a projected point, if it passes the continuation checks."""
+        if not (proj.converged and self.manifold.in_bounds(proj.x)):
+            self.failed_projections += 1
+            return None
+        x = self.manifold.normalize(proj.x)
+        if chart.distance_to_tangent(self.manifold, x) > self.params.epsilon:
+            return None
+        basis = self.manifold.tangent_basis(x)
+        if tangent_cosine(chart.basis, basis) < self._cos_max:
+            return None
+        if not self.manifold.connects(chart.center, x):
+            return None
+        return self.add_chart(x, parent=chart, basis=basis, should_stop=should_stop)

@@ -1,0 +1,59 @@
+"""A chart of Henderson's atlas: centre on M, tangent basis, radius and polytope domain (Sec. IV)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..manifold.manifold import Manifold, Projection
+from .polytope import Polytope
+
+
+@dataclass
+class Chart:
+    """Local map of M around ``center``: phi = psi_inverse projects onto the tangent space, psi lifts.
+
+    ``domain`` is the box [-r, r]^k cut by one half-space per neighbour; the chart is *closed*
+    once every vertex of its domain lies inside the radius-r ball (nothing left to expand), and
+    *border* when an expansion direction ran into the boundary of M or of the search box, and
+    *incomplete* when its expansion was given up before it closed (the atlas then has a hole
+    there, so exhausting the component proves nothing).
+    """
+
+    index: int
+    center: np.ndarray
+    basis: np.ndarray
+    radius: float
+    domain: Polytope
+    border: bool = False
+    expanded: bool = False
+    incomplete: bool = False
+    neighbours: set[int] = field(default_factory=set)
+
+    def phi(self, manifold: Manifold, x: np.ndarray) -> np.ndarray:
+        """Tangent coordinates of an ambient point (orthogonal projection on the tangent space)."""
+        return self.basis.T @ manifold.difference(x, self.center)
+
+    psi_inverse = phi
+
+    def psi(self, manifold: Manifold, u: np.ndarray, tol: float, max_iter: int) -> Projection:
+        """The point of M over tangent coordinates u (Newton orthogonal to this chart)."""
+        return manifold.project(self.center, self.basis, u, tol=tol, max_iter=max_iter,
+                                max_step=4.0 * self.radius)
+
+    def distance_to_tangent(self, manifold: Manifold, x: np.ndarray) -> float:
+        """Distance of x from the tangent plane at the centre."""
+        delta = manifold.difference(x, self.center)
+        return float(np.linalg.norm(delta - self.basis @ (self.basis.T @ delta)))
+
+    def covers(self, manifold: Manifold, x: np.ndarray, epsilon: float) -> bool:
+        """Whether x lies over the chart's ball and close to its tangent plane."""
+        u = self.phi(manifold, x)
+        return bool(np.linalg.norm(u) <= self.radius
+                    and self.distance_to_tangent(manifold, x) <= epsilon)
+
+
+def tangent_cosine(basis_a: np.ndarray, basis_b: np.ndarray) -> float:
+    """Cosine of the largest principal angle between two tangent spaces."""
+    return float(np.linalg.svd(basis_a.T @ basis_b, compute_uv=False).min())

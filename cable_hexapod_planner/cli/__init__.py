@@ -1,0 +1,2 @@
+"""The command line `cable-hexapod-planner`: the entry point, the pose-token parser and the
+`check`, `plan` and `map` subcommands."""

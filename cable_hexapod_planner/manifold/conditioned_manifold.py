@@ -1,0 +1,281 @@
+"""A well-conditioned equivalent of the navigation manifold (Eq. 13 with Eq. 14), used for planning.
+
+Written literally, Eqs. 5-6 are stiff for these robots (E mixes 1e4 and 1e10 in SI, B = J^T E J
+spans eigenvalues 1e3..4e8), and Newton projections on the literal x leave their basin after
+about 0.01 rad of rotation.  This formulation describes the same set of poses with the same
+topology, but with every stiff quantity eliminated:
+
+* d_i, f0 and v_i are explicit functions of the pose wherever J is non-singular (everywhere on
+  the C-space): f0 = J^-1 w0 (Eq. 4) and v_ii = |row i of J^-1 L| with L L^T = E^-1, solved by
+  :func:`~.feasibility.margins_with_jacobian`, never through B.
+* Each of the 24 margins y_k of Eqs. 3, 8, 9 gets a slack z_k with  y_k / Delta_k = exp(-z_k),
+  Delta_k the width of its limit interval.  Like g, s, t of Eqs. 10-12 (s = 1 / y), z never lets
+  y reach zero on M, so continuation cannot leave the C-space; unlike them it grows like log(1/y),
+  not 1/y, so charts near the boundary do not shrink to nothing.
+
+Variables, in the unitless ambient metric the atlas uses (``layout``):
+  lam    the constraint's parameters (Eq. 14); lengths divided by the platform radius rho
+  pose   p / rho and tau = (phi, theta, sigma) [rad]: one rho of translation weighs like one
+         radian of rotation, which moves the platform anchors by about rho
+  slack  w * z: the weight w (``slack_weight``) sets how much the closeness to the C-space
+         boundary counts in chart sizes; 0.1-0.3 keeps charts large in the interior while two
+         sheets on either side of an infeasible strip (their tangents point opposite ways in z)
+         are never mistaken for neighbours.
+
+The search box bounds z by -ln(margin_floor): a path is sought among poses whose every margin
+is at least ``margin_floor`` times its interval, and "no path" is proved at that resolution.
+
+Because every variable is a function of lam, M is the graph of X(lam): the Newton projection
+orthogonal to a chart solves only k equations in lam (:meth:`project`), and the tangent space is
+the span of dX/dlam.  The generic n-dimensional Newton of the base class gives the same points.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from ..model.constraints import ParametricConstraint
+from ..model.feasibility import N_MARGINS, WrenchFeasibility, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
+from ..model.orientation import tilt_torsion_to_matrix
+from .manifold import Layout, Manifold, Projection, wrap_angles
+from ..model.robot import HexapodRobot, ModelError
+
+_ANGLE_PERIODIC = np.array([True, False, True])
+#: how many recent lifts are remembered (by their normalised lambda)
+_RECENT_LIFTS = 64  # phi and sigma are periodic, theta is not
+
+
+class ConditionedNavigationManifold(Manifold):
+    """M = {x : pose = Omega(lam), y(pose) / Delta = exp(-z)} for a parametric constraint."""
+
+    def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
+                 slack_weight: float = 0.2, margin_floor: float = 1e-3,
+                 edge_step: float = 0.01) -> None:
+        if not 0.0 < slack_weight <= 10.0:
+            raise ValueError(f"slack_weight must be in (0, 10], got {slack_weight}")
+        if not 0.0 < margin_floor < 1.0:
+            raise ValueError(f"margin_floor must be in (0, 1), got {margin_floor}")
+        self.robot = robot
+        self.constraint = constraint
+        self.slack_weight = float(slack_weight)
+        self.margin_floor = float(margin_floor)
+        if not 0.0 < edge_step <= 1.0:
+            raise ValueError(f"edge_step must be in (0, 1], got {edge_step}")
+        self.edge_step = float(edge_step)
+        self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+        k = len(constraint.param_names)
+        self.dim = k
+        self.layout = Layout([("lam", (k,)), ("position", (3,)), ("angles", (3,)),
+                              ("slack", (N_MARGINS,))])
+        self.blocks = {name: self.layout.slice(name) for name in self.layout.names}
+        start = self.ambient_dim = self.layout.size
+        is_length = np.isin(constraint.param_names, ("x", "y", "z"))
+        self.lam_scale = np.where(is_length, 1.0 / self.rho, 1.0)
+        self.periodic = np.zeros(start, dtype=bool)
+        self.periodic[self.blocks["lam"]] = constraint.param_periodic
+        self.periodic[self.blocks["angles"]] = _ANGLE_PERIODIC
+        self.lower = np.full(start, -np.inf)
+        self.upper = np.full(start, np.inf)
+        self.lower[self.blocks["lam"]] = np.asarray(constraint.param_lower) * self.lam_scale
+        self.upper[self.blocks["lam"]] = np.asarray(constraint.param_upper) * self.lam_scale
+        self.lower[self.periodic] = -np.inf
+        self.upper[self.periodic] = np.inf
+        self.upper[self.blocks["slack"]] = self.slack_weight * -np.log(self.margin_floor)
+        self.index_dims = np.arange(min(k, 4))
+        self.ranges = margin_widths(robot)
+        self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    # -- the graph X(lam) ---------------------------------------------------------------------
+    def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space).
+
+        Recent lifts are remembered: the atlas asks for the tangent space of the point a
+        projection has just produced.
+        """
+        hit = self._recent.get(lam.tobytes())
+        if hit is not None:
+            return hit
+        xs, dxs, ok = self.lift_many_with_jacobian(lam[None])
+        return (xs[0], dxs[0]) if ok[0] else None
+
+    def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
+        p, tau = self.constraint.pose(lams)
+        margins, dmargins, regular = margins_with_jacobian_many(self.robot, p, tau)
+        with np.errstate(invalid="ignore"):
+            y = margins / self.ranges
+            ok = regular & np.all(y > 0.0, axis=1)
+        y = np.where(ok[:, None], y, 1.0)
+        d_pose = self.constraint.pose_jacobian(lams)
+        w, b = self.slack_weight, self.blocks
+        x = self._assemble(lams, p, tau, y)
+        dx = np.empty((len(lams), self.ambient_dim, self.dim))
+        dx[:, b["lam"]] = np.diag(self.lam_scale)
+        dx[:, b["position"]] = d_pose[:, :3] / self.rho
+        dx[:, b["angles"]] = d_pose[:, 3:]
+        dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
+        for i in np.flatnonzero(ok):
+            self._recent[self.params(x[i]).tobytes()] = (x[i].copy(), dx[i].copy())
+        while len(self._recent) > _RECENT_LIFTS:
+            self._recent.popitem(last=False)
+        return x, dx, ok
+
+    def lift(self, lam: np.ndarray) -> np.ndarray:
+        """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
+        out = self.lift_with_jacobian(np.asarray(lam, float))
+        if out is None:
+            raise ModelError("pose is not wrench-feasible: it has no point on the navigation manifold")
+        return out[0]
+
+    def params(self, x: np.ndarray) -> np.ndarray:
+        """Constraint parameters lam of an ambient point."""
+        return x[self.blocks["lam"]] / self.lam_scale
+
+    def pose(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p [m], tau [rad]) of an ambient point."""
+        return x[self.blocks["position"]] * self.rho, x[self.blocks["angles"]]
+
+    def margins(self, x: np.ndarray) -> np.ndarray:
+        """The 24 margins encoded by the slack block (SI units)."""
+        return self.ranges * np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+
+    # -- implicit form F(x) = 0 -------------------------------------------------------------
+    def F(self, x: np.ndarray) -> np.ndarray:
+        lam = self.params(x)
+        p_c, tau_c = self.constraint.pose(lam)
+        p, tau = self.pose(x)
+        res_pose = np.concatenate([(p - p_c) / self.rho, wrap_angles(tau - tau_c, _ANGLE_PERIODIC)])
+        margins, _ = margins_with_jacobian(self.robot, p, tau)
+        res_slack = margins / self.ranges - np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+        return np.concatenate([res_pose, res_slack])
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        b = self.blocks
+        lam = self.params(x)
+        p, tau = self.pose(x)
+        margins, dmargins = margins_with_jacobian(self.robot, p, tau)
+        d_pose = self.constraint.pose_jacobian(lam)
+        jac = np.zeros((6 + N_MARGINS, self.ambient_dim))
+        jac[:3, b["lam"]] = -d_pose[:3] / self.rho / self.lam_scale
+        jac[3:6, b["lam"]] = -d_pose[3:] / self.lam_scale
+        jac[0:3, b["position"]] = np.eye(3)
+        jac[3:6, b["angles"]] = np.eye(3)
+        dm = dmargins / self.ranges[:, None]
+        jac[6:, b["position"]] = dm[:, :3] * self.rho
+        jac[6:, b["angles"]] = dm[:, 3:]
+        z = x[b["slack"]] / self.slack_weight
+        jac[6:, b["slack"]] = np.diag(np.exp(-z) / self.slack_weight)
+        return jac
+
+    # -- exact fast paths using the graph structure -------------------------------------------
+    def tangent_basis(self, x: np.ndarray) -> np.ndarray:
+        out = self.lift_with_jacobian(self.params(x))
+        if out is None:
+            return super().tangent_basis(x)
+        q, _ = np.linalg.qr(out[1])
+        return q
+
+    def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
+                max_iter: int = 30, max_step: float = np.inf) -> Projection:
+        """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u; see project_many."""
+        return self.project_many(center, basis, np.asarray(u, float)[None], tol, max_iter, max_step)[0]
+
+    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
+                     max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
+        """psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
+
+        Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
+        up to six times before the projection is declared failed.
+        """
+        batch = len(us)
+        guess = center + us @ basis.T
+        lam = guess[:, self.blocks["lam"]] / self.lam_scale
+        x, dx, active = self.lift_many_with_jacobian(lam)
+        x = np.where(active[:, None], x, guess)
+        converged = np.zeros(batch, dtype=bool)
+        iterations = np.zeros(batch, dtype=int)
+        residual = np.full(batch, np.inf)
+        for it in range(max_iter + 1):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            g = self.difference(x[idx], center) @ basis - us[idx]
+            residual[idx] = np.max(np.abs(g), axis=1)
+            done = residual[idx] < tol
+            converged[idx[done]] = True
+            iterations[idx] = it
+            active[idx[done]] = False
+            idx, g = idx[~done], g[~done]
+            if idx.size == 0 or it == max_iter:
+                active[idx] = False
+                break
+            try:
+                step = np.linalg.solve(basis.T @ dx[idx], -g[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                active[idx] = False
+                break
+            moved = np.linalg.norm(np.einsum("bnk,bk->bn", dx[idx], step), axis=1)
+            sane = np.all(np.isfinite(step), axis=1) & (moved <= max_step)
+            active[idx[~sane]] = False
+            idx, step = idx[sane], step[sane]
+            for _ in range(7):
+                if idx.size == 0:
+                    break
+                xs, dxs, ok = self.lift_many_with_jacobian(lam[idx] + step)
+                good = idx[ok]
+                lam[good] += step[ok]
+                x[good], dx[good] = xs[ok], dxs[ok]
+                idx, step = idx[~ok], 0.5 * step[~ok]
+            active[idx] = False
+        return [Projection(x[i], bool(converged[i]), int(iterations[i]), float(residual[i]))
+                for i in range(batch)]
+
+    def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
+        """The point of M over the straight segment in lam (angles wrapped), or None if off C."""
+        points = self.interpolate_many(xa, xb, np.array([t]))
+        return None if points is None else points[0]
+
+    def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0."""
+        b = self.blocks
+        x = np.empty((len(lams), self.ambient_dim))
+        x[:, b["lam"]] = lams * self.lam_scale
+        x[:, b["position"]] = p / self.rho
+        x[:, b["angles"]] = tau
+        x[:, b["slack"]] = -self.slack_weight * np.log(y)
+        return wrap_angles(x, self.periodic)
+
+    def _segment(self, xa: np.ndarray, xb: np.ndarray,
+                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, WrenchFeasibility]:
+        """lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t: lambdas, poses and
+        the model evaluated there."""
+        la = self.params(xa)
+        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
+        lams = la + np.asarray(ts, float)[:, None] * delta
+        p, tau = self.constraint.pose(lams)
+        return lams, p, tau, evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
+        lams, p, tau, ev = self._segment(xa, xb, ts)
+        y = ev.margins / self.ranges
+        if not np.all(ev.nonsingular) or not np.all(y > 0.0):
+            return None
+        return self._assemble(lams, p, tau, y)
+
+    def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """The straight segment in lambda between xa and xb stays on M with J of one sign.
+
+        Sampled every ``edge_step`` (in the scaled lambda of the layout).  Newton iterates are
+        lifted only where they land, so an expansion step can hop over an infeasible sliver
+        thinner than a chart; this check keeps such hops out of the atlas.
+        """
+        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks["lam"]])
+        ev = self._segment(xa, xb, np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
+        return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
+
+    def clearance(self, xs: np.ndarray) -> np.ndarray:
+        """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""
+        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks["slack"]], axis=1) / self.slack_weight)

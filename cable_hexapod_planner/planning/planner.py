@@ -1,0 +1,429 @@
+"""The wrench-feasible motion planner: one result object for every outcome (Secs. III-IV).
+
+:class:`Planner` ties the parts together for one robot and one pose constraint: the navigation
+manifold (its well-conditioned form), the kept atlas, the search, the path construction, shortcut
+smoothing and the independent verification.  Typed failures (start infeasible, no path, timeout,
+cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from enum import Enum
+
+import numpy as np
+
+from ..atlas.atlas import Atlas, AtlasParameters
+from .cable_path import CablePath
+from ..manifold.conditioned_manifold import ConditionedNavigationManifold
+from ..model.constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
+from .costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost, SquaredEuclideanCost
+from ..model.feasibility import MARGIN_NAMES, binding_constraint, evaluate
+from ..manifold.manifold import wrap_angles
+from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.pose_parameters import OffConstraintError, align_representation, params_from_pose
+from .path import atlas_path, densify, flatten, shortcut
+from ..model.robot import HexapodRobot, ModelError
+from .search import SearchLimits, SearchStatus, Strategy, best_first_search
+from .verification import PathVerification, verify_path
+
+COST_NAMES = ("so3", "great_circle", "euclidean", "squared_euclidean")
+
+
+class PlanStatus(str, Enum):
+    """Every way a planning request can end."""
+
+    FOUND = "found"
+    NO_PATH = "no_path"
+    BUDGET_EXCEEDED = "budget_exceeded"
+    TIMEOUT = "timeout"
+    CANCELLED = "cancelled"
+    START_INFEASIBLE = "start_infeasible"
+    GOAL_INFEASIBLE = "goal_infeasible"
+    START_OFF_CONSTRAINT = "start_off_constraint"
+    GOAL_OFF_CONSTRAINT = "goal_off_constraint"
+    INVALID_REQUEST = "invalid_request"
+    VERIFICATION_FAILED = "verification_failed"
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Planner parameters (units in brackets; lengths of the atlas are in its unitless metric).
+
+    strategy          astar | gbf | bfs
+    cost              so3 | great_circle | euclidean | squared_euclidean | "" (by constraint)
+    chart_radius      r of the atlas [-]            epsilon  tangent-plane tolerance [-]
+    max_tangent_angle [rad] between neighbouring charts
+    newton_tolerance, newton_max_iterations   Newton projection settings.  The tolerance bounds
+                      the error of a projection's tangent coordinates; the points themselves are
+                      exactly on M (conditioned_manifold lifts lambda explicitly), so 1e-6 of a
+                      chart radius of 0.15 is plenty
+    max_charts        chart budget of one request   timeout  wall-clock budget [s]
+    slack_weight      weight of the log-slack variables in the metric (conditioned_manifold)
+    margin_floor      smallest margin searched, as a fraction of each limit interval [-]
+    max_rotation_step [rad] and max_translation_step [m]: the step delta between path samples
+    smoothing         shortcut smoothing of found paths
+    """
+
+    strategy: str = "astar"
+    cost: str = ""
+    chart_radius: float = 0.25
+    epsilon: float = 0.25
+    max_tangent_angle: float = 0.5
+    newton_tolerance: float = 1e-6
+    newton_max_iterations: int = 20
+    max_charts: int = 20000
+    timeout: float = 60.0
+    slack_weight: float = 0.2
+    margin_floor: float = 1e-3
+    max_rotation_step: float = 0.01
+    max_translation_step: float = 0.001
+    smoothing: bool = True
+
+    def __post_init__(self) -> None:
+        Strategy.parse(self.strategy)
+        if self.cost not in ("",) + COST_NAMES:
+            raise ValueError(f"unknown cost {self.cost!r}; choose one of {', '.join(COST_NAMES)}")
+        ranges = {
+            "max_charts": (1, 10_000_000), "timeout": (1e-3, 86400.0),
+            "slack_weight": (1e-3, 10.0), "margin_floor": (1e-9, 0.5),
+            "max_rotation_step": (1e-5, 0.5), "max_translation_step": (1e-6, 0.1),
+        }
+        for name, (lo, hi) in ranges.items():
+            value = getattr(self, name)
+            if not (np.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"planner setting {name}={value!r} must be in [{lo}, {hi}]")
+        try:
+            self.atlas_parameters()
+        except ValueError as exc:  # name the setting, not the atlas parameter
+            raise ValueError(str(exc).replace("atlas parameter radius", "planner setting chart_radius")
+                             .replace("atlas parameter", "planner setting")) from None
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> "PlannerSettings":
+        """Settings from a dict (e.g. the ``planner`` section of a config); unknown keys rejected."""
+        known = {f.name: f.type for f in fields(cls)}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise ValueError(f"unknown planner setting(s): {', '.join(unknown)}")
+        return replace(cls(), **dict(values))
+
+    def atlas_parameters(self) -> AtlasParameters:
+        """The continuation part of these settings."""
+        return AtlasParameters(radius=self.chart_radius, epsilon=self.epsilon,
+                               max_tangent_angle=self.max_tangent_angle,
+                               newton_tolerance=self.newton_tolerance,
+                               newton_max_iterations=self.newton_max_iterations)
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one request (like scipy.optimize's result: always returned, never None)."""
+
+    status: PlanStatus
+    message: str
+    path: CablePath | None = None
+    cost: float = float("inf")
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True when a verified path was found."""
+        return self.status is PlanStatus.FOUND
+
+    def to_json(self) -> dict:
+        """The path.json document (metres, newtons, base frame)."""
+        doc = {"status": self.status.value, "message": self.message,
+               "cost": float(self.cost) if np.isfinite(self.cost) else None, "stats": self.stats}
+        if self.path is not None:
+            doc.update(self.path.to_json())
+        else:
+            doc.update({"poses": [], "cable_lengths": [], "tension_min": [], "tension_max": []})
+        return doc
+
+
+_SEARCH_TO_PLAN = {
+    SearchStatus.FOUND: PlanStatus.FOUND,
+    SearchStatus.NO_PATH: PlanStatus.NO_PATH,
+    SearchStatus.BUDGET_EXCEEDED: PlanStatus.BUDGET_EXCEEDED,
+    SearchStatus.TIMEOUT: PlanStatus.TIMEOUT,
+    SearchStatus.CANCELLED: PlanStatus.CANCELLED,
+}
+
+
+class Planner:
+    """Plans wrench-feasible paths for one robot under one parametric pose constraint.
+
+    The atlas is kept between requests: a query whose start and goal already lie in charts is
+    first answered by a search over the existing graph, creating no chart.
+    """
+
+    def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
+                 settings: PlannerSettings | None = None,
+                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
+        self.robot = robot
+        self.constraint = constraint
+        self.settings = settings or PlannerSettings()
+        self.transition_allowed = transition_allowed
+        self.manifold = self._manifold(self.settings)
+        self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+
+    # -- configuration ---------------------------------------------------------------------
+    def update_settings(self, settings: PlannerSettings) -> None:
+        """New settings; the atlas is dropped when they change its geometry (the atlas
+        parameters or the manifold's)."""
+        keep = (settings.atlas_parameters() == self.settings.atlas_parameters()
+                and self._manifold_arguments(settings) == self._manifold_arguments(self.settings))
+        self.settings = settings
+        if not keep:
+            self.manifold = self._manifold(settings)
+            self.reset_atlas()
+
+    def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
+        """slack_weight, margin_floor and edge_step of the conditioned manifold; atlas edges
+        are checked at the path's step delta."""
+        rho = float(np.max(np.linalg.norm(self.robot.platform_anchors, axis=1)))
+        edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
+        return settings.slack_weight, settings.margin_floor, edge_step
+
+    def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
+        return ConditionedNavigationManifold(self.robot, self.constraint,
+                                             *self._manifold_arguments(settings))
+
+    def reset_atlas(self) -> None:
+        """Forget every chart."""
+        self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+
+    def cost_function(self, strategy: Strategy) -> Cost:
+        """c and h of Sec. V for this constraint (or the configured one)."""
+        m = self.manifold
+        name = self.settings.cost or _default_cost(self.constraint, strategy)
+        if name == "so3":
+            cost: Cost = SO3GeodesicCost(lambda x: tilt_torsion_to_matrix(m.pose(x)[1]))
+        elif name == "great_circle":
+            if not isinstance(self.constraint, SphereConstraint):
+                raise ValueError("the great_circle cost needs the sphere constraint")
+            cost = GreatCircleCost(lambda x: m.pose(x)[0], self.constraint.center,
+                                   self.constraint.radius)
+        else:
+            pose_block = np.r_[m.blocks["position"], m.blocks["angles"]]
+            periodic = m.periodic[pose_block]
+            kind = SquaredEuclideanCost if name == "squared_euclidean" else EuclideanCost
+            cost = kind(lambda x: x[pose_block], lambda a, b: wrap_angles(a - b, periodic))
+        if self.transition_allowed is not None:
+            cost = CheckedCost(cost, self.transition_allowed)
+        return cost
+
+    # -- planning ----------------------------------------------------------------------------
+    def plan(self, start: np.ndarray, goal: np.ndarray,
+             cancelled: Callable[[], bool] = lambda: False,
+             progress: Callable[[int, float], None] | None = None,
+             strategy: str | None = None, timeout: float | None = None,
+             goal_tolerance: float = 0.0) -> PlanResult:
+        """Plan from start to goal, both given as constraint parameters lambda (Eq. 14).
+
+        With goal_tolerance > 0 (in the units of the cost), a chart centre that close to the goal
+        also ends the search; the path then ends there.
+        """
+        t0 = time.monotonic()
+        s = self.settings
+        try:
+            strat = Strategy.parse(strategy or s.strategy)
+            start = self._params(start, "start")
+            goal = self._params(goal, "goal")
+        except ValueError as exc:
+            return PlanResult(PlanStatus.INVALID_REQUEST, str(exc), stats=self._stats(t0, 0, 0, 0))
+        lifted = {}
+        for name, lam, status in (("start", start, PlanStatus.START_INFEASIBLE),
+                                  ("goal", goal, PlanStatus.GOAL_INFEASIBLE)):
+            x, why = self._lift(lam)
+            if x is None:
+                return PlanResult(status, f"{name} is infeasible: {why}", stats=self._stats(t0, 0, 0, 0))
+            lifted[name] = x
+        xs, xg = lifted["start"], lifted["goal"]
+        if self._same_pose(xs, xg):
+            return PlanResult(PlanStatus.INVALID_REQUEST, "start and goal are the same pose",
+                              stats=self._stats(t0, 0, 0, 0))
+        cost = self.cost_function(strat)
+        deadline = t0 + (s.timeout if timeout is None else timeout)
+        limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts, deadline=deadline,
+                              cancelled=cancelled, progress=progress,
+                              goal_tolerance=goal_tolerance)
+        charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
+        outcome, kept = None, False
+        start_chart = self.atlas.chart_covering(xs)
+        if start_chart is not None and self.atlas.chart_covering(xg) is not None:
+            outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR, limits,
+                                        grow=False)
+            kept = outcome.status is SearchStatus.FOUND
+        if not kept:
+            if start_chart is None:
+                start_chart = self.atlas.add_chart(xs)
+            outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits)
+        stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
+                            self.atlas.newton_iterations - newton_before)
+        if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
+            self.reset_atlas()
+            return PlanResult(PlanStatus.CANCELLED, "planning cancelled (the kept atlas was dropped)",
+                              stats=stats)
+        stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
+                     search_time=time.monotonic() - t0)
+        if outcome.status is not SearchStatus.FOUND:
+            return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
+        end = xg if outcome.reached_goal else self.atlas.charts[outcome.charts[-1]].center
+        if not outcome.reached_goal:
+            stats["goal_error"] = cost(end, xg)
+        return self._finish(xs, end, outcome.charts, cost, stats, t0)
+
+    def plan_poses(self, start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.ndarray],
+                   **kwargs) -> PlanResult:
+        """plan() between poses given as (position [m], quaternion (x, y, z, w)).
+
+        Poses that the constraint does not contain end as START/GOAL_OFF_CONSTRAINT, malformed
+        ones (NaN, non-unit quaternion) as INVALID_REQUEST.  A pose on a representation
+        singularity takes the parameters nearest the other end (align_representation).
+        """
+        params = []
+        for name, pose, off in (("start", start, PlanStatus.START_OFF_CONSTRAINT),
+                                ("goal", goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
+            try:
+                params.append(params_from_pose(self.constraint, *pose))
+            except OffConstraintError as exc:
+                return PlanResult(off, f"{name} is off the constraint: {exc}",
+                                  stats=self._stats(time.monotonic(), 0, 0, 0))
+            except ValueError as exc:
+                return PlanResult(PlanStatus.INVALID_REQUEST, f"{name}: {exc}",
+                                  stats=self._stats(time.monotonic(), 0, 0, 0))
+        start = align_representation(self.constraint, params[0], params[1])
+        goal = align_representation(self.constraint, params[1], start)
+        return self.plan(start, goal, **kwargs)
+
+    def _finish(self, xs: np.ndarray, xg: np.ndarray, chain: list[int], cost: Cost,
+                stats: dict, t0: float) -> PlanResult:
+        """Draw the chart path on M, smooth it, verify it, and package the result."""
+        legs = atlas_path(self.atlas, chain, xs, xg, self._spacing)
+        if legs is None:
+            stats["wall_time"] = time.monotonic() - t0
+            return PlanResult(PlanStatus.VERIFICATION_FAILED,
+                              "the chart sequence could not be drawn as a continuous path on M",
+                              stats=stats)
+        candidates = []
+        if self.settings.smoothing:
+            candidates.append((shortcut(legs, self._connect, cost), True))
+        candidates.append((legs, False))
+        failure = ""
+        for option, smoothed in candidates:
+            points = flatten(option)
+            path, check = self._verified_path(points)
+            if check.ok:
+                total = sum(cost(a, b) for a, b in zip(points[:-1], points[1:]))
+                stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
+                             min_margin=check.min_margin, min_tension_margin=check.min_tension_margin)
+                return PlanResult(PlanStatus.FOUND, f"path found through {len(chain)} charts",
+                                  path, float(total), stats)
+            failure = check.reason
+        stats["wall_time"] = time.monotonic() - t0
+        return PlanResult(PlanStatus.VERIFICATION_FAILED,
+                          f"the path failed verification: {failure}", stats=stats)
+
+    def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
+        m = self.manifold
+        xs = np.array(points)
+        params = xs[:, m.blocks["lam"]] / m.lam_scale
+        positions = xs[:, m.blocks["position"]] * m.rho
+        rotations = tilt_torsion_to_matrix(xs[:, m.blocks["angles"]])
+        ev = evaluate(self.robot, positions, rotations)
+        path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
+        check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
+                            self.settings.max_translation_step, feasibility=ev)
+        return path, check
+
+    def _connect(self, xa: np.ndarray, xb: np.ndarray,
+                 skipped: list[list[np.ndarray]]) -> list[np.ndarray] | None:
+        """A verified straight connection in lambda for shortcutting, or None.
+
+        The shortcut must keep at least the clearance of the legs it replaces, so smoothing
+        never brings the path closer to a limit than the atlas path was.
+        """
+        m = self.manifold
+        samples = densify(lambda ts: m.interpolate_many(xa, xb, ts), self._spacing)
+        if samples is None:
+            return None
+        required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
+        if float(m.clearance(samples).min()) < required:
+            return None
+        _, check = self._verified_path(list(samples))
+        return list(samples) if check.ok else None
+
+    def _spacing(self, xs: np.ndarray) -> np.ndarray:
+        """Steps between consecutive rows of xs as ratios of the allowed step delta (<= 1 is fine)."""
+        m = self.manifold
+        rot = tilt_torsion_to_matrix(xs[:, m.blocks["angles"]])
+        d_rot = so3_distance(rot[:-1], rot[1:])
+        d_pos = np.linalg.norm(np.diff(xs[:, m.blocks["position"]], axis=0), axis=1) * m.rho
+        return np.maximum(d_rot / self.settings.max_rotation_step,
+                          d_pos / self.settings.max_translation_step)
+
+    def _same_pose(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)
+
+    def _params(self, lam: np.ndarray, name: str) -> np.ndarray:
+        lam = np.asarray(lam, dtype=float)
+        k = len(self.constraint.param_names)
+        if lam.shape != (k,):
+            raise ValueError(f"{name} must have {k} parameters "
+                             f"({', '.join(self.constraint.param_names)}), got shape {lam.shape}")
+        if not np.all(np.isfinite(lam)):
+            raise ValueError(f"{name} has non-finite parameters")
+        return lam
+
+    def _lift(self, lam: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """x on M for lam, or None and why not."""
+        m = self.manifold
+        try:
+            x = m.lift(lam)
+        except (ModelError, ValueError):
+            p, tau = self.constraint.pose(lam)
+            ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+            if not ev.nonsingular:
+                return None, "the force Jacobian is singular"
+            name, value = binding_constraint(ev.margins, self.robot)
+            return None, f"{name} margin is {value:.4g}"
+        if not m.in_bounds(x):
+            lo = np.asarray(self.constraint.param_lower)
+            hi = np.asarray(self.constraint.param_upper)
+            if np.any(lam < lo) or np.any(lam > hi):
+                return None, "parameters outside the constraint's range"
+            k = int(np.argmin(m.margins(x) / m.ranges))
+            return None, (f"{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} is below the margin floor "
+                          f"({self.settings.margin_floor:g} of its range)")
+        return x, ""
+
+    def atlas_summary(self) -> dict:
+        """Chart centres (as constraint parameters), neighbour edges and chart flags."""
+        m = self.manifold
+        charts = self.atlas.charts
+        return {
+            "params": [(c.center[m.blocks["lam"]] / m.lam_scale).tolist() for c in charts],
+            "edges": sorted({(min(c.index, j), max(c.index, j)) for c in charts for j in c.neighbours}),
+            "expanded": [c.expanded for c in charts],
+            "border": [c.border for c in charts],
+        }
+
+    def _stats(self, t0: float, created: int, expanded: int, newton: int) -> dict:
+        return {"charts_created": created, "charts_expanded": expanded,
+                "charts_total": len(self.atlas), "newton_iterations": newton,
+                "wall_time": time.monotonic() - t0}
+
+
+def _default_cost(constraint: ParametricConstraint, strategy: Strategy) -> str:
+    """The paper's choice of c and h for each experiment (Sec. V)."""
+    if isinstance(constraint, SliceConstraint):
+        return "so3"
+    if isinstance(constraint, SphereConstraint):
+        return "great_circle"
+    if isinstance(constraint, FreeConstraint) and strategy is Strategy.GBF:
+        return "squared_euclidean"
+    return "euclidean"

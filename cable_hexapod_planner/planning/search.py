@@ -1,0 +1,208 @@
+"""One best-first engine over the charts of an atlas: A*, Greedy Best-First and breadth-first.
+
+Sec. IV: A* orders charts by f = g + h, Greedy Best-First by f = h, breadth-first by the number
+of transitions from the start (it charts the whole connected component when the goal is not in
+it).  A* and breadth-first expand a popped chart completely (all its neighbours exist before its
+edges are relaxed); Greedy Best-First grows one chart at a time, in the direction of the goal,
+and puts the chart back while its boundary is still open, so it walks towards the goal and
+backs up only when blocked.  All three end with "no path" only when every chart is closed.  The goal is a virtual node, reached from a chart that covers it and connects to it on M.
+Cancellation and the deadline are checked inside the loop, between chart expansions.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from ..atlas.atlas import Atlas, AtlasInterrupted
+from ..atlas.chart import Chart
+from .costs import Cost
+
+GOAL = -1
+
+
+class Strategy(str, Enum):
+    """Expansion order of the atlas."""
+
+    ASTAR = "astar"
+    GBF = "gbf"
+    BFS = "bfs"
+
+    @classmethod
+    def parse(cls, name: "str | Strategy") -> "Strategy":
+        """The strategy of that name; ValueError naming the choices otherwise."""
+        try:
+            return cls(name)
+        except ValueError:
+            choices = ", ".join(s.value for s in cls)
+            raise ValueError(f"unknown search strategy {name!r}; choose one of {choices}") from None
+
+
+class SearchStatus(str, Enum):
+    """How a search ended."""
+
+    FOUND = "found"
+    NO_PATH = "no_path"
+    BUDGET_EXCEEDED = "budget_exceeded"
+    TIMEOUT = "timeout"
+    CANCELLED = "cancelled"
+
+
+@dataclass
+class SearchOutcome:
+    """Chart sequence from the start chart to the chart that reaches the goal (when found)."""
+
+    status: SearchStatus
+    message: str
+    charts: list[int]
+    cost: float
+    charts_expanded: int
+    best_heuristic: float
+    reached_goal: bool = True
+
+
+@dataclass(frozen=True)
+class SearchLimits:
+    """Budget of one search: charts in the atlas, a wall-clock deadline and a cancel checker."""
+
+    max_charts: int = 20000
+    deadline: float = np.inf
+    cancelled: Callable[[], bool] = lambda: False
+    progress: Callable[[int, float], None] | None = None
+    progress_period: float = 0.2
+    goal_tolerance: float = 0.0
+
+
+def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
+    """The goal lies over the chart's ball and psi maps its tangent coordinates back onto it."""
+    if not chart.covers(atlas.manifold, goal, atlas.params.epsilon):
+        return False
+    proj = chart.psi(atlas.manifold, chart.phi(atlas.manifold, goal),
+                     atlas.params.newton_tolerance, atlas.params.newton_max_iterations)
+    gap = np.linalg.norm(atlas.manifold.difference(proj.x, goal))
+    return bool(proj.converged and gap <= 1e3 * atlas.params.newton_tolerance + 1e-9)
+
+
+def best_first_search(
+    atlas: Atlas,
+    start: Chart,
+    goal: np.ndarray,
+    cost: Cost,
+    strategy: Strategy,
+    limits: SearchLimits,
+    grow: bool = True,
+) -> SearchOutcome:
+    """Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``."""
+    strategy = Strategy.parse(strategy)
+    tie = itertools.count()
+    g: dict[int, float] = {start.index: 0.0}
+    hops: dict[int, int] = {start.index: 0}
+    parent: dict[int, int] = {}
+    closed: set[int] = set()
+    near_goal: set[int] = set()
+    goal_checked: set[int] = set()
+    h_cache: dict[int, float] = {}
+
+    def h(i: int) -> float:
+        if i not in h_cache:
+            h_cache[i] = cost.heuristic(atlas.charts[i].center, goal)
+        return h_cache[i]
+
+    def priority(i: int, g_i: float) -> float:
+        if strategy is Strategy.ASTAR:
+            return g_i + (0.0 if i == GOAL else h(i))
+        if strategy is Strategy.GBF:
+            return 0.0 if i == GOAL else h(i)
+        return float(hops.get(i, 0))
+
+    heap = [(priority(start.index, 0.0), next(tie), start.index)]
+    best_h = h(start.index)
+    expanded = 0
+    last_report = time.monotonic()
+
+    def outcome(status: SearchStatus, message: str) -> SearchOutcome:
+        return SearchOutcome(status, message, [], np.inf, expanded, best_h)
+
+    while heap:
+        if limits.cancelled():
+            return outcome(SearchStatus.CANCELLED, "planning cancelled")
+        now = time.monotonic()
+        if now > limits.deadline:
+            return outcome(SearchStatus.TIMEOUT, f"timeout after charting {len(atlas)} charts")
+        if limits.progress is not None and now - last_report >= limits.progress_period:
+            limits.progress(len(atlas), best_h)
+            last_report = now
+        _, _, i = heapq.heappop(heap)
+        if i == GOAL:
+            chain = [parent[GOAL]]
+            while chain[-1] in parent:
+                chain.append(parent[chain[-1]])
+            chain.reverse()
+            return SearchOutcome(SearchStatus.FOUND, f"path through {len(chain)} charts",
+                                 chain, g[GOAL], expanded, 0.0, parent[GOAL] not in near_goal)
+        if i in closed:
+            continue
+        chart = atlas.charts[i]
+        best_h = min(best_h, h(i))
+        if i not in goal_checked:
+            goal_checked.add(i)
+            to_goal = cost(chart.center, goal)
+            if reaches_goal(atlas, chart, goal):
+                _relax(g, hops, parent, heap, tie, priority, i, GOAL, to_goal)
+            elif to_goal <= limits.goal_tolerance:
+                _relax(g, hops, parent, heap, tie, priority, i, GOAL, 0.0)
+                near_goal.add(i)
+        if grow and not chart.expanded:
+            try:
+                if strategy is Strategy.GBF:
+                    one = atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal),
+                                            should_stop=limits.cancelled)
+                    created = [] if one is None else [one]
+                    if not chart.expanded:
+                        heapq.heappush(heap, (priority(i, g[i]), next(tie), i))
+                else:
+                    created = atlas.expand(chart, limits.cancelled)
+            except AtlasInterrupted:
+                return outcome(SearchStatus.CANCELLED, "planning cancelled")
+            expanded += 1
+            # a new chart may also neighbour charts closed earlier: their edges to it count too
+            for new in created:
+                for j in new.neighbours & closed:
+                    _relax(g, hops, parent, heap, tie, priority, j, new.index,
+                           cost(atlas.charts[j].center, new.center))
+            if len(atlas) > limits.max_charts:
+                return outcome(SearchStatus.BUDGET_EXCEEDED,
+                               f"chart budget of {limits.max_charts} exceeded")
+        if chart.expanded or not grow:
+            closed.add(i)
+        for j in chart.neighbours:
+            if j not in closed:
+                _relax(g, hops, parent, heap, tie, priority, i, j, cost(chart.center, atlas.charts[j].center))
+    if grow:
+        holes = sum(atlas.charts[i].incomplete for i in closed)
+        if holes:
+            return outcome(SearchStatus.BUDGET_EXCEEDED,
+                           f"the component of the start is charted except for {holes} charts whose "
+                           f"expansion was given up: that proves nothing")
+        return outcome(SearchStatus.NO_PATH,
+                       f"no path: the connected component of the start is exhausted "
+                       f"({len(atlas)} charts)")
+    return outcome(SearchStatus.NO_PATH, "goal not connected within the kept atlas")
+
+
+def _relax(g, hops, parent, heap, tie, priority, i: int, j: int, step: float) -> None:
+    """Edge i -> j of cost ``step`` (infinite cost means a forbidden transition)."""
+    if not np.isfinite(step):
+        return
+    candidate = g[i] + step
+    if candidate < g.get(j, np.inf):
+        g[j] = candidate
+        hops[j] = hops[i] + 1
+        parent[j] = i
+        heapq.heappush(heap, (priority(j, candidate), next(tie), j))

@@ -104,27 +104,27 @@ ANGLE_CIRCLE_LENGTH = float(np.trapezoid(np.sqrt(1 + np.sin(np.linspace(-np.pi, 
                                          np.linspace(-np.pi, np.pi, 20001)))
 
 CASES = {
-    "sphere_r0.3": (_sphere2(0.3), lambda m, n, rng: random_sphere_points(2, n, rng),
+    'sphere_r0.3': (_sphere2(0.3), lambda m, n, rng: random_sphere_points(2, n, rng),
                     (_cap_count(0.3), 4.0 * 4 * np.pi / (np.pi * 0.09))),
-    "sphere_r0.15": (_sphere2(0.15), lambda m, n, rng: random_sphere_points(2, n, rng),
+    'sphere_r0.15': (_sphere2(0.15), lambda m, n, rng: random_sphere_points(2, n, rng),
                      (_cap_count(0.15), 4.0 * 4 * np.pi / (np.pi * 0.0225))),
-    "torus": (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0), dict(radius=0.2, epsilon=0.2)),
+    'torus': (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0), dict(radius=0.2, epsilon=0.2)),
               _torus_samples,
               (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04), 5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
-    "s3": (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+    's3': (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
            lambda m, n, rng: random_sphere_points(3, n, rng),
            (_s3_count(0.3), 8.0 * _s3_count(0.3))),
-    "angle_circle": (lambda: (AngleCircle(), [0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+    'angle_circle': (lambda: (AngleCircle(), [0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
                      lambda m, n, rng: _angle_circle_samples(n, rng),
                      (ANGLE_CIRCLE_LENGTH / (2 * np.arcsin(0.3)), 3 * ANGLE_CIRCLE_LENGTH / 0.3)),
-    "circle": (lambda: (Circle(), [1.0, 0.0], dict(radius=0.3, epsilon=0.3)),
+    'circle': (lambda: (Circle(), [1.0, 0.0], dict(radius=0.3, epsilon=0.3)),
                lambda m, n, rng: random_sphere_points(1, n, rng),
                (np.pi / np.arcsin(0.3), 3 * 2 * np.pi / 0.3)),
-    "wavy_torus": (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0), dict(radius=0.3, epsilon=0.3)),
+    'wavy_torus': (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0), dict(radius=0.3, epsilon=0.3)),
                    _wavy_samples, (4 * np.pi ** 2 / (2 * np.pi * 0.09), 4 * 4 * np.pi ** 2 / (np.pi * 0.09))),
-    "hyperboloid_sheet": (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1), dict(radius=0.3, epsilon=0.3)),
+    'hyperboloid_sheet': (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1), dict(radius=0.3, epsilon=0.3)),
                           _hyperboloid_samples, None),
-    "bounded_plane": (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0], dict(radius=0.3, epsilon=0.3)),
+    'bounded_plane': (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0], dict(radius=0.3, epsilon=0.3)),
                       lambda m, n, rng: _plane_samples(n, rng), (4.0 / (np.pi * 0.09), 4 * 4.0 / (np.pi * 0.09))),
 }
 
@@ -154,8 +154,8 @@ def coverage(atlas, points):
     covered, excess = [], []
     for x in points:
         diff = m.difference(x[None, :], centers)
-        u = np.einsum("cij,ci->cj", bases, diff)
-        normal = diff - np.einsum("cij,cj->ci", bases, u)
+        u = np.einsum('cij,ci->cj', bases, diff)
+        normal = diff - np.einsum('cij,cj->ci', bases, u)
         ok = (np.linalg.norm(u, axis=1) <= p.radius) & (np.linalg.norm(normal, axis=1) <= p.epsilon)
         ids = np.flatnonzero(ok)
         covered.append(ids.size > 0)
@@ -180,15 +180,15 @@ def compatible(atlas, a, b) -> bool:
 
 # -- coverage of full atlases ----------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize('name', list(CASES))
 def test_breadth_first_exhaustion_reports_the_component_exhausted(name):
     ex = exhausted(name)
     assert ex.status is SearchStatus.NO_PATH
-    assert "exhausted" in ex.message
+    assert 'exhausted' in ex.message
     assert len(ex.atlas) > 1
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize('name', list(CASES))
 def test_full_atlas_covers_the_manifold_without_holes(name):
     ex = exhausted(name)
     manifold = ex.atlas.manifold
@@ -196,18 +196,18 @@ def test_full_atlas_covers_the_manifold_without_holes(name):
     assert np.max(np.abs([manifold.F(x) for x in points])) < 1e-9
     covered, excess = coverage(ex.atlas, points)
     assert covered.all(), f"{(~covered).sum()} of {len(points)} samples over no chart's ball"
-    assert excess.max() <= POLYTOPE_LEAK, f"worst polytope excess {excess.max():.4f} r"
+    assert excess.max() <= POLYTOPE_LEAK, f'worst polytope excess {excess.max():.4f} r'
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize('name', list(CASES))
 def test_every_chart_of_a_full_atlas_is_closed(name):
     atlas = exhausted(name).atlas
     assert all(c.expanded for c in atlas.charts)
     still_open = [c.index for c in atlas.charts if not closed(c)]
-    assert not still_open, f"charts marked expanded with vertices outside the ball: {still_open[:10]}"
+    assert not still_open, f'charts marked expanded with vertices outside the ball: {still_open[:10]}'
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize('name', list(CASES))
 def test_neighbour_graph_is_symmetric_connected_and_complete(name):
     atlas = exhausted(name).atlas
     m, r = atlas.manifold, atlas.params.radius
@@ -231,10 +231,10 @@ def test_neighbour_graph_is_symmetric_connected_and_complete(name):
         gaps = np.linalg.norm(m.difference(centers, c.center), axis=1)
         for j in np.flatnonzero(gaps < 2 * r * (1 - 1e-9)):
             if j != c.index and compatible(atlas, c, atlas.charts[j]):
-                assert j in c.neighbours, f"charts {c.index} and {j} overlap but are not linked"
+                assert j in c.neighbours, f'charts {c.index} and {j} overlap but are not linked'
 
 
-@pytest.mark.parametrize("name", [n for n, case in CASES.items() if case[2] is not None])
+@pytest.mark.parametrize('name', [n for n, case in CASES.items() if case[2] is not None])
 def test_chart_count_is_of_the_order_of_the_area(name):
     lower, upper = CASES[name][2]
     n = len(exhausted(name).atlas)
@@ -253,7 +253,7 @@ def test_full_atlas_centres_lie_on_the_manifold_in_the_search_box():
 
 
 def test_bounded_sheet_stays_on_its_sheet_and_has_border_charts():
-    atlas = exhausted("hyperboloid_sheet").atlas
+    atlas = exhausted('hyperboloid_sheet').atlas
     centers, _ = chart_arrays(atlas)
     assert centers[:, 2].min() >= 1.0 - 1e-12          # never reached the other sheet
     assert any(c.border for c in atlas.charts)          # the search box cut the sheet
@@ -278,17 +278,17 @@ def _near_points(manifold, center, r, rng, count=20):
 
 
 MAP_CASES = [
-    ("sphere1", Circle(), [0.6, 0.8]),
-    ("sphere2", Sphere(2), [0.0, 0.6, 0.8]),
-    ("sphere4", Sphere(4), [0.2, 0.4, 0.4, 0.2, np.sqrt(1 - 0.4)]),
-    ("sphere6", Sphere(6), np.full(7, 1 / np.sqrt(7))),
-    ("torus", Torus(), Torus().point(0.5, 2.0)),
-    ("angle_circle_wrap", AngleCircle(), [np.pi - 0.05, np.cos(np.pi - 0.05)]),
-    ("wavy_torus_wrap", WavyTorus(), WavyTorus().point(-np.pi + 0.05, np.pi - 0.05)),
+    ('sphere1', Circle(), [0.6, 0.8]),
+    ('sphere2', Sphere(2), [0.0, 0.6, 0.8]),
+    ('sphere4', Sphere(4), [0.2, 0.4, 0.4, 0.2, np.sqrt(1 - 0.4)]),
+    ('sphere6', Sphere(6), np.full(7, 1 / np.sqrt(7))),
+    ('torus', Torus(), Torus().point(0.5, 2.0)),
+    ('angle_circle_wrap', AngleCircle(), [np.pi - 0.05, np.cos(np.pi - 0.05)]),
+    ('wavy_torus_wrap', WavyTorus(), WavyTorus().point(-np.pi + 0.05, np.pi - 0.05)),
 ]
 
 
-@pytest.mark.parametrize("name,manifold,center", MAP_CASES, ids=[c[0] for c in MAP_CASES])
+@pytest.mark.parametrize('name,manifold,center', MAP_CASES, ids=[c[0] for c in MAP_CASES])
 def test_psi_and_phi_are_inverse_near_the_centre(name, manifold, center):
     rng = np.random.default_rng(3)
     _, chart, samples = _near_points(manifold, np.asarray(center, float), 0.3, rng)
@@ -338,7 +338,7 @@ def test_plane_chart_maps_are_exact():
         assert not chart.covers(m, off, 0.01)
 
 
-@pytest.mark.parametrize("u", [[3.0, 0.0], [0.0, -2.5], [1.5, 1.5]])
+@pytest.mark.parametrize('u', [[3.0, 0.0], [0.0, -2.5], [1.5, 1.5]])
 def test_projection_beyond_the_sphere_reports_non_convergence(u):
     m = Sphere(2)
     center = np.array([0.0, 0.0, 1.0])
@@ -394,14 +394,14 @@ def test_difference_wraps_periodic_coordinates_only():
 
 # -- parameters ----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name,value", [
-    ("radius", 0.0), ("radius", -0.1), ("radius", 11.0), ("radius", float("nan")),
-    ("epsilon", 0.0), ("epsilon", 20.0),
-    ("max_tangent_angle", 0.0), ("max_tangent_angle", np.pi / 2), ("max_tangent_angle", 2.0),
-    ("newton_tolerance", 0.0), ("newton_tolerance", 1e-2),
-    ("newton_max_iterations", 0), ("newton_max_iterations", 5000),
-    ("step_halvings", -1), ("step_halvings", 21),
-    ("max_attempts_per_chart", 0),
+@pytest.mark.parametrize('name,value', [
+    ('radius', 0.0), ('radius', -0.1), ('radius', 11.0), ('radius', float('nan')),
+    ('epsilon', 0.0), ('epsilon', 20.0),
+    ('max_tangent_angle', 0.0), ('max_tangent_angle', np.pi / 2), ('max_tangent_angle', 2.0),
+    ('newton_tolerance', 0.0), ('newton_tolerance', 1e-2),
+    ('newton_max_iterations', 0), ('newton_max_iterations', 5000),
+    ('step_halvings', -1), ('step_halvings', 21),
+    ('max_attempts_per_chart', 0),
 ])
 def test_atlas_parameters_reject_out_of_range_values_naming_them(name, value):
     with pytest.raises(ValueError, match=name):
@@ -503,7 +503,7 @@ def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border
     assert len(atlas) == 1
     out = best_first_search(atlas, chart, np.array([1.0, 0.0, 0.0]), EuclideanCost(lambda x: x),
                             Strategy.ASTAR, SearchLimits())
-    assert out.status is SearchStatus.NO_PATH and "exhausted" in out.message
+    assert out.status is SearchStatus.NO_PATH and 'exhausted' in out.message
 
 
 def test_expand_once_grows_toward_the_given_direction():
@@ -525,7 +525,7 @@ def test_expand_once_grows_toward_the_given_direction():
         assert step @ toward > 0
 
 
-@pytest.mark.parametrize("k", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize('k', [1, 2, 3, 4, 5, 6])
 def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k):
     m = Sphere(k)
     r = 0.3
@@ -535,7 +535,7 @@ def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k)
     chart = atlas.add_chart(x0)
     created = atlas.expand(chart)
     assert chart.expanded and closed(chart) and not chart.border
-    assert len(created) >= 2 * min(k, 2), "a chart must have neighbours on both sides"
+    assert len(created) >= 2 * min(k, 2), 'a chart must have neighbours on both sides'
     for c in created:
         assert abs(m.F(c.center)[0]) < 1e-8
         assert chart.index in c.neighbours and c.index in chart.neighbours
@@ -568,7 +568,7 @@ def test_expansion_guard_does_not_claim_an_open_chart_closed():
     start = fresh.add_chart(np.array([0.0, 0.0, 1.0]))
     out = best_first_search(fresh, start, np.array([0.0, 0.0, 5.0]), EuclideanCost(lambda x: x),
                             Strategy.BFS, SearchLimits())
-    assert out.status is SearchStatus.BUDGET_EXCEEDED and "proves nothing" in out.message
+    assert out.status is SearchStatus.BUDGET_EXCEEDED and 'proves nothing' in out.message
 
 
 # -- the spatial index ---------------------------------------------------------------------------
@@ -594,27 +594,27 @@ def _nearby_cases():
     circ = AngleCircle()
     th = rng.uniform(-np.pi, np.pi, 150)
     return {
-        "sphere_full": (exhausted("sphere_r0.3").atlas, random_sphere_points(2, 200, rng)),
-        "wavy_torus_full": (exhausted("wavy_torus").atlas,
+        'sphere_full': (exhausted('sphere_r0.3').atlas, random_sphere_points(2, 200, rng)),
+        'wavy_torus_full': (exhausted('wavy_torus').atlas,
                             np.array([wavy.point(a, b) for a, b in
                                       np.r_[rng.uniform(-np.pi, np.pi, (100, 2)),
                                             np.pi - rng.uniform(0, 0.3, (50, 2)),
                                             -np.pi + rng.uniform(0, 0.3, (50, 2))]])),
-        "sphere5_random": (_random_atlas(s5, random_sphere_points(5, 300, rng), 0.4),
+        'sphere5_random': (_random_atlas(s5, random_sphere_points(5, 300, rng), 0.4),
                            random_sphere_points(5, 200, rng)),
-        "angle_circle_random": (_random_atlas(circ, np.c_[th, np.cos(th)], 0.1),
+        'angle_circle_random': (_random_atlas(circ, np.c_[th, np.cos(th)], 0.1),
                                 np.array([[a, np.cos(a)] for a in
                                           np.r_[rng.uniform(-np.pi, np.pi, 50), np.pi - rng.uniform(0, 0.2, 30),
                                                 -np.pi + rng.uniform(0, 0.2, 30)]])),
     }
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def nearby_cases():
     return _nearby_cases()
 
 
-@pytest.mark.parametrize("case", ["sphere_full", "wavy_torus_full", "sphere5_random", "angle_circle_random"])
+@pytest.mark.parametrize('case', ['sphere_full', 'wavy_torus_full', 'sphere5_random', 'angle_circle_random'])
 def test_nearby_equals_a_brute_force_scan(nearby_cases, case):
     atlas, queries = nearby_cases[case]
     r = atlas.params.radius
@@ -622,7 +622,7 @@ def test_nearby_equals_a_brute_force_scan(nearby_cases, case):
     for x in queries:
         for d in (0.5 * r, r, 1.5 * r, 2.0 * r):
             got = [c.index for c in atlas.nearby(x, d)]
-            assert len(got) == len(set(got)), "duplicates"
+            assert len(got) == len(set(got)), 'duplicates'
             want = brute_nearby(atlas, x, d)
             assert set(got) == want, (x, d)
             hits += len(want)
@@ -642,7 +642,7 @@ def test_nearby_finds_charts_across_the_periodic_wrap():
 
 
 def test_chart_covering_is_the_nearest_covering_chart():
-    atlas = exhausted("sphere_r0.3").atlas
+    atlas = exhausted('sphere_r0.3').atlas
     m = atlas.manifold
     for x in random_sphere_points(2, 200, np.random.default_rng(8)):
         got = atlas.chart_covering(x)
@@ -653,12 +653,12 @@ def test_chart_covering_is_the_nearest_covering_chart():
     assert atlas.chart_covering(np.array([0.0, 0.0, 2.0])) is None
 
 
-@pytest.mark.parametrize("factor", [3.0, 5.0])
+@pytest.mark.parametrize('factor', [3.0, 5.0])
 def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
     """``Atlas.nearby(x, distance)`` promises the charts within ``distance``; the grid only looks
     at the 3^d cells around x (cells 2 r wide), so larger distances must widen the search (or be
     refused) rather than silently drop charts."""
-    atlas, queries = nearby_cases["sphere_full"]
+    atlas, queries = nearby_cases['sphere_full']
     d = factor * atlas.params.radius
     for x in queries[:50]:
         try:
@@ -668,7 +668,7 @@ def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
         assert got == brute_nearby(atlas, x, d)
 
 
-@pytest.mark.parametrize("cell", [0.2, 0.6, 2.5, 3.0, 4.0, 7.0])
+@pytest.mark.parametrize('cell', [0.2, 0.6, 2.5, 3.0, 4.0, 7.0])
 def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
     """SpatialIndex directly: one periodic and two plain coordinates, cells from small to wider
     than half the period (one or two cells around the circle)."""

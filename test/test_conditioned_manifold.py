@@ -16,17 +16,17 @@ from cable_hexapod_planner.model.robot import ModelError
 
 
 def _configs():
-    r1 = load_config(shipped_config_path("robot1_slice"))
-    r2 = load_config(shipped_config_path("robot2_sphere"))
+    r1 = load_config(shipped_config_path('robot1_slice'))
+    r2 = load_config(shipped_config_path('robot2_sphere'))
     sphere = r2.constraint
     free_sigma = SphereConstraint(sphere.center, sphere.radius, free_torsion=True)
     return {
-        "slice": (r1.robot, r1.constraint, [r1.queries["q_s"], r1.queries["q_g"]]),
-        "sphere": (r2.robot, sphere, [r2.queries["q1"], r2.queries["q2"], r2.queries["q3"]]),
-        "sphere_free_torsion": (r2.robot, free_sigma,
-                                [np.r_[r2.queries["q2"], 0.05], np.r_[r2.queries["q3"], -0.05]]),
-        "free": (r2.robot, FreeConstraint(),
-                 [np.concatenate(sphere.pose(r2.queries[q])) for q in ("q2", "q3")]),
+        'slice': (r1.robot, r1.constraint, [r1.queries['q_s'], r1.queries['q_g']]),
+        'sphere': (r2.robot, sphere, [r2.queries['q1'], r2.queries['q2'], r2.queries['q3']]),
+        'sphere_free_torsion': (r2.robot, free_sigma,
+                                [np.r_[r2.queries['q2'], 0.05], np.r_[r2.queries['q3'], -0.05]]),
+        'free': (r2.robot, FreeConstraint(),
+                 [np.concatenate(sphere.pose(r2.queries[q])) for q in ('q2', 'q3')]),
     }
 
 
@@ -86,7 +86,7 @@ def test_graph_tangent_and_projection_equal_the_generic_ones(case):
 def test_same_poses_as_the_literal_manifold():
     """Feasible poses lift on both manifolds, infeasible ones on neither, and the slack
     variables correspond: s = 1 / (f0 - v - f_min) = 1 / (Delta exp(-z))."""
-    robot, constraint, _ = CONFIGS["slice"]
+    robot, constraint, _ = CONFIGS['slice']
     cond = ConditionedNavigationManifold(robot, constraint)
     literal = NavigationManifold(robot, constraint)
     rng = np.random.default_rng(7)
@@ -104,35 +104,35 @@ def test_same_poses_as_the_literal_manifold():
         xl = literal.lift(pi, ti, lam)
         assert np.max(np.abs(literal.F(xl))) < 1e-9
         margins = cond.margins(xc)
-        s = literal.layout.get(xl, "s")
-        t = literal.layout.get(xl, "t")
-        assert np.allclose(1.0 / s, margin_group(margins, "tension_low"), rtol=1e-9)
-        assert np.allclose(1.0 / t, margin_group(margins, "tension_high"), rtol=1e-9)
-        g = literal.layout.get(xl, "g")
-        lengths = literal.layout.get(xl, "d")
-        assert np.allclose(1.0 / g, margin_group(margins, "length_low") * margin_group(margins, "length_high"),
+        s = literal.layout.get(xl, 's')
+        t = literal.layout.get(xl, 't')
+        assert np.allclose(1.0 / s, margin_group(margins, 'tension_low'), rtol=1e-9)
+        assert np.allclose(1.0 / t, margin_group(margins, 'tension_high'), rtol=1e-9)
+        g = literal.layout.get(xl, 'g')
+        lengths = literal.layout.get(xl, 'd')
+        assert np.allclose(1.0 / g, margin_group(margins, 'length_low') * margin_group(margins, 'length_high'),
                            rtol=1e-9)
-        assert np.allclose(lengths - robot.length_min, margin_group(margins, "length_low"))
+        assert np.allclose(lengths - robot.length_min, margin_group(margins, 'length_low'))
 
 
 def test_tangent_spaces_project_to_the_same_pose_directions():
     """The pose components of both manifolds' tangent spaces span the same subspace."""
-    robot, constraint, points = CONFIGS["sphere"]
+    robot, constraint, points = CONFIGS['sphere']
     cond = ConditionedNavigationManifold(robot, constraint)
     literal = NavigationManifold(robot, constraint)
     lam = points[1]
     p, tau = constraint.pose(lam)
     tc = cond.tangent_basis(cond.lift(lam))
     tl = literal.tangent_basis(literal.lift(p, tau, lam))
-    pose_c = np.vstack([tc[cond.layout.slice("position")] * cond.rho, tc[cond.layout.slice("angles")]])
-    pose_l = np.vstack([tl[literal.layout.slice("p")], tl[literal.layout.slice("tau")]])
+    pose_c = np.vstack([tc[cond.layout.slice('position')] * cond.rho, tc[cond.layout.slice('angles')]])
+    pose_l = np.vstack([tl[literal.layout.slice('p')], tl[literal.layout.slice('tau')]])
     qc, _ = np.linalg.qr(pose_c)
     ql, _ = np.linalg.qr(pose_l)
     assert np.allclose(np.linalg.svd(qc.T @ ql, compute_uv=False), 1.0, atol=1e-8)
 
 
 def test_margin_floor_bounds_the_slack_box():
-    robot, constraint, points = CONFIGS["slice"]
+    robot, constraint, points = CONFIGS['slice']
     m = ConditionedNavigationManifold(robot, constraint, margin_floor=0.1)
     x_goal = m.lift(points[1])  # q_g: smallest tension margin 0.0252 N = 5.6 % of 0.45 N
     assert not m.in_bounds(x_goal)
@@ -142,7 +142,7 @@ def test_margin_floor_bounds_the_slack_box():
 
 
 def test_interpolation_is_on_the_manifold_and_none_off_it():
-    robot, constraint, points = CONFIGS["sphere"]
+    robot, constraint, points = CONFIGS['sphere']
     m = ConditionedNavigationManifold(robot, constraint)
     xa, xb = m.lift(points[0]), m.lift(points[1])
     pts = m.interpolate_many(xa, xb, np.linspace(0, 1, 11))
@@ -154,15 +154,15 @@ def test_interpolation_is_on_the_manifold_and_none_off_it():
 
 
 def test_rejects_bad_settings():
-    robot, constraint, _ = CONFIGS["slice"]
-    with pytest.raises(ValueError, match="slack_weight"):
+    robot, constraint, _ = CONFIGS['slice']
+    with pytest.raises(ValueError, match='slack_weight'):
         ConditionedNavigationManifold(robot, constraint, slack_weight=0.0)
-    with pytest.raises(ValueError, match="margin_floor"):
+    with pytest.raises(ValueError, match='margin_floor'):
         ConditionedNavigationManifold(robot, constraint, margin_floor=1.0)
 
 
 def test_connects_checks_the_segment_not_only_its_ends():
-    robot, constraint, points = CONFIGS["sphere"]
+    robot, constraint, points = CONFIGS['sphere']
     m = ConditionedNavigationManifold(robot, constraint)
     x2, x3 = m.lift(points[1]), m.lift(points[2])
     assert not m.connects(x2, x3)  # both ends feasible, the straight segment is not (Sec. V-B)

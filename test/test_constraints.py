@@ -18,10 +18,10 @@ SPHERE = SphereConstraint([0.0, 0.0, 0.306], 0.13)
 SPHERE_FREE = SphereConstraint([0.0, 0.0, 0.306], 0.13, free_torsion=True)
 FREE = FreeConstraint()
 PARAMS = {
-    "slice": (SLICE, [[-2.3, 1.6], [1.7, 1.7], [0.0, 0.0], [2.0, 0.0], [0.4, np.pi]]),
-    "sphere": (SPHERE, [[0.55, np.pi / 2], [0.55, 0.75], [2.63, 0.75], [-1.0, -0.3]]),
-    "sphere_free": (SPHERE_FREE, [[0.55, np.pi / 2, 0.2], [2.63, 0.75, -1.0], [-1.0, -0.3, 3.0]]),
-    "free": (FREE, [[0.01, -0.02, 0.35, 0.3, 1.1, -0.4]]),
+    'slice': (SLICE, [[-2.3, 1.6], [1.7, 1.7], [0.0, 0.0], [2.0, 0.0], [0.4, np.pi]]),
+    'sphere': (SPHERE, [[0.55, np.pi / 2], [0.55, 0.75], [2.63, 0.75], [-1.0, -0.3]]),
+    'sphere_free': (SPHERE_FREE, [[0.55, np.pi / 2, 0.2], [2.63, 0.75, -1.0], [-1.0, -0.3, 3.0]]),
+    'free': (FREE, [[0.01, -0.02, 0.35, 0.3, 1.1, -0.4]]),
 }
 CASES = [(c, np.array(lam)) for c, lams in PARAMS.values() for lam in lams]
 
@@ -31,7 +31,7 @@ def _same_params(constraint, a, b):
     np.testing.assert_allclose(d, 0.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("constraint, lam", CASES)
+@pytest.mark.parametrize('constraint, lam', CASES)
 def test_pose_jacobian_matches_finite_differences(constraint, lam):
     h = 1e-6
     jac = constraint.pose_jacobian(lam)
@@ -43,7 +43,7 @@ def test_pose_jacobian_matches_finite_differences(constraint, lam):
         np.testing.assert_allclose(jac[:, k], fd, atol=1e-8)
 
 
-@pytest.mark.parametrize("constraint, lam", CASES)
+@pytest.mark.parametrize('constraint, lam', CASES)
 def test_params_from_pose_round_trip(constraint, lam):
     p, tau = constraint.pose(lam)
     back = constraint.params_from_pose(p, tau)
@@ -55,7 +55,7 @@ def test_params_from_pose_round_trip(constraint, lam):
 
 
 def test_metadata():
-    assert SLICE.param_names == ("phi", "theta") and list(SLICE.param_periodic) == [True, False]
+    assert SLICE.param_names == ('phi', 'theta') and list(SLICE.param_periodic) == [True, False]
     assert (SLICE.param_lower[1], SLICE.param_upper[1]) == (0.0, np.pi)
     assert SPHERE.dim == 2 and SPHERE_FREE.dim == 3 and FREE.dim == 6
     assert list(SPHERE_FREE.param_periodic) == [True, False, True]
@@ -76,7 +76,7 @@ def test_slice_double_cover_and_other_representations():
 
 
 @pytest.mark.parametrize(
-    "constraint, p, tau",
+    'constraint, p, tau',
     [(SLICE, [0.0, 0.0, 0.36], [0.1, 0.2, SIGMA]),
      (SLICE, [0.0, 0.0, 0.35], [0.1, 0.2, SIGMA + 0.01]),
      (SPHERE, [0.0, 0.0, 0.306 - 0.14], [0.0, 0.0, 0.0]),
@@ -85,7 +85,7 @@ def test_slice_double_cover_and_other_representations():
      (SPHERE_FREE, [0.13, 0.0, 0.306], [-np.pi, np.pi / 2 - 0.01, 0.3])],
 )
 def test_params_from_pose_rejects_off_constraint(constraint, p, tau):
-    with pytest.raises(ValueError, match="off the"):
+    with pytest.raises(ValueError, match='off the'):
         constraint.params_from_pose(np.array(p), np.array(tau))
 
 
@@ -103,7 +103,7 @@ def test_sphere_pose_is_tangent_with_the_platform_facing_the_centre():
 
 
 def test_fixed_coordinates_slice_written_implicitly():
-    fixed = FixedCoordinates(["x", "y", "z", "sigma"], [0.0, 0.0, 0.35, SIGMA])
+    fixed = FixedCoordinates(['x', 'y', 'z', 'sigma'], [0.0, 0.0, 0.35, SIGMA])
     p, tau = SLICE.pose([0.3, 1.2])
     np.testing.assert_allclose(fixed.residual(p, tau), 0.0, atol=1e-15)
     np.testing.assert_allclose(fixed.residual(p, tau + [0, 0, 2 * np.pi]), 0.0, atol=1e-14)  # wrapped
@@ -127,15 +127,15 @@ def test_generic_implicit_constraint():
 
 
 def test_bad_parameters_raise():
-    with pytest.raises(ValueError, match="2 components"):
+    with pytest.raises(ValueError, match='2 components'):
         SLICE.pose([0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match='finite'):
         SPHERE.pose([np.nan, 0.2])
-    with pytest.raises(ValueError, match="radius"):
+    with pytest.raises(ValueError, match='radius'):
         SphereConstraint([0, 0, 0], -1.0)
 
 
-@pytest.mark.parametrize("constraint", [
+@pytest.mark.parametrize('constraint', [
     SliceConstraint(np.array([0.0, 0.0, 0.35]), 0.6),
     SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13),
     SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13, free_torsion=True),

@@ -19,8 +19,8 @@ from cable_hexapod_planner.model.feasibility import (
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.robot import HexapodRobot, ModelError, WrenchEllipsoid
 
-ROBOT1 = load_config(shipped_config_path("robot1_slice"))
-ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
+ROBOT1 = load_config(shipped_config_path('robot1_slice'))
+ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 
 
 def _sample_poses(cfg, n=20, seed=0):
@@ -38,15 +38,15 @@ def _sample_poses(cfg, n=20, seed=0):
 
 
 @pytest.mark.parametrize(
-    "cfg, query, expected",
-    [(ROBOT1, "q_s", 0.0558), (ROBOT1, "q_g", 0.0252),
-     (ROBOT2, "q1", 1.537), (ROBOT2, "q2", 0.379), (ROBOT2, "q3", 0.438)],
+    'cfg, query, expected',
+    [(ROBOT1, 'q_s', 0.0558), (ROBOT1, 'q_g', 0.0252),
+     (ROBOT2, 'q1', 1.537), (ROBOT2, 'q2', 0.379), (ROBOT2, 'q3', 0.438)],
 )
 def test_paper_query_margins(cfg, query, expected):
     """Smallest tension margin at the paper's queries (E in SI with moments 1e10, g = 9.81)."""
     feas = evaluate_tilt_torsion(cfg.robot, *cfg.query_pose(query))
     assert feas.feasible
-    digits = len(str(expected).split(".")[1])
+    digits = len(str(expected).split('.')[1])
     assert round(float(tension_margins(feas.margins).min()), digits) == expected
 
 
@@ -63,7 +63,7 @@ def test_paper_E_read_in_si_makes_the_slice_infeasible():
     assert evaluate_tilt_torsion(r, ROBOT1.constraint.position, tau).feasible.any()
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     p, tau = _sample_poses(cfg)
     rot = tilt_torsion_to_matrix(tau)
@@ -71,8 +71,8 @@ def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     e_o = cfg.robot.ellipsoid.matrix_in_base_frame(p, rot)
     b = np.swapaxes(feas.J, -1, -2) @ e_o @ feas.J
     v = feas.extreme_vectors
-    bv = np.einsum("nij,nkj->nki", b, v)  # bv[n, k] = B v_k
-    np.testing.assert_allclose(np.einsum("nki,nki->nk", v, bv), 1.0, rtol=1e-8)  # Eq. 5
+    bv = np.einsum('nij,nkj->nki', b, v)  # bv[n, k] = B v_k
+    np.testing.assert_allclose(np.einsum('nki,nki->nk', v, bv), 1.0, rtol=1e-8)  # Eq. 5
     scale = np.linalg.norm(b, axis=(1, 2))[:, None] * np.linalg.norm(v, axis=2)
     off = bv * (1 - np.eye(6))
     assert np.all(np.abs(off).max(axis=2) < 1e-10 * scale)  # Eq. 6
@@ -80,7 +80,7 @@ def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     assert np.all(feas.v > 0)  # Eq. 7
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     rng = np.random.default_rng(3)
     p, tau = cfg.query_pose(next(iter(cfg.queries)))
@@ -92,7 +92,7 @@ def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     wrenches = w0[:, None] + l_o @ y  # on the boundary of K
     e_o = cfg.robot.ellipsoid.matrix_in_base_frame(p, rot)
     dw = wrenches - w0[:, None]
-    np.testing.assert_allclose(np.einsum("in,ij,jn->n", dw, e_o, dw), 1.0, rtol=1e-8)
+    np.testing.assert_allclose(np.einsum('in,ij,jn->n', dw, e_o, dw), 1.0, rtol=1e-8)
     f = np.linalg.solve(feas.J, wrenches)
     dev = np.abs(f - feas.f0[:, None])
     assert np.all(dev <= feas.v[:, None] * (1 + 1e-9))
@@ -109,14 +109,14 @@ def test_margins_are_the_four_groups():
     feas = evaluate_tilt_torsion(cfg.robot, p, tau)
     r = cfg.robot
     expected = {
-        "tension_low": feas.f0 - feas.v - r.tension_min,
-        "tension_high": r.tension_max - feas.f0 - feas.v,
-        "length_low": feas.lengths - r.length_min,
-        "length_high": r.length_max - feas.lengths,
+        'tension_low': feas.f0 - feas.v - r.tension_min,
+        'tension_high': r.tension_max - feas.f0 - feas.v,
+        'length_low': feas.lengths - r.length_min,
+        'length_high': r.length_max - feas.lengths,
     }
     for group in MARGIN_GROUPS:
         np.testing.assert_allclose(margin_group(feas.margins, group), expected[group])
-    assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == "tension_high[1]"
+    assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == 'tension_high[1]'
     np.testing.assert_array_equal(feas.feasible, np.all(feas.margins > 0, axis=-1))
     name, value = binding_constraint(feas.margins[0], r)
     relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2, [r.length_max - r.length_min] * 2].ravel()
@@ -125,7 +125,7 @@ def test_margins_are_the_four_groups():
 
 def test_cable_geometry_and_jacobian_columns():
     cfg = ROBOT1
-    p, tau = cfg.query_pose("q_s")
+    p, tau = cfg.query_pose('q_s')
     rot = tilt_torsion_to_matrix(tau)
     feas = evaluate(cfg.robot, p, rot)
     a, b = cfg.robot.base_anchors, cfg.robot.platform_anchors
@@ -178,17 +178,17 @@ def test_singular_jacobian_is_infeasible_without_warnings():
     cfg = ROBOT1
     p = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.35]])
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter('error')
         feas = evaluate(cfg.robot, p, np.stack([np.eye(3)] * 2))
     assert list(feas.nonsingular) == [False, True]
     assert not feas.feasible[0]
     assert np.all(tension_margins(feas.margins[0]) == -np.inf)
     assert np.all(np.isfinite(feas.margins[1]))
-    with pytest.raises(ModelError, match="singular"):
+    with pytest.raises(ModelError, match='singular'):
         margins_with_jacobian(cfg.robot, p[0], np.zeros(3))
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_margins_with_jacobian_matches_finite_differences(cfg):
     p, tau = _sample_poses(cfg, n=3, seed=5)
     h = 1e-6

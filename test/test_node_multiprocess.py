@@ -30,7 +30,7 @@ MAX_SPEED, MAX_ACCELERATION = 0.5, 2.0
 pytestmark = pytest.mark.skipif(not (NODE_SCRIPT.exists() and CLIENT_SCRIPT.exists()),
                                 reason='console scripts not installed beside this Python')
 
-RECORDER = textwrap.dedent('''
+RECORDER = textwrap.dedent("""
     import json, sys, time
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -73,7 +73,7 @@ RECORDER = textwrap.dedent('''
         json.dump(got, f)
     node.destroy_node()
     rclpy.try_shutdown()
-''')
+""")
 
 
 def stop(proc, timeout=15.0):

@@ -54,7 +54,7 @@ def test_matrix_round_trip_and_range():
     np.testing.assert_allclose(tilt_torsion_to_matrix(tau), tilt_torsion_to_matrix(TAUS), atol=1e-12)
 
 
-@pytest.mark.parametrize("theta", [0.0, 1e-14, np.pi, np.pi - 1e-14])
+@pytest.mark.parametrize('theta', [0.0, 1e-14, np.pi, np.pi - 1e-14])
 def test_matrix_round_trip_at_the_poles(theta):
     rot = tilt_torsion_to_matrix([0.8, theta, -2.1])
     tau = matrix_to_tilt_torsion(rot)
@@ -88,9 +88,9 @@ def test_quaternion_round_trips():
 
 
 @pytest.mark.parametrize(
-    "q, message",
-    [([0, 0, 0, 1.01], "not unit"), ([np.nan, 0, 0, 1], "non-finite"), ([0, 0, np.inf, 1], "non-finite"),
-     ([0, 0, 1], "4 components")],
+    'q, message',
+    [([0, 0, 0, 1.01], 'not unit'), ([np.nan, 0, 0, 1], 'non-finite'), ([0, 0, np.inf, 1], 'non-finite'),
+     ([0, 0, 1], '4 components')],
 )
 def test_check_unit_quaternion_rejects(q, message):
     with pytest.raises(ValueError, match=message):

@@ -13,8 +13,8 @@ from cable_hexapod_planner.model.orientation import matrix_to_quaternion, so3_di
 from cable_hexapod_planner.planning.planner import Planner, PlannerSettings, PlanStatus
 from cable_hexapod_planner.planning.verification import verify_path
 
-ROBOT1 = load_config(shipped_config_path("robot1_slice"))
-ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
+ROBOT1 = load_config(shipped_config_path('robot1_slice'))
+ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 #: two feasible (alpha1, alpha2) of Robot 2 in different connected components of the sphere map
 ISLAND_A = np.array([1.571, -0.541])
 ISLAND_B = np.array([-0.524, -0.541])
@@ -49,14 +49,14 @@ def assert_verified(result, p: Planner, start, goal) -> None:
     assert np.allclose(np.linalg.norm(path.quaternions, axis=1), 1.0)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def robot1_astar():
-    p = planner(ROBOT1, strategy="astar")
-    return p, p.plan(ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+    p = planner(ROBOT1, strategy='astar')
+    return p, p.plan(ROBOT1.queries['q_s'], ROBOT1.queries['q_g'])
 
 
 def test_sec_va_straight_interpolation_is_infeasible():
-    lam_s, lam_g = ROBOT1.queries["q_s"], ROBOT1.queries["q_g"]
+    lam_s, lam_g = ROBOT1.queries['q_s'], ROBOT1.queries['q_g']
     t = np.linspace(0.0, 1.0, 400)[:, None]
     p, tau = ROBOT1.constraint.pose(lam_s + t * (lam_g - lam_s))
     assert not evaluate(ROBOT1.robot, p, tilt_torsion_to_matrix(tau)).feasible.all()
@@ -64,9 +64,9 @@ def test_sec_va_straight_interpolation_is_infeasible():
 
 def test_sec_va_astar_path_is_feasible_and_not_shorter_than_the_geodesic(robot1_astar):
     p, result = robot1_astar
-    assert_verified(result, p, ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
+    assert_verified(result, p, ROBOT1.queries['q_s'], ROBOT1.queries['q_g'])
     geodesic = so3_distance(*(tilt_torsion_to_matrix(ROBOT1.constraint.pose(ROBOT1.queries[q])[1])
-                              for q in ("q_s", "q_g")))
+                              for q in ('q_s', 'q_g')))
     assert geodesic == pytest.approx(2.93, abs=0.005)
     assert result.cost >= geodesic
     rotation_length = so3_distance(result.path.rotations[:-1], result.path.rotations[1:]).sum()
@@ -77,13 +77,13 @@ def test_sec_va_astar_path_is_feasible_and_not_shorter_than_the_geodesic(robot1_
 def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
     p, first = robot1_astar
     charts = len(p.atlas)
-    again = p.plan(ROBOT1.queries["q_s"], ROBOT1.queries["q_g"])
-    assert again.status is PlanStatus.FOUND and again.stats["kept_atlas"]
-    assert again.stats["charts_created"] == 0 and len(p.atlas) == charts
+    again = p.plan(ROBOT1.queries['q_s'], ROBOT1.queries['q_g'])
+    assert again.status is PlanStatus.FOUND and again.stats['kept_atlas']
+    assert again.stats['charts_created'] == 0 and len(p.atlas) == charts
     # another pair of poses inside the atlas: two chart centres on the first path
     inner = [p.manifold.params(p.atlas.charts[i].center) for i in (3, 9)]
     third = p.plan(*inner)
-    assert third.status is PlanStatus.FOUND and third.stats["charts_created"] == 0
+    assert third.status is PlanStatus.FOUND and third.stats['charts_created'] == 0
     assert_verified(third, p, *inner)
 
 
@@ -92,7 +92,7 @@ def _component_labels(config, n1: int = 240, n2: int = 120):
     con = config.constraint
     a = np.linspace(-np.pi, np.pi, n1, endpoint=False)
     b = np.linspace(con.param_lower[1], con.param_upper[1], n2)
-    lam = np.stack(np.meshgrid(a, b, indexing="ij"), -1)
+    lam = np.stack(np.meshgrid(a, b, indexing='ij'), -1)
     p, tau = con.pose(lam)
     feasible = evaluate(config.robot, p, tilt_torsion_to_matrix(tau)).feasible
     labels, _ = ndi.label(feasible)
@@ -109,71 +109,71 @@ def _component_labels(config, n1: int = 240, n2: int = 120):
 def test_no_path_between_components_after_exhausting_the_start_component():
     label_of = _component_labels(ROBOT2)
     assert label_of(ISLAND_A) and label_of(ISLAND_B) and label_of(ISLAND_A) != label_of(ISLAND_B)
-    p = planner(ROBOT2, strategy="bfs")
+    p = planner(ROBOT2, strategy='bfs')
     result = p.plan(ISLAND_A, ISLAND_B)
     assert result.status is PlanStatus.NO_PATH
-    assert "exhausted" in result.message
+    assert 'exhausted' in result.message
     assert all(c.expanded for c in p.atlas.charts)
     # A* on the same pair also proves it (the component is finite)
-    assert planner(ROBOT2, strategy="astar").plan(ISLAND_A, ISLAND_B).status is PlanStatus.NO_PATH
+    assert planner(ROBOT2, strategy='astar').plan(ISLAND_A, ISLAND_B).status is PlanStatus.NO_PATH
 
 
 def test_no_path_between_components_of_the_slice():
     """Sec. V-A's slice: a pose of a small green island and q_g (Fig. 7) are both feasible, in
     different components of the slice map; breadth-first exhausts the island and says so."""
     label_of = _component_labels(ROBOT1)
-    goal = ROBOT1.queries["q_g"]
+    goal = ROBOT1.queries['q_g']
     assert label_of(SLICE_ISLAND) and label_of(goal) and label_of(SLICE_ISLAND) != label_of(goal)
-    p = planner(ROBOT1, strategy="bfs")
+    p = planner(ROBOT1, strategy='bfs')
     result = p.plan(SLICE_ISLAND, goal)
-    assert result.status is PlanStatus.NO_PATH and "exhausted" in result.message
-    assert result.stats["charts_created"] == len(p.atlas) > 10
+    assert result.status is PlanStatus.NO_PATH and 'exhausted' in result.message
+    assert result.stats['charts_created'] == len(p.atlas) > 10
 
 
-@pytest.mark.parametrize("constraint, start, goal, strategy", [
-    (None, ROBOT2.queries["q1"], ROBOT2.queries["q2"], "astar"),
-    (None, ROBOT2.queries["q2"], ROBOT2.queries["q3"], "gbf"),
+@pytest.mark.parametrize('constraint, start, goal, strategy', [
+    (None, ROBOT2.queries['q1'], ROBOT2.queries['q2'], 'astar'),
+    (None, ROBOT2.queries['q2'], ROBOT2.queries['q3'], 'gbf'),
     (SphereConstraint(ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True),
-     np.r_[ROBOT2.queries["q2"], 0.0], np.r_[ROBOT2.queries["q3"], 0.0], "gbf"),
-    (FreeConstraint(), np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q2"])),
-     np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q3"])), "gbf"),
+     np.r_[ROBOT2.queries['q2'], 0.0], np.r_[ROBOT2.queries['q3'], 0.0], 'gbf'),
+    (FreeConstraint(), np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q2'])),
+     np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q3'])), 'gbf'),
 ])
 def test_found_paths_pass_independent_verification(constraint, start, goal, strategy):
     p = planner(ROBOT2, constraint, strategy=strategy)
     result = p.plan(start, goal)
     assert_verified(result, p, start, goal)
-    assert result.stats["charts_created"] > 0 and result.stats["newton_iterations"] > 0
+    assert result.stats['charts_created'] > 0 and result.stats['newton_iterations'] > 0
 
 
 def test_robot2_q2_q3_straight_line_is_infeasible_but_planned_path_is_not():
-    lam2, lam3 = ROBOT2.queries["q2"], ROBOT2.queries["q3"]
+    lam2, lam3 = ROBOT2.queries['q2'], ROBOT2.queries['q3']
     t = np.linspace(0.0, 1.0, 300)[:, None]
     p, tau = ROBOT2.constraint.pose(lam2 + t * (lam3 - lam2))
     assert not evaluate(ROBOT2.robot, p, tilt_torsion_to_matrix(tau)).feasible.all()
-    pl = planner(ROBOT2, strategy="astar")
+    pl = planner(ROBOT2, strategy='astar')
     assert_verified(pl.plan(lam2, lam3), pl, lam2, lam3)
 
 
 def test_smoothing_keeps_verification_and_clearance_and_lowers_cost():
-    args = (ROBOT2.queries["q2"], ROBOT2.queries["q3"])
-    rough_p = planner(ROBOT2, strategy="astar", smoothing=False)
+    args = (ROBOT2.queries['q2'], ROBOT2.queries['q3'])
+    rough_p = planner(ROBOT2, strategy='astar', smoothing=False)
     rough = rough_p.plan(*args)
-    smooth_p = planner(ROBOT2, strategy="astar", smoothing=True)
+    smooth_p = planner(ROBOT2, strategy='astar', smoothing=True)
     smooth = smooth_p.plan(*args)
     assert_verified(rough, rough_p, *args)
     assert_verified(smooth, smooth_p, *args)
-    assert not rough.stats["smoothed"] and smooth.stats["smoothed"]
+    assert not rough.stats['smoothed'] and smooth.stats['smoothed']
     assert smooth.cost <= rough.cost + 1e-9
     frac = lambda r: np.min(r.path.margins / smooth_p.manifold.ranges)  # noqa: E731
     assert frac(smooth) >= frac(rough) * (1 - 1e-6)
 
 
 def test_goal_tolerance_ends_at_a_chart_near_the_goal():
-    p = planner(ROBOT2, strategy="gbf")
-    result = p.plan(ROBOT2.queries["q2"], ROBOT2.queries["q3"], goal_tolerance=0.02)
+    p = planner(ROBOT2, strategy='gbf')
+    result = p.plan(ROBOT2.queries['q2'], ROBOT2.queries['q3'], goal_tolerance=0.02)
     assert result.status is PlanStatus.FOUND
     end = p.manifold.lift(result.path.params[-1])
-    goal = p.manifold.lift(ROBOT2.queries["q3"])
+    goal = p.manifold.lift(ROBOT2.queries['q3'])
     assert p.cost_function(p.settings.strategy)(end, goal) <= 0.02 + 1e-12
 
 
@@ -183,7 +183,7 @@ def _status(p, start, goal, **kwargs):
 
 def test_typed_failures():
     p = planner(ROBOT2)
-    q1, q2 = ROBOT2.queries["q1"], ROBOT2.queries["q2"]
+    q1, q2 = ROBOT2.queries['q1'], ROBOT2.queries['q2']
     infeasible = np.array([0.0, 0.0])
     pos, tau = ROBOT2.constraint.pose(infeasible)
     assert not evaluate(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau)).feasible
@@ -200,15 +200,15 @@ def test_typed_failures():
     assert _status(p, q1, q2, cancelled=lambda: True).status is PlanStatus.CANCELLED
     assert _status(p, q1, q2, timeout=1e-9).status is PlanStatus.TIMEOUT
     tight = planner(ROBOT2, max_charts=3)
-    assert _status(tight, ROBOT2.queries["q2"], ROBOT2.queries["q3"]).status is PlanStatus.BUDGET_EXCEEDED
-    assert _status(p, q1, q2, strategy="dijkstra").status is PlanStatus.INVALID_REQUEST
+    assert _status(tight, ROBOT2.queries['q2'], ROBOT2.queries['q3']).status is PlanStatus.BUDGET_EXCEEDED
+    assert _status(p, q1, q2, strategy='dijkstra').status is PlanStatus.INVALID_REQUEST
 
 
 def test_plan_poses_maps_off_constraint_and_bad_quaternions():
     p = planner(ROBOT2)
-    pos, tau = ROBOT2.constraint.pose(ROBOT2.queries["q2"])
+    pos, tau = ROBOT2.constraint.pose(ROBOT2.queries['q2'])
     quat = matrix_to_quaternion(tilt_torsion_to_matrix(tau))
-    goal_p, goal_tau = ROBOT2.constraint.pose(ROBOT2.queries["q1"])
+    goal_p, goal_tau = ROBOT2.constraint.pose(ROBOT2.queries['q1'])
     goal = (goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(goal_tau)))
     ok = p.plan_poses((pos, quat), goal)
     assert ok.status is PlanStatus.FOUND
@@ -221,30 +221,30 @@ def test_plan_poses_maps_off_constraint_and_bad_quaternions():
 
 
 def test_forbidden_transitions_block_the_search():
-    p = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy="astar"),
+    p = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy='astar'),
                 transition_allowed=lambda a, b: False)
-    result = p.plan(ROBOT2.queries["q1"], ROBOT2.queries["q2"])
+    result = p.plan(ROBOT2.queries['q1'], ROBOT2.queries['q2'])
     assert result.status is PlanStatus.NO_PATH
 
 
 def test_verification_rejects_what_the_limits_forbid():
-    lam2, lam3 = ROBOT2.queries["q2"], ROBOT2.queries["q3"]
+    lam2, lam3 = ROBOT2.queries['q2'], ROBOT2.queries['q3']
     t = np.linspace(0.0, 1.0, 2000)[:, None]
     pos, tau = ROBOT2.constraint.pose(lam2 + t * (lam3 - lam2))
     bad = verify_path(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau), 0.01, 0.001)
-    assert not bad.ok and "not wrench-feasible" in bad.reason
-    pos, tau = ROBOT2.constraint.pose(np.array([ROBOT2.queries["q1"], ROBOT2.queries["q2"]]))
+    assert not bad.ok and 'not wrench-feasible' in bad.reason
+    pos, tau = ROBOT2.constraint.pose(np.array([ROBOT2.queries['q1'], ROBOT2.queries['q2']]))
     coarse = verify_path(ROBOT2.robot, pos, tilt_torsion_to_matrix(tau), 0.01, 0.001)
-    assert not coarse.ok and "step" in coarse.reason
+    assert not coarse.ok and 'step' in coarse.reason
 
 
 def test_settings_are_validated():
-    with pytest.raises(ValueError, match="unknown planner setting"):
-        PlannerSettings.from_mapping({"chart_radius": 0.1, "radius": 0.2})
-    with pytest.raises(ValueError, match="unknown search strategy"):
-        PlannerSettings(strategy="rrt")
-    for field, value in (("chart_radius", -1.0), ("margin_floor", 0.0), ("timeout", np.nan),
-                         ("max_rotation_step", 1.0)):
+    with pytest.raises(ValueError, match='unknown planner setting'):
+        PlannerSettings.from_mapping({'chart_radius': 0.1, 'radius': 0.2})
+    with pytest.raises(ValueError, match='unknown search strategy'):
+        PlannerSettings(strategy='rrt')
+    for field, value in (('chart_radius', -1.0), ('margin_floor', 0.0), ('timeout', np.nan),
+                         ('max_rotation_step', 1.0)):
         with pytest.raises(ValueError, match=field):
             PlannerSettings(**{field: value})
 
@@ -258,7 +258,7 @@ def test_atlas_edges_never_hop_over_infeasible_slivers():
     lam = np.column_stack([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(0.0, np.pi, 3000)])
     pos, tau = con.pose(lam)
     points = lam[evaluate(ROBOT1.robot, pos, tilt_torsion_to_matrix(tau)).feasible]
-    p = planner(ROBOT1, strategy="gbf")
+    p = planner(ROBOT1, strategy='gbf')
     statuses = set()
     for _ in range(12):
         a, b = points[rng.integers(len(points), size=2)]
@@ -279,18 +279,18 @@ def test_cancel_inside_a_chart_drops_the_atlas_and_the_planner_keeps_working():
     """A 6-D A* plan cancelled while a chart is being clipped in (the stop flag is checked
     between neighbours): status cancelled, the half-clipped atlas is dropped, the next plan works."""
     free = FreeConstraint()
-    start = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q2"]))
-    goal = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries["q3"]))
-    p = planner(ROBOT2, free, strategy="astar")
-    calls = {"n": 0}
+    start = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q2']))
+    goal = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q3']))
+    p = planner(ROBOT2, free, strategy='astar')
+    calls = {'n': 0}
 
     def cancelled() -> bool:
-        calls["n"] += 1
-        return calls["n"] > 400
+        calls['n'] += 1
+        return calls['n'] > 400
     result = p.plan(start, goal, cancelled=cancelled)
     assert result.status is PlanStatus.CANCELLED
     assert p.atlas.consistent
     # the flag was seen inside a chart (atlas dropped) or between two (atlas kept)
-    assert ("dropped" in result.message) == (len(p.atlas) == 0)
-    again = p.plan(start, goal, strategy="gbf")
+    assert ('dropped' in result.message) == (len(p.atlas) == 0)
+    again = p.plan(start, goal, strategy='gbf')
     assert_verified(again, p, start, goal)

@@ -78,7 +78,7 @@ def same_point_sets(a: np.ndarray, b: np.ndarray, tol: float = 1e-8) -> bool:
 
 # -- the box -------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("k", DIMS)
+@pytest.mark.parametrize('k', DIMS)
 def test_box_has_the_2_to_the_k_corners_each_on_k_faces(k):
     w = 0.3
     p = Polytope(k, w)
@@ -96,16 +96,16 @@ def test_box_has_the_2_to_the_k_corners_each_on_k_faces(k):
     assert not p.contains(np.full(k, w * (1 + 1e-6)))
 
 
-@pytest.mark.parametrize("k", [0, 7, -1])
+@pytest.mark.parametrize('k', [0, 7, -1])
 def test_dimension_outside_1_to_6_is_rejected(k):
-    with pytest.raises(ValueError, match="between 1 and 6"):
+    with pytest.raises(ValueError, match='between 1 and 6'):
         Polytope(k, 1.0)
 
 
 # -- random clipping: the double description stays consistent ---------------------------------
 
-@pytest.mark.parametrize("k", DIMS)
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize('k', DIMS)
+@pytest.mark.parametrize('seed', [0, 1, 2])
 def test_random_clips_keep_vertices_feasible_and_simple(k, seed):
     rng = np.random.default_rng(100 * k + seed)
     p = Polytope(k, 0.3)
@@ -128,8 +128,8 @@ def test_random_clips_keep_vertices_feasible_and_simple(k, seed):
     assert np.linalg.norm(vertex) == pytest.approx(norm)
 
 
-@pytest.mark.parametrize("k", [1, 2, 3])
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize('k', [1, 2, 3])
+@pytest.mark.parametrize('seed', range(5))
 def test_vertices_equal_brute_force_enumeration(k, seed):
     rng = np.random.default_rng(7 + 10 * seed + k)
     p = Polytope(k, 0.5)
@@ -147,7 +147,7 @@ def test_square_cut_by_a_diagonal_line_is_a_known_pentagon():
     assert norm == pytest.approx(np.sqrt(2.0)) and np.allclose(vertex, [-1, -1])
 
 
-@pytest.mark.parametrize("k", DIMS)
+@pytest.mark.parametrize('k', DIMS)
 def test_contains_agrees_with_halfspaces_and_with_the_hull_of_the_vertices(k):
     rng = np.random.default_rng(42 + k)
     p = Polytope(k, 0.3)
@@ -170,7 +170,7 @@ def test_contains_agrees_with_halfspaces_and_with_the_hull_of_the_vertices(k):
         assert len(hull.vertices) == len(p.vertices)
 
 
-@pytest.mark.parametrize("k", DIMS)
+@pytest.mark.parametrize('k', DIMS)
 def test_a_plane_that_removes_nothing_returns_false_and_changes_nothing(k):
     p = Polytope(k, 0.3)
     rng = np.random.default_rng(k)
@@ -205,7 +205,7 @@ def test_a_plane_that_removes_everything_empties_the_polytope():
     assert not p.contains(np.array([-1.0, 0.0]))
 
 
-@pytest.mark.parametrize("k", [2, 3, 4])
+@pytest.mark.parametrize('k', [2, 3, 4])
 def test_many_henderson_cuts_around_the_ball_close_the_domain(k):
     """The chart-domain use: cuts halfway to points at distance r around the origin (as a
     neighbour at distance r clips the domain by the bisector plane of the two balls).  Enough of

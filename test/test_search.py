@@ -28,7 +28,7 @@ ALL = list(Strategy)
 class ArcCost(Cost):
     """Great-circle distance on the unit sphere of any dimension."""
 
-    name = "arc"
+    name = 'arc'
 
     def __call__(self, xa, xb):
         return great_circle_angle(xa, xb)
@@ -44,7 +44,7 @@ def on_sphere(angle, azimuth=0.9273):
 
 
 def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
-    params.setdefault("epsilon", r)
+    params.setdefault('epsilon', r)
     atlas = Atlas(manifold, AtlasParameters(radius=r, **params))
     chart = atlas.add_chart(np.asarray(start, float))
     out = best_first_search(atlas, chart, np.asarray(goal, float), cost, strategy,
@@ -63,10 +63,10 @@ def chain_cost(atlas, out, start, goal, cost):
 
 def assert_valid_chain(atlas, out, start, goal):
     assert out.status is SearchStatus.FOUND
-    assert out.charts[0] == 0, "the chain starts at the start chart"
+    assert out.charts[0] == 0, 'the chain starts at the start chart'
     assert np.allclose(atlas.charts[0].center, start)
     for a, b in zip(out.charts[:-1], out.charts[1:]):
-        assert b in atlas.charts[a].neighbours, "consecutive charts of a path are neighbours"
+        assert b in atlas.charts[a].neighbours, 'consecutive charts of a path are neighbours'
     assert len(set(out.charts)) == len(out.charts)
     if out.reached_goal:
         assert reaches_goal(atlas, atlas.charts[out.charts[-1]], np.asarray(goal, float))
@@ -111,7 +111,7 @@ def verified_sphere_connect(atlas, spacing):
             return None
         if np.linalg.norm(samples[0] - a) > 1e-8 or np.linalg.norm(samples[-1] - b) > 1e-8:
             return None
-        if np.max(np.abs(np.einsum("ij,ij->i", samples, samples) - 1.0)) > 1e-8:
+        if np.max(np.abs(np.einsum('ij,ij->i', samples, samples) - 1.0)) > 1e-8:
             return None
         if any(atlas.chart_covering(x) is None for x in samples):
             return None
@@ -125,7 +125,7 @@ def verified_sphere_connect(atlas, spacing):
 GEODESIC_CASES = [(r, angle) for r in (0.3, 0.15) for angle in (2.0, 2.5, 3.0)]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def astar_runs():
     runs = {}
     for r, angle in GEODESIC_CASES:
@@ -134,7 +134,7 @@ def astar_runs():
     return runs
 
 
-@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+@pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_path_is_a_valid_chain_with_the_reported_cost(astar_runs, r, angle):
     (atlas, _, out), goal = astar_runs[(r, angle)]
     assert_valid_chain(atlas, out, NORTH, goal)
@@ -144,26 +144,26 @@ def test_astar_path_is_a_valid_chain_with_the_reported_cost(astar_runs, r, angle
     assert out.charts_expanded >= 1
 
 
-@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+@pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
     """A* with a consistent heuristic returns the cheapest path of its graph.  The graph grows
     during the search: a chart created next to charts that are already closed must get its g
     from them too, or A* returns a detour."""
     (atlas, _, out), goal = astar_runs[(r, angle)]
     best = graph_optimum(atlas, 0, goal, GREAT_CIRCLE)
-    assert out.cost <= best + 1e-9, f"A* {out.cost:.4f} vs Dijkstra on the same atlas {best:.4f}"
+    assert out.cost <= best + 1e-9, f'A* {out.cost:.4f} vs Dijkstra on the same atlas {best:.4f}'
 
 
-@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+@pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_path_length_is_close_to_the_geodesic(astar_runs, r, angle):
     """Graph paths through chart centres zigzag (even the optimum of the full atlas graph is
     about 2-4 % above the geodesic at these radii), so 5 % for the raw chart path."""
     (atlas, _, out), goal = astar_runs[(r, angle)]
     length = chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE)
-    assert length <= 1.05 * angle, f"A* path {length:.4f} = {length / angle:.4f} x geodesic"
+    assert length <= 1.05 * angle, f'A* path {length:.4f} = {length / angle:.4f} x geodesic'
 
 
-@pytest.mark.parametrize("r,angle", GEODESIC_CASES)
+@pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r, angle):
     (atlas, _, out), goal = astar_runs[(r, angle)]
     delta = 0.02
@@ -181,7 +181,7 @@ def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(a
     assert polyline_arc_length(points) <= 1.03 * angle
 
 
-@pytest.mark.parametrize("k", [3, 4])
+@pytest.mark.parametrize('k', [3, 4])
 def test_astar_on_higher_spheres_is_close_to_the_geodesic(k):
     m = Sphere(k)
     start = np.zeros(k + 1)
@@ -191,12 +191,12 @@ def test_astar_on_higher_spheres_is_close_to_the_geodesic(k):
     goal[0], goal[-1] = np.sin(angle), np.cos(angle)
     atlas, _, out = search(m, start, goal, ARC, Strategy.ASTAR, r=0.3)
     assert_valid_chain(atlas, out, start, goal)
-    assert angle - 1e-9 <= out.cost <= 1.1 * angle, f"{out.cost / angle:.3f} x geodesic"
+    assert angle - 1e-9 <= out.cost <= 1.1 * angle, f'{out.cost / angle:.3f} x geodesic'
 
 
 # -- GBF and BFS ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("r,angle", [(0.3, 2.0), (0.3, 3.0), (0.15, 2.5)])
+@pytest.mark.parametrize('r,angle', [(0.3, 2.0), (0.3, 3.0), (0.15, 2.5)])
 def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
     (a_atlas, _, a_out), goal = astar_runs[(r, angle)]
     for strategy in (Strategy.GBF, Strategy.BFS):
@@ -206,7 +206,7 @@ def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
         assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
         assert a_out.cost <= out.cost * 1.01
         if strategy is Strategy.GBF:
-            assert len(atlas) < len(a_atlas), "GBF charts less than A*"
+            assert len(atlas) < len(a_atlas), 'GBF charts less than A*'
             # on GBF's own graph, A* (no growth) is at least as good as GBF's path
             again = best_first_search(atlas, atlas.charts[0], goal, GREAT_CIRCLE, Strategy.ASTAR,
                                       SearchLimits(), grow=False)
@@ -214,7 +214,7 @@ def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
             assert again.cost <= out.cost + 1e-9
 
 
-@pytest.mark.parametrize("k", [4, 5, 6])
+@pytest.mark.parametrize('k', [4, 5, 6])
 def test_gbf_finds_paths_on_spheres_of_dimension_4_to_6(k):
     m = Sphere(k)
     start = np.zeros(k + 1)
@@ -234,7 +234,7 @@ def test_search_takes_the_short_way_across_a_periodic_wrap():
     for strategy in ALL:
         atlas, _, out = search(m, start, goal, cost, strategy, r=0.3)
         assert_valid_chain(atlas, out, start, goal)
-        assert out.cost < 0.5, f"{strategy}: went the long way ({out.cost:.3f})"
+        assert out.cost < 0.5, f'{strategy}: went the long way ({out.cost:.3f})'
 
 
 def test_search_on_the_periodic_angle_circle_crosses_the_wrap():
@@ -263,13 +263,13 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
         assert len(atlas) == n
     # a goal outside the kept atlas is "not connected", still without growth
     out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(), grow=False)
-    assert out.status is SearchStatus.NO_PATH and "kept atlas" in out.message
+    assert out.status is SearchStatus.NO_PATH and 'kept atlas' in out.message
     assert len(atlas) == n
 
 
 # -- limits and statuses ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_goal_tolerance_ends_the_search_early(strategy):
     goal = on_sphere(2.5)
     exact_atlas, _, exact = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy)
@@ -292,40 +292,40 @@ def test_goal_tolerance_reaches_a_goal_off_the_manifold():
     assert GREAT_CIRCLE(atlas.charts[out.charts[-1]].center, goal) <= 0.2
 
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_budget_exceeded_when_max_charts_is_small(strategy):
     atlas, _, out = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy,
                            limits=SearchLimits(max_charts=10))
     assert out.status is SearchStatus.BUDGET_EXCEEDED
-    assert "10" in out.message and out.charts == [] and not np.isfinite(out.cost)
+    assert '10' in out.message and out.charts == [] and not np.isfinite(out.cost)
     assert 10 < len(atlas) <= 10 + 12                 # at most one 2-D chart's expansion over
 
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_timeout_when_the_deadline_has_passed(strategy):
     atlas, _, out = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy,
                            limits=SearchLimits(deadline=time.monotonic() - 1.0))
     assert out.status is SearchStatus.TIMEOUT
-    assert "timeout" in out.message
+    assert 'timeout' in out.message
     assert len(atlas) == 1 and out.charts_expanded == 0
 
 
 def _cancel_after(calls, atlas_box):
-    state = {"calls": 0, "charts_at_cancel": None}
+    state = {'calls': 0, 'charts_at_cancel': None}
 
     def cancelled():
-        state["calls"] += 1
-        if state["calls"] >= calls:
-            if state["charts_at_cancel"] is None:
-                state["charts_at_cancel"] = len(atlas_box[0])
+        state['calls'] += 1
+        if state['calls'] >= calls:
+            if state['charts_at_cancel'] is None:
+                state['charts_at_cancel'] = len(atlas_box[0])
             return True
         return False
 
     return cancelled, state
 
 
-@pytest.mark.parametrize("strategy", ALL)
-@pytest.mark.parametrize("calls", [1, 5, 40])
+@pytest.mark.parametrize('strategy', ALL)
+@pytest.mark.parametrize('calls', [1, 5, 40])
 def test_cancellation_stops_promptly(strategy, calls):
     m = Sphere(2)
     atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
@@ -335,9 +335,9 @@ def test_cancellation_stops_promptly(strategy, calls):
     out = best_first_search(atlas, chart, off_manifold, GREAT_CIRCLE, strategy,
                             SearchLimits(cancelled=cancelled))
     assert out.status is SearchStatus.CANCELLED
-    assert "cancel" in out.message
-    assert len(atlas) <= state["charts_at_cancel"] + 1
-    assert state["calls"] <= calls + 2
+    assert 'cancel' in out.message
+    assert len(atlas) <= state['charts_at_cancel'] + 1
+    assert state['calls'] <= calls + 2
 
 
 def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
@@ -350,18 +350,18 @@ def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
     cancelled, state = _cancel_after(4, [atlas])
     out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR, SearchLimits(cancelled=cancelled))
     assert out.status is SearchStatus.CANCELLED
-    assert len(atlas) <= state["charts_at_cancel"] + 1
+    assert len(atlas) <= state['charts_at_cancel'] + 1
     assert len(atlas) < 10
 
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_no_path_between_the_two_sheets_of_a_hyperboloid(strategy):
     m = Hyperboloid(half_width=1.2, z_max=1.6)
     start, goal = Hyperboloid.point(0.1, 0.0, 1), Hyperboloid.point(-0.2, 0.1, -1)
     assert abs(m.F(goal)[0]) < 1e-12 and m.in_bounds(goal)
     atlas, _, out = search(m, start, goal, EuclideanCost(lambda x: x), strategy, r=0.3)
     assert out.status is SearchStatus.NO_PATH
-    assert "exhausted" in out.message
+    assert 'exhausted' in out.message
     assert out.charts == [] and not np.isfinite(out.cost)
     assert all(c.expanded for c in atlas.charts)
     assert all(c.center[2] >= 1.0 for c in atlas.charts)
@@ -393,17 +393,17 @@ def wall(xa, xb):
     return abs(xa[1]) >= 0.1 and abs(xb[1]) >= 0.1 and xa[1] * xb[1] > 0
 
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_a_separating_forbidden_band_gives_no_path(strategy):
     cost = CheckedCost(GREAT_CIRCLE, no_equator)
     _, _, out = search(Sphere(2), NORTH, -NORTH, cost, strategy)
-    assert out.status is SearchStatus.NO_PATH and "exhausted" in out.message
+    assert out.status is SearchStatus.NO_PATH and 'exhausted' in out.message
     # without the check the same query has a path
     _, _, free = search(Sphere(2), NORTH, -NORTH, GREAT_CIRCLE, strategy)
     assert free.status is SearchStatus.FOUND
 
 
-@pytest.mark.parametrize("strategy", ALL)
+@pytest.mark.parametrize('strategy', ALL)
 def test_path_goes_around_a_forbidden_wall(strategy):
     start = np.array([0.3, -0.9, 0.3]) / np.linalg.norm([0.3, -0.9, 0.3])
     goal = np.array([0.3, 0.9, 0.3]) / np.linalg.norm([0.3, 0.9, 0.3])
@@ -412,7 +412,7 @@ def test_path_goes_around_a_forbidden_wall(strategy):
     assert_valid_chain(atlas, out, start, goal)
     pts = waypoints(atlas, out, start, goal)
     for a, b in zip(pts[:-1], pts[1:]):
-        assert wall(a, b), "a forbidden transition is on the path"
+        assert wall(a, b), 'a forbidden transition is on the path'
     assert min(p[2] for p in pts) <= -0.5
     assert out.cost > GREAT_CIRCLE(start, goal) + 0.5
     assert np.isfinite(out.cost)
@@ -422,27 +422,27 @@ def test_path_goes_around_a_forbidden_wall(strategy):
 # -- strategies ---------------------------------------------------------------------------------
 
 def test_strategy_parse_accepts_names_and_members():
-    assert Strategy.parse("astar") is Strategy.ASTAR
-    assert Strategy.parse("gbf") is Strategy.GBF
-    assert Strategy.parse("bfs") is Strategy.BFS
+    assert Strategy.parse('astar') is Strategy.ASTAR
+    assert Strategy.parse('gbf') is Strategy.GBF
+    assert Strategy.parse('bfs') is Strategy.BFS
     assert Strategy.parse(Strategy.GBF) is Strategy.GBF
 
 
-@pytest.mark.parametrize("name", ["dijkstra", "A*", "", "ASTAR "])
+@pytest.mark.parametrize('name', ['dijkstra', 'A*', '', 'ASTAR '])
 def test_strategy_parse_rejects_unknown_names_listing_the_choices(name):
     with pytest.raises(ValueError) as err:
         Strategy.parse(name)
     msg = str(err.value)
     assert repr(name) in msg
-    for choice in ("astar", "gbf", "bfs"):
+    for choice in ('astar', 'gbf', 'bfs'):
         assert choice in msg
 
 
 def test_search_rejects_an_unknown_strategy():
     atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
-    with pytest.raises(ValueError, match="astar, gbf, bfs"):
-        best_first_search(atlas, chart, -NORTH, GREAT_CIRCLE, "rrt", SearchLimits())
+    with pytest.raises(ValueError, match='astar, gbf, bfs'):
+        best_first_search(atlas, chart, -NORTH, GREAT_CIRCLE, 'rrt', SearchLimits())
 
 
 def test_reaches_goal_needs_a_goal_on_the_manifold_over_the_ball():
@@ -465,7 +465,7 @@ def _arc(a, b):
     return curve
 
 
-@pytest.mark.parametrize("delta", [0.3, 0.05, 0.011])
+@pytest.mark.parametrize('delta', [0.3, 0.05, 0.011])
 def test_densify_keeps_every_consecutive_pair_within_the_spacing(delta):
     a, b = NORTH, on_sphere(2.0)
     # a curve with very uneven speed: t -> arc(t^4)
@@ -483,11 +483,11 @@ def test_densify_keeps_every_consecutive_pair_within_the_spacing(delta):
 def test_densify_reports_a_curve_that_fails():
     assert densify(lambda ts: None, sphere_spacing(0.1)) is None
     base = _arc(NORTH, on_sphere(2.0))
-    calls = {"n": 0}
+    calls = {'n': 0}
 
     def fails_later(ts):
-        calls["n"] += 1
-        return None if calls["n"] > 1 else base(ts)
+        calls['n'] += 1
+        return None if calls['n'] > 1 else base(ts)
     assert densify(fails_later, sphere_spacing(0.1)) is None
 
 
@@ -499,7 +499,7 @@ def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
     curve = chart_curve(atlas, chart, a, b)
     pts = curve(np.linspace(0, 1, 11))
     assert np.array_equal(pts[0], a) and np.array_equal(pts[-1], b)
-    assert np.allclose(np.einsum("ij,ij->i", pts, pts), 1.0, atol=1e-9)
+    assert np.allclose(np.einsum('ij,ij->i', pts, pts), 1.0, atol=1e-9)
     us = np.array([chart.phi(m, p) for p in pts])
     assert np.allclose(us, np.linspace(chart.phi(m, a), chart.phi(m, b), 11), atol=1e-9)
     # a segment whose middle has no point of M over it (|u| > 1): None, not garbage
@@ -515,10 +515,10 @@ def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs)
     assert legs is not None and len(legs) == len(out.charts) + 1
     ends = waypoints(atlas, out, NORTH, goal)
     for i, leg in enumerate(legs):
-        assert np.allclose(leg[0], ends[i], atol=1e-9), f"leg {i} starts elsewhere"
-        assert np.allclose(leg[-1], ends[i + 1], atol=1e-9), f"leg {i} ends elsewhere"
+        assert np.allclose(leg[0], ends[i], atol=1e-9), f'leg {i} starts elsewhere'
+        assert np.allclose(leg[-1], ends[i + 1], atol=1e-9), f'leg {i} ends elsewhere'
         pts = np.array(leg)
-        assert np.allclose(np.einsum("ij,ij->i", pts, pts), 1.0, atol=1e-9)
+        assert np.allclose(np.einsum('ij,ij->i', pts, pts), 1.0, atol=1e-9)
         assert np.all(sphere_spacing(delta)(pts) <= 1.0 + 1e-12)
     for prev, nxt in zip(legs[:-1], legs[1:]):
         assert np.linalg.norm(prev[-1] - nxt[0]) < 1e-9
@@ -534,7 +534,7 @@ def test_manifold_interpolate_never_returns_a_wrong_end_point():
     for angle in (0.5, 1.2, 2.0, 2.5):
         xb = on_sphere(angle, 0.3)
         end = m.interpolate(NORTH, xb, 1.0)
-        assert end is None or np.linalg.norm(end - xb) < 1e-8, f"angle {angle}: ended at {end}"
+        assert end is None or np.linalg.norm(end - xb) < 1e-8, f'angle {angle}: ended at {end}'
 
 
 def _waypoint_cost(legs, cost):
@@ -547,7 +547,7 @@ def _assert_chained(legs, start, goal):
         assert np.linalg.norm(prev[-1] - nxt[0]) < 1e-9
 
 
-@pytest.mark.parametrize("accept", ["always", "never", "random", "short_only"])
+@pytest.mark.parametrize('accept', ['always', 'never', 'random', 'short_only'])
 def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, accept):
     (atlas, _, out), goal = astar_runs[(0.15, 3.0)]
     spacing = sphere_spacing(0.05)
@@ -559,11 +559,11 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     def connect(a, b, skipped):
         tried.append((a, b))
         assert np.allclose(skipped[0][0], a) and np.allclose(skipped[-1][-1], b)
-        if accept == "never":
+        if accept == 'never':
             return None
-        if accept == "random" and rng.uniform() < 0.7:
+        if accept == 'random' and rng.uniform() < 0.7:
             return None
-        if accept == "short_only" and great_circle_angle(a, b) > 0.6:
+        if accept == 'short_only' and great_circle_angle(a, b) > 0.6:
             return None
         return good(a, b, skipped)
 
@@ -573,7 +573,7 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     after = _waypoint_cost(smooth, GREAT_CIRCLE)
     assert after <= before + 1e-12
     assert polyline_arc_length(flatten(smooth)) <= polyline_arc_length(flatten(legs)) + 1e-9
-    if accept == "never":
+    if accept == 'never':
         assert len(smooth) == len(legs)
         assert all(s is l for s, l in zip(smooth, legs))
     else:

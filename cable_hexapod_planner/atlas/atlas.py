@@ -41,17 +41,17 @@ class AtlasParameters:
 
     def __post_init__(self) -> None:
         checks = [
-            ("radius", 1e-6 <= self.radius <= 10.0, "in [1e-6, 10]"),
-            ("epsilon", 1e-6 <= self.epsilon <= 10.0, "in [1e-6, 10]"),
-            ("max_tangent_angle", 0.0 < self.max_tangent_angle < np.pi / 2, "in (0, pi/2) rad"),
-            ("newton_tolerance", 0.0 < self.newton_tolerance <= 1e-3, "in (0, 1e-3]"),
-            ("newton_max_iterations", 1 <= self.newton_max_iterations <= 1000, "in [1, 1000]"),
-            ("step_halvings", 0 <= self.step_halvings <= 20, "in [0, 20]"),
-            ("max_attempts_per_chart", 1 <= self.max_attempts_per_chart, ">= 1"),
+            ('radius', 1e-6 <= self.radius <= 10.0, 'in [1e-6, 10]'),
+            ('epsilon', 1e-6 <= self.epsilon <= 10.0, 'in [1e-6, 10]'),
+            ('max_tangent_angle', 0.0 < self.max_tangent_angle < np.pi / 2, 'in (0, pi/2) rad'),
+            ('newton_tolerance', 0.0 < self.newton_tolerance <= 1e-3, 'in (0, 1e-3]'),
+            ('newton_max_iterations', 1 <= self.newton_max_iterations <= 1000, 'in [1, 1000]'),
+            ('step_halvings', 0 <= self.step_halvings <= 20, 'in [0, 20]'),
+            ('max_attempts_per_chart', 1 <= self.max_attempts_per_chart, '>= 1'),
         ]
         for name, ok, rule in checks:
             if not ok:
-                raise ValueError(f"atlas parameter {name}={getattr(self, name)!r} must be {rule}")
+                raise ValueError(f'atlas parameter {name}={getattr(self, name)!r} must be {rule}')
 
 
 class AtlasInterrupted(Exception):
@@ -69,7 +69,7 @@ class Atlas:
         self.manifold = manifold
         self.params = params or AtlasParameters()
         self.charts: list[Chart] = []
-        dims = getattr(manifold, "index_dims", np.arange(min(manifold.ambient_dim, 4)))
+        dims = getattr(manifold, 'index_dims', np.arange(min(manifold.ambient_dim, 4)))
         self.index = SpatialIndex(dims, manifold.periodic, 2.0 * self.params.radius)
         self._centers = np.empty((64, manifold.ambient_dim))
         self.consistent = True
@@ -97,7 +97,7 @@ class Atlas:
         for other in self.nearby(chart.center, 2.0 * self.params.radius):
             if should_stop():
                 self.consistent = False
-                raise AtlasInterrupted("stopped while adding a chart")
+                raise AtlasInterrupted('stopped while adding a chart')
             if other is parent or (self._compatible(chart, other)
                                    and self.manifold.connects(other.center, chart.center)):
                 self._clip_pair(chart, other)

@@ -25,7 +25,7 @@ class Polytope:
 
     def __init__(self, dim: int, half_width: float) -> None:
         if not 1 <= dim <= 6:
-            raise ValueError(f"chart dimension must be between 1 and 6, got {dim}")
+            raise ValueError(f'chart dimension must be between 1 and 6, got {dim}')
         self.dim = dim
         self.half_width = float(half_width)
         corners = np.array(list(itertools.product((-1.0, 1.0), repeat=dim)))

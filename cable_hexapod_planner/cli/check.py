@@ -14,53 +14,53 @@ from ..model.feasibility import MARGIN_GROUPS, WrenchFeasibility, binding_constr
 from ..model.orientation import check_unit_quaternion, matrix_to_tilt_torsion, quaternion_to_matrix, tilt_torsion_to_matrix
 from ..model.robot import N_CABLES, ModelError
 
-_UNITS = {"tension_low": "N", "tension_high": "N", "length_low": "m", "length_high": "m"}
+_UNITS = {'tension_low': 'N', 'tension_high': 'N', 'length_low': 'm', 'length_high': 'm'}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("check", help="wrench feasibility of one pose",
-                                   description="Wrench feasibility of one pose (exit 0 feasible, 1 not, 2 bad input).")
-    parser.add_argument("--config", help=f"planner YAML (default: the shipped {DEFAULT_CONFIG})")
+    parser = subparsers.add_parser('check', help='wrench feasibility of one pose',
+                                   description='Wrench feasibility of one pose (exit 0 feasible, 1 not, 2 bad input).')
+    parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     pose = parser.add_mutually_exclusive_group(required=True)
-    pose.add_argument("--pose", nargs=7, type=float, metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
-                      help="position (m) and unit quaternion of the platform")
-    pose.add_argument("--tt", nargs=3, type=float, metavar=("PHI", "THETA", "SIGMA"),
+    pose.add_argument('--pose', nargs=7, type=float, metavar=('X', 'Y', 'Z', 'QX', 'QY', 'QZ', 'QW'),
+                      help='position (m) and unit quaternion of the platform')
+    pose.add_argument('--tt', nargs=3, type=float, metavar=('PHI', 'THETA', 'SIGMA'),
                       help="tilt-and-torsion angles (rad) at the config's constraint.position")
-    pose.add_argument("--params", nargs="+", type=float, metavar="LAMBDA",
+    pose.add_argument('--params', nargs='+', type=float, metavar='LAMBDA',
                       help="parameters of the config's constraint (e.g. alpha1 alpha2 on the sphere)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(run=run)
 
 
 def _finite(values: list[float], option: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ModelError(f"{option} values must be finite, got {values}")
+        raise ModelError(f'{option} values must be finite, got {values}')
     return arr
 
 
 def _pose(args: argparse.Namespace, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
     """(p, R) from whichever of --pose, --tt, --params was given."""
     if args.pose is not None:
-        vals = _finite(args.pose, "--pose")
+        vals = _finite(args.pose, '--pose')
         return vals[:3], quaternion_to_matrix(check_unit_quaternion(vals[3:]))
     if args.tt is not None:
-        position = getattr(cfg.constraint, "position", None)
+        position = getattr(cfg.constraint, 'position', None)
         if position is None:
-            raise ModelError("--tt needs a config with constraint.position (constraint.type slice)")
-        return position, tilt_torsion_to_matrix(_finite(args.tt, "--tt"))
-    p, tau = cfg.constraint.pose(_finite(args.params, "--params"))
+            raise ModelError('--tt needs a config with constraint.position (constraint.type slice)')
+        return position, tilt_torsion_to_matrix(_finite(args.tt, '--tt'))
+    p, tau = cfg.constraint.pose(_finite(args.params, '--params'))
     return p, tilt_torsion_to_matrix(tau)
 
 
 def _as_json(feas: WrenchFeasibility) -> dict:
     groups = {g: margin_group(feas.margins, g) for g in MARGIN_GROUPS}
     return {
-        "feasible": bool(feas.feasible),
-        "det_J": float(feas.det_J),
-        "cables": [
-            {"length": float(feas.lengths[i]), "f0": float(feas.f0[i]), "v": float(feas.v[i]),
-             "margins": {g: float(groups[g][i]) for g in MARGIN_GROUPS}}
+        'feasible': bool(feas.feasible),
+        'det_J': float(feas.det_J),
+        'cables': [
+            {'length': float(feas.lengths[i]), 'f0': float(feas.f0[i]), 'v': float(feas.v[i]),
+             'margins': {g: float(groups[g][i]) for g in MARGIN_GROUPS}}
             for i in range(N_CABLES)
         ],
     }
@@ -68,20 +68,20 @@ def _as_json(feas: WrenchFeasibility) -> dict:
 
 def _as_text(cfg: PlannerConfig, p: np.ndarray, rot: np.ndarray, feas: WrenchFeasibility) -> str:
     tau = matrix_to_tilt_torsion(rot)
-    head = ["cable", "length [m]", "f0 [N]", "v [N]"] + [f"{g} [{_UNITS[g]}]" for g in MARGIN_GROUPS]
-    rows = [[str(i + 1), f"{feas.lengths[i]:.4f}", f"{feas.f0[i]:.4f}", f"{feas.v[i]:.4f}"]
-            + [f"{margin_group(feas.margins, g)[i]:.4f}" for g in MARGIN_GROUPS] for i in range(N_CABLES)]
+    head = ['cable', 'length [m]', 'f0 [N]', 'v [N]'] + [f'{g} [{_UNITS[g]}]' for g in MARGIN_GROUPS]
+    rows = [[str(i + 1), f'{feas.lengths[i]:.4f}', f'{feas.f0[i]:.4f}', f'{feas.v[i]:.4f}']
+            + [f'{margin_group(feas.margins, g)[i]:.4f}' for g in MARGIN_GROUPS] for i in range(N_CABLES)]
     widths = [max(len(r[k]) for r in [head] + rows) for k in range(len(head))]
     name, value = binding_constraint(feas.margins, cfg.robot)
     lines = [
-        f"{cfg.robot.name}: p = [{p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}] m, "
-        f"(phi, theta, sigma) = ({tau[0]:.4f}, {tau[1]:.4f}, {tau[2]:.4f}) rad",
-        *("  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in [head] + rows),
+        f'{cfg.robot.name}: p = [{p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}] m, '
+        f'(phi, theta, sigma) = ({tau[0]:.4f}, {tau[1]:.4f}, {tau[2]:.4f}) rad',
+        *('  '.join(c.rjust(w) for c, w in zip(r, widths)) for r in [head] + rows),
         f"feasible: {'yes' if feas.feasible else 'no'}",
-        f"binding constraint: {name} = {value:.4g}",
-        f"det J: {float(feas.det_J):.6g}",
+        f'binding constraint: {name} = {value:.4g}',
+        f'det J: {float(feas.det_J):.6g}',
     ]
-    return "\n".join(lines)
+    return '\n'.join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,6 +89,6 @@ def run(args: argparse.Namespace) -> int:
     p, rot = _pose(args, cfg)
     feas = evaluate(cfg.robot, p, rot)
     if not feas.nonsingular:
-        raise ModelError(f"the force Jacobian J is singular at this pose (det J = {float(feas.det_J):.3g})")
+        raise ModelError(f'the force Jacobian J is singular at this pose (det J = {float(feas.det_J):.3g})')
     print(json.dumps(_as_json(feas)) if args.json else _as_text(cfg, p, rot, feas))
     return 0 if feas.feasible else 1

@@ -12,7 +12,7 @@ import sys
 from typing import Callable, NoReturn, Sequence
 
 #: subcommand modules of this package, in the order shown by --help
-SUBCOMMANDS: list[str] = ["check", "plan", "map"]
+SUBCOMMANDS: list[str] = ['check', 'plan', 'map']
 EXIT_BAD_INPUT = 2
 
 
@@ -20,7 +20,7 @@ class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are a single ``error: ...`` line and exit code 2."""
 
     def error(self, message: str) -> NoReturn:
-        print(f"error: {self.prog}: {message}", file=sys.stderr)
+        print(f'error: {self.prog}: {message}', file=sys.stderr)
         raise SystemExit(EXIT_BAD_INPUT)
 
 
@@ -29,17 +29,17 @@ def guarded(action: Callable[[], int]) -> int:
     try:
         return action()
     except (ValueError, OSError) as exc:
-        message = " ".join(str(exc).split()) or type(exc).__name__
-        print(f"error: {message}", file=sys.stderr)
+        message = ' '.join(str(exc).split()) or type(exc).__name__
+        print(f'error: {message}', file=sys.stderr)
         return EXIT_BAD_INPUT
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="cable-hexapod-planner",
-                           description="Wrench-feasible path planning for cable-driven hexapods.")
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = OneLineParser(prog='cable-hexapod-planner',
+                           description='Wrench-feasible path planning for cable-driven hexapods.')
+    subparsers = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name in SUBCOMMANDS:
-        importlib.import_module(f"{__package__}.{name}").add_parser(subparsers)
+        importlib.import_module(f'{__package__}.{name}').add_parser(subparsers)
     return parser
 
 
@@ -49,5 +49,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return guarded(lambda: args.run(args))
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

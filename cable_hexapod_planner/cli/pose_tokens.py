@@ -17,7 +17,7 @@ import numpy as np
 from ..model.parameters import PlannerConfig
 from ..model.pose_parameters import params_from_pose, params_from_tilt_torsion
 
-FORMS = ("pose", "tt", "params")
+FORMS = ('pose', 'tt', 'params')
 
 
 def _numbers(tokens: Sequence[str], count: int, form: str) -> np.ndarray:
@@ -38,16 +38,16 @@ def parse_pose(tokens: Sequence[str], config: PlannerConfig) -> np.ndarray:
         raise ValueError("empty pose: give 'pose ...', 'tt ...', 'params ...' or a query name")
     form, rest = tokens[0], list(tokens[1:])
     constraint = config.constraint
-    if form == "pose":
+    if form == 'pose':
         values = _numbers(rest, 7, form)
         return params_from_pose(constraint, values[:3], values[3:])
-    if form == "tt":
+    if form == 'tt':
         return params_from_tilt_torsion(constraint, _numbers(rest, 3, form))
-    if form == "params":
+    if form == 'params':
         return _numbers(rest, len(constraint.param_names), form)
     if rest:
         raise ValueError(f"unknown pose form {form!r}; use one of {', '.join(FORMS)} or a query name")
     if form not in config.queries:
-        known = ", ".join(config.queries) or "none"
-        raise ValueError(f"unknown pose form or query {form!r}; queries in the config: {known}")
+        known = ', '.join(config.queries) or 'none'
+        raise ValueError(f'unknown pose form or query {form!r}; queries in the config: {known}')
     return np.asarray(config.queries[form], float)

@@ -34,18 +34,18 @@ class PathDoc:
 
 def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str, rows: int | None = None) -> np.ndarray:
     if key not in doc:
-        raise ValueError(f"{name}: missing {key!r}")
+        raise ValueError(f'{name}: missing {key!r}')
     try:
         arr = np.asarray(doc[key], dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: {key!r} must be numbers") from None
+        raise ValueError(f'{name}: {key!r} must be numbers') from None
     if rows == 1 and arr.shape == shape_tail:
         arr = arr[None]  # a single vector
     if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail or (rows is not None and len(arr) != rows):
-        want = "x".join(["N" if rows is None else str(rows)] + [str(s) for s in shape_tail])
-        raise ValueError(f"{name}: {key!r} must be {want} numbers, got shape {arr.shape}")
+        want = 'x'.join(['N' if rows is None else str(rows)] + [str(s) for s in shape_tail])
+        raise ValueError(f'{name}: {key!r} must be {want} numbers, got shape {arr.shape}')
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: {key!r} has non-finite numbers")
+        raise ValueError(f'{name}: {key!r} has non-finite numbers')
     return arr
 
 
@@ -54,37 +54,37 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
     path = Path(path)
     name = str(path)
     if not path.is_file():
-        raise ValueError(f"missing file {name}")
+        raise ValueError(f'missing file {name}')
     try:
         doc = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{name} is not a path.json: {str(exc).splitlines()[0]}") from None
+        raise ValueError(f'{name} is not a path.json: {str(exc).splitlines()[0]}') from None
     if not isinstance(doc, dict):
-        raise ValueError(f"{name} is not a path.json: expected a JSON object")
-    status = str(doc.get("status", "found"))
+        raise ValueError(f'{name} is not a path.json: expected a JSON object')
+    status = str(doc.get('status', 'found'))
     k = constraint.dim
-    names = doc.get("constraint")
+    names = doc.get('constraint')
     if names is not None and not isinstance(names, list):
         raise ValueError(f"{name}: 'constraint' must be the list of parameter names")
     if names is not None and names != list(constraint.param_names):
         raise ValueError(f"{name} was planned on parameters ({', '.join(map(str, names))}), not on this "
                          f"config's ({', '.join(constraint.param_names)}): planned with another config?")
-    poses = doc.get("poses")
+    poses = doc.get('poses')
     if not isinstance(poses, list):
         raise ValueError(f"{name}: missing 'poses'")
     n = len(poses)
     if n == 0:
         raise ValueError(f"{name} holds no path (status {status}: {doc.get('message', '')})")
-    params = _field(doc, "params", (k,), name, n)
-    s = _field(doc, "path_parameter", (), name, n)
+    params = _field(doc, 'params', (k,), name, n)
+    s = _field(doc, 'path_parameter', (), name, n)
     if np.any(np.diff(s) < 0.0):
         raise ValueError(f"{name}: 'path_parameter' must be non-decreasing")
-    t_lo = _field(doc, "tension_min", (N_CABLES,), name, n)
-    t_hi = _field(doc, "tension_max", (N_CABLES,), name, n)
-    lengths = _field(doc, "cable_lengths", (N_CABLES,), name, n)
+    t_lo = _field(doc, 'tension_min', (N_CABLES,), name, n)
+    t_hi = _field(doc, 'tension_max', (N_CABLES,), name, n)
+    lengths = _field(doc, 'cable_lengths', (N_CABLES,), name, n)
     try:
-        pos = np.array([q["position"] for q in poses], dtype=float)
-        quat = np.array([q["orientation"] for q in poses], dtype=float)
+        pos = np.array([q['position'] for q in poses], dtype=float)
+        quat = np.array([q['orientation'] for q in poses], dtype=float)
     except (TypeError, KeyError, ValueError):
         raise ValueError(f"{name}: every pose needs 'position' [x, y, z] and 'orientation' [qx, qy, qz, qw]") from None
     if pos.shape != (n, 3) or quat.shape != (n, 4) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
@@ -95,26 +95,26 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
     dr = float(np.max(so3_distance(quaternion_to_matrix(quat), tilt_torsion_to_matrix(tau_c))))
     if dp > ON_CONSTRAINT_TOL or dr > ON_CONSTRAINT_TOL:
         raise ValueError(f"{name}: its poses are not this config's {type(constraint).__name__} at its 'params' "
-                         f"(errors {dp:.3g} m, {dr:.3g} rad): planned with another config?")
-    start = _field(doc, "start", (k,), name, 1)[0] if "start" in doc else params[0]
-    goal = _field(doc, "goal", (k,), name, 1)[0] if "goal" in doc else params[-1]
+                         f'(errors {dp:.3g} m, {dr:.3g} rad): planned with another config?')
+    start = _field(doc, 'start', (k,), name, 1)[0] if 'start' in doc else params[0]
+    goal = _field(doc, 'goal', (k,), name, 1)[0] if 'goal' in doc else params[-1]
     atlas = None
-    if doc.get("atlas") is not None:
-        raw = doc["atlas"]
+    if doc.get('atlas') is not None:
+        raw = doc['atlas']
         if not isinstance(raw, dict):
             raise ValueError(f"{name}: 'atlas' must be an object")
-        centres = _field(raw, "params", (k,), f"{name} atlas")
+        centres = _field(raw, 'params', (k,), f'{name} atlas')
         m = len(centres)
-        edges = np.asarray(raw.get("edges", []), dtype=float)
+        edges = np.asarray(raw.get('edges', []), dtype=float)
         edges = edges.reshape(0, 2) if edges.size == 0 else edges
         if edges.ndim != 2 or edges.shape[1] != 2 or np.any(edges < 0) or np.any(edges >= m) \
                 or np.any(edges != np.round(edges)):
             raise ValueError(f"{name}: atlas 'edges' must be pairs of chart indices below {m}")
         flags = {}
-        for key in ("expanded", "border"):
+        for key in ('expanded', 'border'):
             val = np.asarray(raw.get(key, [False] * m), dtype=bool)
             if val.shape != (m,):
-                raise ValueError(f"{name}: atlas {key!r} must have one flag per chart ({m})")
+                raise ValueError(f'{name}: atlas {key!r} must have one flag per chart ({m})')
             flags[key] = val
-        atlas = {"params": centres, "edges": edges.astype(int), **flags}
+        atlas = {'params': centres, 'edges': edges.astype(int), **flags}
     return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas)

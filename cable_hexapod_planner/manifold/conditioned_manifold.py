@@ -54,35 +54,35 @@ class ConditionedNavigationManifold(Manifold):
                  slack_weight: float = 0.2, margin_floor: float = 1e-3,
                  edge_step: float = 0.01) -> None:
         if not 0.0 < slack_weight <= 10.0:
-            raise ValueError(f"slack_weight must be in (0, 10], got {slack_weight}")
+            raise ValueError(f'slack_weight must be in (0, 10], got {slack_weight}')
         if not 0.0 < margin_floor < 1.0:
-            raise ValueError(f"margin_floor must be in (0, 1), got {margin_floor}")
+            raise ValueError(f'margin_floor must be in (0, 1), got {margin_floor}')
         self.robot = robot
         self.constraint = constraint
         self.slack_weight = float(slack_weight)
         self.margin_floor = float(margin_floor)
         if not 0.0 < edge_step <= 1.0:
-            raise ValueError(f"edge_step must be in (0, 1], got {edge_step}")
+            raise ValueError(f'edge_step must be in (0, 1], got {edge_step}')
         self.edge_step = float(edge_step)
         self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
         k = len(constraint.param_names)
         self.dim = k
-        self.layout = Layout([("lam", (k,)), ("position", (3,)), ("angles", (3,)),
-                              ("slack", (N_MARGINS,))])
+        self.layout = Layout([('lam', (k,)), ('position', (3,)), ('angles', (3,)),
+                              ('slack', (N_MARGINS,))])
         self.blocks = {name: self.layout.slice(name) for name in self.layout.names}
         start = self.ambient_dim = self.layout.size
-        is_length = np.isin(constraint.param_names, ("x", "y", "z"))
+        is_length = np.isin(constraint.param_names, ('x', 'y', 'z'))
         self.lam_scale = np.where(is_length, 1.0 / self.rho, 1.0)
         self.periodic = np.zeros(start, dtype=bool)
-        self.periodic[self.blocks["lam"]] = constraint.param_periodic
-        self.periodic[self.blocks["angles"]] = _ANGLE_PERIODIC
+        self.periodic[self.blocks['lam']] = constraint.param_periodic
+        self.periodic[self.blocks['angles']] = _ANGLE_PERIODIC
         self.lower = np.full(start, -np.inf)
         self.upper = np.full(start, np.inf)
-        self.lower[self.blocks["lam"]] = np.asarray(constraint.param_lower) * self.lam_scale
-        self.upper[self.blocks["lam"]] = np.asarray(constraint.param_upper) * self.lam_scale
+        self.lower[self.blocks['lam']] = np.asarray(constraint.param_lower) * self.lam_scale
+        self.upper[self.blocks['lam']] = np.asarray(constraint.param_upper) * self.lam_scale
         self.lower[self.periodic] = -np.inf
         self.upper[self.periodic] = np.inf
-        self.upper[self.blocks["slack"]] = self.slack_weight * -np.log(self.margin_floor)
+        self.upper[self.blocks['slack']] = self.slack_weight * -np.log(self.margin_floor)
         self.index_dims = np.arange(min(k, 4))
         self.ranges = margin_widths(robot)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -104,7 +104,7 @@ class ConditionedNavigationManifold(Manifold):
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
         p, tau = self.constraint.pose(lams)
         margins, dmargins, regular = margins_with_jacobian_many(self.robot, p, tau)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid='ignore'):
             y = margins / self.ranges
             ok = regular & np.all(y > 0.0, axis=1)
         y = np.where(ok[:, None], y, 1.0)
@@ -112,10 +112,10 @@ class ConditionedNavigationManifold(Manifold):
         w, b = self.slack_weight, self.blocks
         x = self._assemble(lams, p, tau, y)
         dx = np.empty((len(lams), self.ambient_dim, self.dim))
-        dx[:, b["lam"]] = np.diag(self.lam_scale)
-        dx[:, b["position"]] = d_pose[:, :3] / self.rho
-        dx[:, b["angles"]] = d_pose[:, 3:]
-        dx[:, b["slack"]] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
+        dx[:, b['lam']] = np.diag(self.lam_scale)
+        dx[:, b['position']] = d_pose[:, :3] / self.rho
+        dx[:, b['angles']] = d_pose[:, 3:]
+        dx[:, b['slack']] = -w * ((dmargins @ d_pose) / (y * self.ranges)[:, :, None])
         for i in np.flatnonzero(ok):
             self._recent[self.params(x[i]).tobytes()] = (x[i].copy(), dx[i].copy())
         while len(self._recent) > _RECENT_LIFTS:
@@ -126,20 +126,20 @@ class ConditionedNavigationManifold(Manifold):
         """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
         out = self.lift_with_jacobian(np.asarray(lam, float))
         if out is None:
-            raise ModelError("pose is not wrench-feasible: it has no point on the navigation manifold")
+            raise ModelError('pose is not wrench-feasible: it has no point on the navigation manifold')
         return out[0]
 
     def params(self, x: np.ndarray) -> np.ndarray:
         """Constraint parameters lam of an ambient point."""
-        return x[self.blocks["lam"]] / self.lam_scale
+        return x[self.blocks['lam']] / self.lam_scale
 
     def pose(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p [m], tau [rad]) of an ambient point."""
-        return x[self.blocks["position"]] * self.rho, x[self.blocks["angles"]]
+        return x[self.blocks['position']] * self.rho, x[self.blocks['angles']]
 
     def margins(self, x: np.ndarray) -> np.ndarray:
         """The 24 margins encoded by the slack block (SI units)."""
-        return self.ranges * np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+        return self.ranges * np.exp(-x[self.blocks['slack']] / self.slack_weight)
 
     # -- implicit form F(x) = 0 -------------------------------------------------------------
     def F(self, x: np.ndarray) -> np.ndarray:
@@ -148,7 +148,7 @@ class ConditionedNavigationManifold(Manifold):
         p, tau = self.pose(x)
         res_pose = np.concatenate([(p - p_c) / self.rho, wrap_angles(tau - tau_c, _ANGLE_PERIODIC)])
         margins, _ = margins_with_jacobian(self.robot, p, tau)
-        res_slack = margins / self.ranges - np.exp(-x[self.blocks["slack"]] / self.slack_weight)
+        res_slack = margins / self.ranges - np.exp(-x[self.blocks['slack']] / self.slack_weight)
         return np.concatenate([res_pose, res_slack])
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
@@ -158,15 +158,15 @@ class ConditionedNavigationManifold(Manifold):
         margins, dmargins = margins_with_jacobian(self.robot, p, tau)
         d_pose = self.constraint.pose_jacobian(lam)
         jac = np.zeros((6 + N_MARGINS, self.ambient_dim))
-        jac[:3, b["lam"]] = -d_pose[:3] / self.rho / self.lam_scale
-        jac[3:6, b["lam"]] = -d_pose[3:] / self.lam_scale
-        jac[0:3, b["position"]] = np.eye(3)
-        jac[3:6, b["angles"]] = np.eye(3)
+        jac[:3, b['lam']] = -d_pose[:3] / self.rho / self.lam_scale
+        jac[3:6, b['lam']] = -d_pose[3:] / self.lam_scale
+        jac[0:3, b['position']] = np.eye(3)
+        jac[3:6, b['angles']] = np.eye(3)
         dm = dmargins / self.ranges[:, None]
-        jac[6:, b["position"]] = dm[:, :3] * self.rho
-        jac[6:, b["angles"]] = dm[:, 3:]
-        z = x[b["slack"]] / self.slack_weight
-        jac[6:, b["slack"]] = np.diag(np.exp(-z) / self.slack_weight)
+        jac[6:, b['position']] = dm[:, :3] * self.rho
+        jac[6:, b['angles']] = dm[:, 3:]
+        z = x[b['slack']] / self.slack_weight
+        jac[6:, b['slack']] = np.diag(np.exp(-z) / self.slack_weight)
         return jac
 
     # -- exact fast paths using the graph structure -------------------------------------------
@@ -191,7 +191,7 @@ class ConditionedNavigationManifold(Manifold):
         """
         batch = len(us)
         guess = center + us @ basis.T
-        lam = guess[:, self.blocks["lam"]] / self.lam_scale
+        lam = guess[:, self.blocks['lam']] / self.lam_scale
         x, dx, active = self.lift_many_with_jacobian(lam)
         x = np.where(active[:, None], x, guess)
         converged = np.zeros(batch, dtype=bool)
@@ -216,7 +216,7 @@ class ConditionedNavigationManifold(Manifold):
             except np.linalg.LinAlgError:
                 active[idx] = False
                 break
-            moved = np.linalg.norm(np.einsum("bnk,bk->bn", dx[idx], step), axis=1)
+            moved = np.linalg.norm(np.einsum('bnk,bk->bn', dx[idx], step), axis=1)
             sane = np.all(np.isfinite(step), axis=1) & (moved <= max_step)
             active[idx[~sane]] = False
             idx, step = idx[sane], step[sane]
@@ -241,10 +241,10 @@ class ConditionedNavigationManifold(Manifold):
         """Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0."""
         b = self.blocks
         x = np.empty((len(lams), self.ambient_dim))
-        x[:, b["lam"]] = lams * self.lam_scale
-        x[:, b["position"]] = p / self.rho
-        x[:, b["angles"]] = tau
-        x[:, b["slack"]] = -self.slack_weight * np.log(y)
+        x[:, b['lam']] = lams * self.lam_scale
+        x[:, b['position']] = p / self.rho
+        x[:, b['angles']] = tau
+        x[:, b['slack']] = -self.slack_weight * np.log(y)
         return wrap_angles(x, self.periodic)
 
     def _segment(self, xa: np.ndarray, xb: np.ndarray,
@@ -272,10 +272,10 @@ class ConditionedNavigationManifold(Manifold):
         lifted only where they land, so an expansion step can hop over an infeasible sliver
         thinner than a chart; this check keeps such hops out of the atlas.
         """
-        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks["lam"]])
+        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
         ev = self._segment(xa, xb, np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
         return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""
-        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks["slack"]], axis=1) / self.slack_weight)
+        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks['slack']], axis=1) / self.slack_weight)

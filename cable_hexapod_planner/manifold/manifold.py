@@ -69,7 +69,7 @@ class Layout:
     def pack(self, **blocks: np.ndarray) -> np.ndarray:
         """A flat vector from all blocks given by name."""
         if set(blocks) != set(self._blocks):
-            raise ValueError(f"pack needs exactly the blocks {self.names}")
+            raise ValueError(f'pack needs exactly the blocks {self.names}')
         out = np.empty(self.size)
         for name, value in blocks.items():
             out[self.slice(name)] = np.ravel(value)
@@ -116,7 +116,7 @@ class Manifold(ABC):
     def tangent_basis(self, x: np.ndarray) -> np.ndarray:
         """Orthonormal basis (n, k) of the kernel of the Jacobian at x (generic: full QR)."""
         jac = self.jacobian(x)
-        q, _ = np.linalg.qr(jac.T, mode="complete")
+        q, _ = np.linalg.qr(jac.T, mode='complete')
         return q[:, jac.shape[0]:]
 
     def project(

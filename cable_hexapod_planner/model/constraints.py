@@ -20,7 +20,7 @@ from .orientation import (
 )
 
 #: names of the six pose coordinates (p, tau)
-POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "sigma")
+POSE_NAMES: tuple[str, ...] = ('x', 'y', 'z', 'phi', 'theta', 'sigma')
 #: pose coordinates identified modulo 2 pi on the manifold (phi, sigma)
 POSE_PERIODIC = np.array([False, False, False, True, False, True])
 #: pose coordinates that are angles (residuals on them are wrapped)
@@ -32,9 +32,9 @@ ON_CONSTRAINT_TOL = 1e-6
 def _vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have {size} components, got shape {arr.shape}")
+        raise ValueError(f'{name} must have {size} components, got shape {arr.shape}')
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+        raise ValueError(f'{name} must be finite')
     return arr
 
 
@@ -70,9 +70,9 @@ class ParametricConstraint(PoseConstraint):
     def _checked(self, lam: np.ndarray) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         if lam.shape[-1:] != (self.dim,):
-            raise ValueError(f"constraint parameters must have {self.dim} components, got shape {lam.shape}")
+            raise ValueError(f'constraint parameters must have {self.dim} components, got shape {lam.shape}')
         if not np.all(np.isfinite(lam)):
-            raise ValueError("constraint parameters must be finite")
+            raise ValueError('constraint parameters must be finite')
         return lam
 
     def pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,29 +89,29 @@ class ParametricConstraint(PoseConstraint):
 
     def params_from_pose(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """lambda with Omega(lambda) the pose (p, tau); ValueError if the pose is off the constraint."""
-        p = _vector(p, 3, "position")
-        tau = _vector(tau, 3, "tilt-and-torsion angles")
+        p = _vector(p, 3, 'position')
+        tau = _vector(tau, 3, 'tilt-and-torsion angles')
         lam = self._candidate_params(p, tau)
         p_c, tau_c = self._pose(lam)
         dp = float(np.linalg.norm(p_c - p))
         dr = float(so3_distance(tilt_torsion_to_matrix(tau_c), tilt_torsion_to_matrix(tau)))
         if dp > ON_CONSTRAINT_TOL or dr > ON_CONSTRAINT_TOL:
-            raise ValueError(f"pose is off the {type(self).__name__}: position error {dp:.3g} m, "
-                             f"orientation error {dr:.3g} rad")
+            raise ValueError(f'pose is off the {type(self).__name__}: position error {dp:.3g} m, '
+                             f'orientation error {dr:.3g} rad')
         return lam
 
 
 class SliceConstraint(ParametricConstraint):
     """Constant position and torsion (Sec. V-A): lambda = (phi, theta), theta in [0, pi]."""
 
-    param_names = ("phi", "theta")
+    param_names = ('phi', 'theta')
     param_periodic = np.array([True, False])
     param_lower = np.array([-np.inf, 0.0])
     param_upper = np.array([np.inf, np.pi])
 
     def __init__(self, position: np.ndarray, torsion: float) -> None:
-        self.position = _vector(position, 3, "slice position")
-        self.torsion = float(_vector([torsion], 1, "slice torsion")[0])
+        self.position = _vector(position, 3, 'slice position')
+        self.torsion = float(_vector([torsion], 1, 'slice torsion')[0])
 
     def _pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = np.broadcast_to(self.position, lam.shape[:-1] + (3,)).copy()
@@ -139,13 +139,13 @@ class SphereConstraint(ParametricConstraint):
     """
 
     def __init__(self, center: np.ndarray, radius: float, free_torsion: bool = False) -> None:
-        self.center = _vector(center, 3, "sphere center")
-        self.radius = float(_vector([radius], 1, "sphere radius")[0])
+        self.center = _vector(center, 3, 'sphere center')
+        self.radius = float(_vector([radius], 1, 'sphere radius')[0])
         if self.radius <= 0.0:
-            raise ValueError("sphere radius must be > 0")
+            raise ValueError('sphere radius must be > 0')
         self.free_torsion = bool(free_torsion)
         extra = 1 if self.free_torsion else 0
-        self.param_names = ("alpha1", "alpha2", "sigma")[: 2 + extra]
+        self.param_names = ('alpha1', 'alpha2', 'sigma')[: 2 + extra]
         self.param_periodic = np.array([True, False, True][: 2 + extra])
         self.param_lower = np.array([-np.inf, -0.5 * np.pi, -np.inf][: 2 + extra])
         self.param_upper = np.array([np.inf, 0.5 * np.pi, np.inf][: 2 + extra])
@@ -232,9 +232,9 @@ class FixedCoordinates(ImplicitConstraint):
     def __init__(self, indices: Sequence[int | str], values: Sequence[float]) -> None:
         idx = np.array([POSE_NAMES.index(i) if isinstance(i, str) else int(i) for i in indices], dtype=int)
         if len(set(idx.tolist())) != idx.size or np.any((idx < 0) | (idx > 5)):
-            raise ValueError(f"fixed coordinates must be distinct pose indices 0..5 or names {POSE_NAMES}")
+            raise ValueError(f'fixed coordinates must be distinct pose indices 0..5 or names {POSE_NAMES}')
         self.indices = idx
-        self.values = _vector(values, idx.size, "fixed coordinate values")
+        self.values = _vector(values, idx.size, 'fixed coordinate values')
         selector = np.eye(6)[idx]
         angular = POSE_ANGULAR[idx]
 

@@ -26,16 +26,16 @@ from .orientation import tilt_torsion_to_matrix
 from .robot import HexapodRobot
 
 FEASIBLE, TENSION, LENGTH = 0, 1, 2
-CLASS_NAMES: tuple[str, ...] = ("feasible", "tension out of range", "length out of range")
+CLASS_NAMES: tuple[str, ...] = ('feasible', 'tension out of range', 'length out of range')
 #: poses per call of feasibility.evaluate: small batches stay in cache (~4x faster than one call)
 CHUNK = 4096
 
 
 def require_2d(constraint: ParametricConstraint) -> None:
     """ValueError unless the constraint has exactly two parameters."""
-    if getattr(constraint, "dim", None) != 2:
-        names = ", ".join(getattr(constraint, "param_names", ())) or "none"
-        raise ValueError(f"the map needs a 2-parameter constraint; {type(constraint).__name__} "
+    if getattr(constraint, 'dim', None) != 2:
+        names = ', '.join(getattr(constraint, 'param_names', ())) or 'none'
+        raise ValueError(f'the map needs a 2-parameter constraint; {type(constraint).__name__} '
                          f"has {len(getattr(constraint, 'param_names', ()))} ({names})")
 
 
@@ -48,7 +48,7 @@ def param_ranges(constraint: ParametricConstraint) -> tuple[tuple[float, float],
         if bool(constraint.param_periodic[k]):
             lo, hi = -np.pi, np.pi
         if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise ValueError(f"parameter {name} has no finite range to draw")
+            raise ValueError(f'parameter {name} has no finite range to draw')
         out.append((lo, hi))
     return out[0], out[1]
 
@@ -64,8 +64,8 @@ def grid_axes(constraint: ParametricConstraint, columns: int, rows: int) -> tupl
 # -- classification ---------------------------------------------------------------------------
 def classify(feas: WrenchFeasibility) -> np.ndarray:
     """FEASIBLE / TENSION / LENGTH (int8, shape of the poses) of evaluated poses."""
-    lengths = np.concatenate([margin_group(feas.margins, "length_low"),
-                              margin_group(feas.margins, "length_high")], axis=-1)
+    lengths = np.concatenate([margin_group(feas.margins, 'length_low'),
+                              margin_group(feas.margins, 'length_high')], axis=-1)
     out = np.full(feas.feasible.shape, TENSION, dtype=np.int8)
     out[feas.feasible] = FEASIBLE
     out[np.any(lengths <= 0.0, axis=-1)] = LENGTH
@@ -143,7 +143,7 @@ def compute_map(robot: HexapodRobot, constraint: ParametricConstraint, columns: 
     require_2d(constraint)
     rows = max(1, columns // 2) if rows is None else rows
     if columns < 2 or rows < 2:
-        raise ValueError(f"the map grid must be at least 2 x 2, got {columns} x {rows}")
+        raise ValueError(f'the map grid must be at least 2 x 2, got {columns} x {rows}')
     x, y = grid_axes(constraint, columns, rows)
     lam = np.stack(np.meshgrid(x, y), axis=-1)
     classes, det = classify_params(robot, constraint, lam, workers)

@@ -20,8 +20,8 @@ import numpy as np
 from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
 from .robot import N_CABLES, HexapodRobot, ModelError, skew
 
-MARGIN_GROUPS: tuple[str, ...] = ("tension_low", "tension_high", "length_low", "length_high")
-MARGIN_NAMES: tuple[str, ...] = tuple(f"{g}[{i + 1}]" for g in MARGIN_GROUPS for i in range(N_CABLES))
+MARGIN_GROUPS: tuple[str, ...] = ('tension_low', 'tension_high', 'length_low', 'length_high')
+MARGIN_NAMES: tuple[str, ...] = tuple(f'{g}[{i + 1}]' for g in MARGIN_GROUPS for i in range(N_CABLES))
 N_MARGINS = len(MARGIN_NAMES)
 _TENSION = slice(0, 2 * N_CABLES)
 #: |det J| / prod |J columns| (in [0, 1] by Hadamard's inequality) below which J counts as singular
@@ -93,12 +93,12 @@ def force_jacobian(robot: HexapodRobot, u: np.ndarray) -> np.ndarray:
     """J (..., 6, 6) with columns [u_i; a_i x u_i]."""
     jac = np.empty(u.shape[:-2] + (6, N_CABLES))
     jac[..., :3, :] = np.swapaxes(u, -1, -2)
-    jac[..., 3:, :] = np.einsum("iab,...ib->...ai", robot.base_anchor_skews, u)
+    jac[..., 3:, :] = np.einsum('iab,...ib->...ai', robot.base_anchor_skews, u)
     return jac
 
 
 def _is_nonsingular(jac: np.ndarray, det: np.ndarray) -> np.ndarray:
-    scale = np.sqrt(np.prod(np.einsum("...ij,...ij->...j", jac, jac), axis=-1))
+    scale = np.sqrt(np.prod(np.einsum('...ij,...ij->...j', jac, jac), axis=-1))
     return np.isfinite(det) & (np.abs(det) > SINGULAR_TOL * scale)
 
 
@@ -124,7 +124,7 @@ def evaluate(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> WrenchFeasi
     sol = np.linalg.solve(safe_jac, rhs)
     sol = np.where(ok[..., None, None], sol, np.nan)
     f0, m = sol[..., 0], sol[..., 1:]
-    v = np.sqrt(np.einsum("...ij,...ij->...i", m, m))
+    v = np.sqrt(np.einsum('...ij,...ij->...i', m, m))
     margins = _margins(robot, f0, v, length)
     margins[..., _TENSION] = np.where(ok[..., None], margins[..., _TENSION], -np.inf)
     feasible = ok & np.all(margins > 0.0, axis=-1)
@@ -144,7 +144,7 @@ def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -
     margins, dmargins, ok = margins_with_jacobian_many(robot, np.asarray(p, float)[None],
                                                        np.asarray(tau, float)[None])
     if not ok[0]:
-        raise ModelError("the force Jacobian J is singular at this pose")
+        raise ModelError('the force Jacobian J is singular at this pose')
     return margins[0], dmargins[0]
 
 
@@ -174,7 +174,7 @@ def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
     dd = np.empty((batch, 6, N_CABLES, 3))
     dd[:, :3] = np.eye(3)[:, None, :]
     dd[:, 3:] = robot.platform_anchors @ np.swapaxes(d_rot, -1, -2)
-    dlen = np.einsum("bia,bkia->bki", u, dd)
+    dlen = np.einsum('bia,bkia->bki', u, dd)
     du = (dd - u[:, None] * dlen[..., None]) / length[:, None, :, None]
     d_jac = force_jacobian(robot, du)
     dr = np.empty((batch, 6, 3))
@@ -188,7 +188,7 @@ def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
     dsol = np.linalg.solve(jac, np.swapaxes(rhs, 1, 2).reshape(batch, N_CABLES, -1))
     dsol = np.swapaxes(dsol.reshape(batch, N_CABLES, 6, 1 + N_CABLES), 1, 2)
     df0 = dsol[..., 0]
-    dv = np.einsum("bil,bkil->bki", m, dsol[..., 1:]) / v[:, None]
+    dv = np.einsum('bil,bkil->bki', m, dsol[..., 1:]) / v[:, None]
     margins = _margins(robot, f0, v, length)
     dmargins = np.swapaxes(np.concatenate([df0 - dv, -df0 - dv, dlen, -dlen], axis=-1), 1, 2)
     margins[~ok] = np.nan

@@ -28,7 +28,7 @@ def _trig(tau: np.ndarray) -> tuple[np.ndarray, ...]:
     """cos, sin of phi, theta and psi = sigma - phi."""
     tau = np.asarray(tau, dtype=float)
     if tau.shape[-1:] != (3,):
-        raise ValueError(f"tilt-and-torsion angles must have shape (..., 3), got {tau.shape}")
+        raise ValueError(f'tilt-and-torsion angles must have shape (..., 3), got {tau.shape}')
     psi = tau[..., 2] - tau[..., 0]
     return (np.cos(tau[..., 0]), np.sin(tau[..., 0]), np.cos(tau[..., 1]), np.sin(tau[..., 1]),
             np.cos(psi), np.sin(psi))
@@ -92,13 +92,13 @@ def check_unit_quaternion(q: np.ndarray, tol: float = 1e-6) -> np.ndarray:
     """Return q as a float array (..., 4), raising ValueError if non-finite or |q| differs from 1 by > tol."""
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (4,):
-        raise ValueError(f"quaternion must have 4 components (x, y, z, w), got shape {q.shape}")
+        raise ValueError(f'quaternion must have 4 components (x, y, z, w), got shape {q.shape}')
     if not np.all(np.isfinite(q)):
-        raise ValueError("quaternion has non-finite components")
+        raise ValueError('quaternion has non-finite components')
     norm = np.linalg.norm(q, axis=-1)
     worst = float(np.max(np.abs(norm - 1.0)))
     if worst > tol:
-        raise ValueError(f"quaternion is not unit: | |q| - 1 | = {worst:.3g} > {tol:g}")
+        raise ValueError(f'quaternion is not unit: | |q| - 1 | = {worst:.3g} > {tol:g}')
     return q
 
 

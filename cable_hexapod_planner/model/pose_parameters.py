@@ -24,7 +24,7 @@ def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
     """lambda of a pose given as position and quaternion (x, y, z, w); OffConstraintError if off."""
     position = np.asarray(position, float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise ValueError("position must be 3 finite numbers")
+        raise ValueError('position must be 3 finite numbers')
     rot = quaternion_to_matrix(check_unit_quaternion(np.asarray(quaternion, float)))
     try:
         return constraint.params_from_pose(position, matrix_to_tilt_torsion(rot))
@@ -48,7 +48,7 @@ def params_from_tilt_torsion(constraint: ParametricConstraint, tau: np.ndarray) 
 
 
 #: --constraint choices of the command line: what to plan on, given a config's constraint
-CONSTRAINT_CHOICES = ("slice", "sphere", "sphere-free-torsion", "free")
+CONSTRAINT_CHOICES = ('slice', 'sphere', 'sphere-free-torsion', 'free')
 
 
 def constraint_variant(constraint: ParametricConstraint, kind: str) -> ParametricConstraint:
@@ -58,16 +58,16 @@ def constraint_variant(constraint: ParametricConstraint, kind: str) -> Parametri
     """
     if kind not in CONSTRAINT_CHOICES:
         raise ValueError(f"unknown constraint {kind!r}; choose one of {', '.join(CONSTRAINT_CHOICES)}")
-    if kind == "free":
+    if kind == 'free':
         return FreeConstraint()
-    if kind == "slice":
+    if kind == 'slice':
         if not isinstance(constraint, SliceConstraint):
-            raise ValueError("the config defines no slice (constraint.type slice)")
+            raise ValueError('the config defines no slice (constraint.type slice)')
         return constraint
     if not isinstance(constraint, SphereConstraint):
-        raise ValueError("the config defines no sphere (constraint.type sphere)")
+        raise ValueError('the config defines no sphere (constraint.type sphere)')
     return SphereConstraint(constraint.center, constraint.radius,
-                            free_torsion=(kind == "sphere-free-torsion"))
+                            free_torsion=(kind == 'sphere-free-torsion'))
 
 
 def convert_params(lam: np.ndarray, source: ParametricConstraint,

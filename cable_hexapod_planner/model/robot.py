@@ -44,13 +44,13 @@ def _array(value: object, name: str, shape: tuple[int, ...], broadcast: bool = F
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ModelError(f"{name} must be numeric") from exc
+        raise ModelError(f'{name} must be numeric') from exc
     if broadcast and arr.ndim == 0:
         arr = np.full(shape, float(arr))
     if arr.shape != shape:
-        raise ModelError(f"{name} must have shape {shape}, got {arr.shape}")
+        raise ModelError(f'{name} must have shape {shape}, got {arr.shape}')
     if not np.all(np.isfinite(arr)):
-        raise ModelError(f"{name} must be finite")
+        raise ModelError(f'{name} must be finite')
     arr = arr.copy()
     arr.setflags(write=False)
     return arr
@@ -74,21 +74,21 @@ class WrenchEllipsoid:
     factor: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        center = _array(self.center, "center", (6,))
-        matrix = _array(self.matrix, "matrix", (6, 6))
-        load_point = _array(self.load_point, "load_point", (3,))
+        center = _array(self.center, 'center', (6,))
+        matrix = _array(self.matrix, 'matrix', (6, 6))
+        load_point = _array(self.load_point, 'load_point', (3,))
         if not np.allclose(matrix, matrix.T, rtol=1e-12, atol=0.0):
-            raise ModelError("matrix is not symmetric")
+            raise ModelError('matrix is not symmetric')
         try:
             chol = np.linalg.cholesky(matrix)
         except np.linalg.LinAlgError as exc:
-            raise ModelError("matrix is not positive definite") from exc
+            raise ModelError('matrix is not positive definite') from exc
         factor = scipy.linalg.solve_triangular(chol, np.eye(6), lower=True).T
         factor.setflags(write=False)
-        object.__setattr__(self, "center", center)
-        object.__setattr__(self, "matrix", matrix)
-        object.__setattr__(self, "load_point", load_point)
-        object.__setattr__(self, "factor", factor)
+        object.__setattr__(self, 'center', center)
+        object.__setattr__(self, 'matrix', matrix)
+        object.__setattr__(self, 'load_point', load_point)
+        object.__setattr__(self, 'factor', factor)
 
     def load_position(self, p: np.ndarray, rot: np.ndarray) -> np.ndarray:
         """r = p + R p_m, the load point in F1, shape (..., 3)."""
@@ -125,28 +125,28 @@ class HexapodRobot:
     tension_min: np.ndarray
     tension_max: np.ndarray
     ellipsoid: WrenchEllipsoid
-    name: str = "hexapod"
+    name: str = 'hexapod'
     #: [a_i]x, the cross-product matrices of the base anchors (moment rows of J)
     base_anchor_skews: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3)) for n in ("base_anchors", "platform_anchors")}
+        anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3)) for n in ('base_anchors', 'platform_anchors')}
         limits = {
             n: _array(getattr(self, n), n, (N_CABLES,), broadcast=True)
-            for n in ("length_min", "length_max", "tension_min", "tension_max")
+            for n in ('length_min', 'length_max', 'tension_min', 'tension_max')
         }
-        for lo, hi in (("length_min", "length_max"), ("tension_min", "tension_max")):
+        for lo, hi in (('length_min', 'length_max'), ('tension_min', 'tension_max')):
             for i in range(N_CABLES):
                 if not limits[lo][i] > 0.0:
-                    raise ModelError(f"{lo} must be > 0 for cable {i + 1}, got {limits[lo][i]:g}")
+                    raise ModelError(f'{lo} must be > 0 for cable {i + 1}, got {limits[lo][i]:g}')
                 if not limits[lo][i] < limits[hi][i]:
-                    raise ModelError(f"{lo} must be < {hi} for cable {i + 1}, got "
-                                     f"{limits[lo][i]:g} >= {limits[hi][i]:g}")
+                    raise ModelError(f'{lo} must be < {hi} for cable {i + 1}, got '
+                                     f'{limits[lo][i]:g} >= {limits[hi][i]:g}')
         if not isinstance(self.ellipsoid, WrenchEllipsoid):
-            raise ModelError("ellipsoid must be a WrenchEllipsoid")
+            raise ModelError('ellipsoid must be a WrenchEllipsoid')
         for n, v in {**anchors, **limits}.items():
             object.__setattr__(self, n, v)
-        object.__setattr__(self, "name", str(self.name))
+        object.__setattr__(self, 'name', str(self.name))
         skews = skew(self.base_anchors)
         skews.setflags(write=False)
-        object.__setattr__(self, "base_anchor_skews", skews)
+        object.__setattr__(self, 'base_anchor_skews', skews)

@@ -39,7 +39,7 @@ class CablePath:
 
     @classmethod
     def from_samples(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
-                     angles: np.ndarray) -> "CablePath":
+                     angles: np.ndarray) -> 'CablePath':
         """Evaluate the model along samples given as params, positions and tilt-torsion angles."""
         rotations = tilt_torsion_to_matrix(angles)
         return cls.from_feasibility(robot, params, positions, rotations,
@@ -47,7 +47,7 @@ class CablePath:
 
     @classmethod
     def from_feasibility(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
-                         rotations: np.ndarray, ev: WrenchFeasibility) -> "CablePath":
+                         rotations: np.ndarray, ev: WrenchFeasibility) -> 'CablePath':
         """The path of samples whose model evaluation ``ev`` the caller already has."""
         rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
         steps = np.zeros(len(positions))
@@ -74,12 +74,12 @@ class CablePath:
     def to_json(self) -> dict:
         """The path part of path.json (metres, newtons, base frame, quaternions x y z w)."""
         return {
-            "poses": [{"position": p.tolist(), "orientation": q.tolist()}
+            'poses': [{'position': p.tolist(), 'orientation': q.tolist()}
                       for p, q in zip(self.positions, self.quaternions)],
-            "params": self.params.tolist(),
-            "cable_lengths": self.cable_lengths.tolist(),
-            "f0": self.f0.tolist(),
-            "tension_min": self.tension_min.tolist(),
-            "tension_max": self.tension_max.tolist(),
-            "path_parameter": self.s.tolist(),
+            'params': self.params.tolist(),
+            'cable_lengths': self.cable_lengths.tolist(),
+            'f0': self.f0.tolist(),
+            'tension_min': self.tension_min.tolist(),
+            'tension_max': self.tension_max.tolist(),
+            'path_parameter': self.s.tolist(),
         }

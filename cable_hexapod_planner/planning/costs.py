@@ -18,7 +18,7 @@ Vector = np.ndarray
 class Cost:
     """c(x_a, x_b) between neighbouring charts and the heuristic h(x) = c(x, x_goal)."""
 
-    name = "cost"
+    name = 'cost'
 
     def __call__(self, xa: Vector, xb: Vector) -> float:
         raise NotImplementedError
@@ -31,7 +31,7 @@ class Cost:
 class EuclideanCost(Cost):
     """Plain Euclidean distance between coordinate vectors (the 6-D case)."""
 
-    name = "euclidean"
+    name = 'euclidean'
 
     def __init__(self, coordinates: Callable[[Vector], Vector],
                  difference: Callable[[Vector, Vector], Vector] | None = None) -> None:
@@ -45,7 +45,7 @@ class EuclideanCost(Cost):
 class SquaredEuclideanCost(EuclideanCost):
     """Squared Euclidean distance, h = ||x - x_g||^2 of the free-flying GBF run (Sec. V-B)."""
 
-    name = "squared_euclidean"
+    name = 'squared_euclidean'
 
     def __call__(self, xa: Vector, xb: Vector) -> float:
         return super().__call__(xa, xb) ** 2
@@ -54,7 +54,7 @@ class SquaredEuclideanCost(EuclideanCost):
 class SO3GeodesicCost(Cost):
     """c = ||log(R_j^T R_k)||, the rotation angle between two orientations (Sec. V-A)."""
 
-    name = "so3_geodesic"
+    name = 'so3_geodesic'
 
     def __init__(self, rotation: Callable[[Vector], np.ndarray]) -> None:
         self.rotation = rotation
@@ -66,7 +66,7 @@ class SO3GeodesicCost(Cost):
 class GreatCircleCost(Cost):
     """c = r_s atan2(||n_i x n_j||, n_i . n_j), n = p - r_c: distance on the sphere (Eq. 17)."""
 
-    name = "great_circle"
+    name = 'great_circle'
 
     def __init__(self, position: Callable[[Vector], Vector], center: Vector, radius: float) -> None:
         self.position = position

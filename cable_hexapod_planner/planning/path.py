@@ -18,7 +18,7 @@ from ..atlas.chart import Chart
 
 Point = np.ndarray
 #: a curve evaluated at an array of t in [0, 1]: rows of points, or None where it is undefined
-Curve = Callable[[np.ndarray], "np.ndarray | None"]
+Curve = Callable[[np.ndarray], 'np.ndarray | None']
 #: step ratios of consecutive rows of an array of points: <= 1 when they are close enough
 Spacing = Callable[[np.ndarray], np.ndarray]
 
@@ -45,7 +45,7 @@ def densify(curve: Curve, spacing: Spacing, max_rounds: int = 18) -> np.ndarray 
         new = curve(mids)
         if new is None:
             return None
-        order = np.argsort(np.concatenate([ts, mids]), kind="stable")
+        order = np.argsort(np.concatenate([ts, mids]), kind='stable')
         ts = np.concatenate([ts, mids])[order]
         points = np.concatenate([points, new])[order]
     return None
@@ -104,7 +104,7 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
 
 
 def shortcut(legs: Sequence[list[Point]],
-             connect: Callable[[Point, Point, Sequence[list[Point]]], "list[Point] | None"],
+             connect: Callable[[Point, Point, Sequence[list[Point]]], 'list[Point] | None'],
              cost: Callable[[Point, Point], float]) -> list[list[Point]]:
     """Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 

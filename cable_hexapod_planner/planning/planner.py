@@ -29,23 +29,23 @@ from ..model.robot import HexapodRobot, ModelError
 from .search import SearchLimits, SearchStatus, Strategy, best_first_search
 from .verification import PathVerification, verify_path
 
-COST_NAMES = ("so3", "great_circle", "euclidean", "squared_euclidean")
+COST_NAMES = ('so3', 'great_circle', 'euclidean', 'squared_euclidean')
 
 
 class PlanStatus(str, Enum):
     """Every way a planning request can end."""
 
-    FOUND = "found"
-    NO_PATH = "no_path"
-    BUDGET_EXCEEDED = "budget_exceeded"
-    TIMEOUT = "timeout"
-    CANCELLED = "cancelled"
-    START_INFEASIBLE = "start_infeasible"
-    GOAL_INFEASIBLE = "goal_infeasible"
-    START_OFF_CONSTRAINT = "start_off_constraint"
-    GOAL_OFF_CONSTRAINT = "goal_off_constraint"
-    INVALID_REQUEST = "invalid_request"
-    VERIFICATION_FAILED = "verification_failed"
+    FOUND = 'found'
+    NO_PATH = 'no_path'
+    BUDGET_EXCEEDED = 'budget_exceeded'
+    TIMEOUT = 'timeout'
+    CANCELLED = 'cancelled'
+    START_INFEASIBLE = 'start_infeasible'
+    GOAL_INFEASIBLE = 'goal_infeasible'
+    START_OFF_CONSTRAINT = 'start_off_constraint'
+    GOAL_OFF_CONSTRAINT = 'goal_off_constraint'
+    INVALID_REQUEST = 'invalid_request'
+    VERIFICATION_FAILED = 'verification_failed'
 
 
 @dataclass(frozen=True)
@@ -67,8 +67,8 @@ class PlannerSettings:
     smoothing         shortcut smoothing of found paths
     """
 
-    strategy: str = "astar"
-    cost: str = ""
+    strategy: str = 'astar'
+    cost: str = ''
     chart_radius: float = 0.25
     epsilon: float = 0.25
     max_tangent_angle: float = 0.5
@@ -84,25 +84,25 @@ class PlannerSettings:
 
     def __post_init__(self) -> None:
         Strategy.parse(self.strategy)
-        if self.cost not in ("",) + COST_NAMES:
+        if self.cost not in ('',) + COST_NAMES:
             raise ValueError(f"unknown cost {self.cost!r}; choose one of {', '.join(COST_NAMES)}")
         ranges = {
-            "max_charts": (1, 10_000_000), "timeout": (1e-3, 86400.0),
-            "slack_weight": (1e-3, 10.0), "margin_floor": (1e-9, 0.5),
-            "max_rotation_step": (1e-5, 0.5), "max_translation_step": (1e-6, 0.1),
+            'max_charts': (1, 10_000_000), 'timeout': (1e-3, 86400.0),
+            'slack_weight': (1e-3, 10.0), 'margin_floor': (1e-9, 0.5),
+            'max_rotation_step': (1e-5, 0.5), 'max_translation_step': (1e-6, 0.1),
         }
         for name, (lo, hi) in ranges.items():
             value = getattr(self, name)
             if not (np.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f"planner setting {name}={value!r} must be in [{lo}, {hi}]")
+                raise ValueError(f'planner setting {name}={value!r} must be in [{lo}, {hi}]')
         try:
             self.atlas_parameters()
         except ValueError as exc:  # name the setting, not the atlas parameter
-            raise ValueError(str(exc).replace("atlas parameter radius", "planner setting chart_radius")
-                             .replace("atlas parameter", "planner setting")) from None
+            raise ValueError(str(exc).replace('atlas parameter radius', 'planner setting chart_radius')
+                             .replace('atlas parameter', 'planner setting')) from None
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, object]) -> "PlannerSettings":
+    def from_mapping(cls, values: Mapping[str, object]) -> 'PlannerSettings':
         """Settings from a dict (e.g. the ``planner`` section of a config); unknown keys rejected."""
         known = {f.name: f.type for f in fields(cls)}
         unknown = sorted(set(values) - set(known))
@@ -125,7 +125,7 @@ class PlanResult:
     status: PlanStatus
     message: str
     path: CablePath | None = None
-    cost: float = float("inf")
+    cost: float = float('inf')
     stats: dict = field(default_factory=dict)
 
     @property
@@ -135,12 +135,12 @@ class PlanResult:
 
     def to_json(self) -> dict:
         """The path.json document (metres, newtons, base frame)."""
-        doc = {"status": self.status.value, "message": self.message,
-               "cost": float(self.cost) if np.isfinite(self.cost) else None, "stats": self.stats}
+        doc = {'status': self.status.value, 'message': self.message,
+               'cost': float(self.cost) if np.isfinite(self.cost) else None, 'stats': self.stats}
         if self.path is not None:
             doc.update(self.path.to_json())
         else:
-            doc.update({"poses": [], "cable_lengths": [], "tension_min": [], "tension_max": []})
+            doc.update({'poses': [], 'cable_lengths': [], 'tension_min': [], 'tension_max': []})
         return doc
 
 
@@ -200,17 +200,17 @@ class Planner:
         """c and h of Sec. V for this constraint (or the configured one)."""
         m = self.manifold
         name = self.settings.cost or _default_cost(self.constraint, strategy)
-        if name == "so3":
+        if name == 'so3':
             cost: Cost = SO3GeodesicCost(lambda x: tilt_torsion_to_matrix(m.pose(x)[1]))
-        elif name == "great_circle":
+        elif name == 'great_circle':
             if not isinstance(self.constraint, SphereConstraint):
-                raise ValueError("the great_circle cost needs the sphere constraint")
+                raise ValueError('the great_circle cost needs the sphere constraint')
             cost = GreatCircleCost(lambda x: m.pose(x)[0], self.constraint.center,
                                    self.constraint.radius)
         else:
-            pose_block = np.r_[m.blocks["position"], m.blocks["angles"]]
+            pose_block = np.r_[m.blocks['position'], m.blocks['angles']]
             periodic = m.periodic[pose_block]
-            kind = SquaredEuclideanCost if name == "squared_euclidean" else EuclideanCost
+            kind = SquaredEuclideanCost if name == 'squared_euclidean' else EuclideanCost
             cost = kind(lambda x: x[pose_block], lambda a, b: wrap_angles(a - b, periodic))
         if self.transition_allowed is not None:
             cost = CheckedCost(cost, self.transition_allowed)
@@ -231,20 +231,20 @@ class Planner:
         s = self.settings
         try:
             strat = Strategy.parse(strategy or s.strategy)
-            start = self._params(start, "start")
-            goal = self._params(goal, "goal")
+            start = self._params(start, 'start')
+            goal = self._params(goal, 'goal')
         except ValueError as exc:
             return PlanResult(PlanStatus.INVALID_REQUEST, str(exc), stats=self._stats(t0, 0, 0, 0))
         lifted = {}
-        for name, lam, status in (("start", start, PlanStatus.START_INFEASIBLE),
-                                  ("goal", goal, PlanStatus.GOAL_INFEASIBLE)):
+        for name, lam, status in (('start', start, PlanStatus.START_INFEASIBLE),
+                                  ('goal', goal, PlanStatus.GOAL_INFEASIBLE)):
             x, why = self._lift(lam)
             if x is None:
-                return PlanResult(status, f"{name} is infeasible: {why}", stats=self._stats(t0, 0, 0, 0))
+                return PlanResult(status, f'{name} is infeasible: {why}', stats=self._stats(t0, 0, 0, 0))
             lifted[name] = x
-        xs, xg = lifted["start"], lifted["goal"]
+        xs, xg = lifted['start'], lifted['goal']
         if self._same_pose(xs, xg):
-            return PlanResult(PlanStatus.INVALID_REQUEST, "start and goal are the same pose",
+            return PlanResult(PlanStatus.INVALID_REQUEST, 'start and goal are the same pose',
                               stats=self._stats(t0, 0, 0, 0))
         cost = self.cost_function(strat)
         deadline = t0 + (s.timeout if timeout is None else timeout)
@@ -266,7 +266,7 @@ class Planner:
                             self.atlas.newton_iterations - newton_before)
         if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
             self.reset_atlas()
-            return PlanResult(PlanStatus.CANCELLED, "planning cancelled (the kept atlas was dropped)",
+            return PlanResult(PlanStatus.CANCELLED, 'planning cancelled (the kept atlas was dropped)',
                               stats=stats)
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
                      search_time=time.monotonic() - t0)
@@ -274,7 +274,7 @@ class Planner:
             return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
         end = xg if outcome.reached_goal else self.atlas.charts[outcome.charts[-1]].center
         if not outcome.reached_goal:
-            stats["goal_error"] = cost(end, xg)
+            stats['goal_error'] = cost(end, xg)
         return self._finish(xs, end, outcome.charts, cost, stats, t0)
 
     def plan_poses(self, start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.ndarray],
@@ -286,15 +286,15 @@ class Planner:
         singularity takes the parameters nearest the other end (align_representation).
         """
         params = []
-        for name, pose, off in (("start", start, PlanStatus.START_OFF_CONSTRAINT),
-                                ("goal", goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
+        for name, pose, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
+                                ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
             try:
                 params.append(params_from_pose(self.constraint, *pose))
             except OffConstraintError as exc:
-                return PlanResult(off, f"{name} is off the constraint: {exc}",
+                return PlanResult(off, f'{name} is off the constraint: {exc}',
                                   stats=self._stats(time.monotonic(), 0, 0, 0))
             except ValueError as exc:
-                return PlanResult(PlanStatus.INVALID_REQUEST, f"{name}: {exc}",
+                return PlanResult(PlanStatus.INVALID_REQUEST, f'{name}: {exc}',
                                   stats=self._stats(time.monotonic(), 0, 0, 0))
         start = align_representation(self.constraint, params[0], params[1])
         goal = align_representation(self.constraint, params[1], start)
@@ -305,15 +305,15 @@ class Planner:
         """Draw the chart path on M, smooth it, verify it, and package the result."""
         legs = atlas_path(self.atlas, chain, xs, xg, self._spacing)
         if legs is None:
-            stats["wall_time"] = time.monotonic() - t0
+            stats['wall_time'] = time.monotonic() - t0
             return PlanResult(PlanStatus.VERIFICATION_FAILED,
-                              "the chart sequence could not be drawn as a continuous path on M",
+                              'the chart sequence could not be drawn as a continuous path on M',
                               stats=stats)
         candidates = []
         if self.settings.smoothing:
             candidates.append((shortcut(legs, self._connect, cost), True))
         candidates.append((legs, False))
-        failure = ""
+        failure = ''
         for option, smoothed in candidates:
             points = flatten(option)
             path, check = self._verified_path(points)
@@ -321,19 +321,19 @@ class Planner:
                 total = sum(cost(a, b) for a, b in zip(points[:-1], points[1:]))
                 stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
                              min_margin=check.min_margin, min_tension_margin=check.min_tension_margin)
-                return PlanResult(PlanStatus.FOUND, f"path found through {len(chain)} charts",
+                return PlanResult(PlanStatus.FOUND, f'path found through {len(chain)} charts',
                                   path, float(total), stats)
             failure = check.reason
-        stats["wall_time"] = time.monotonic() - t0
+        stats['wall_time'] = time.monotonic() - t0
         return PlanResult(PlanStatus.VERIFICATION_FAILED,
-                          f"the path failed verification: {failure}", stats=stats)
+                          f'the path failed verification: {failure}', stats=stats)
 
     def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
         m = self.manifold
         xs = np.array(points)
-        params = xs[:, m.blocks["lam"]] / m.lam_scale
-        positions = xs[:, m.blocks["position"]] * m.rho
-        rotations = tilt_torsion_to_matrix(xs[:, m.blocks["angles"]])
+        params = xs[:, m.blocks['lam']] / m.lam_scale
+        positions = xs[:, m.blocks['position']] * m.rho
+        rotations = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
         ev = evaluate(self.robot, positions, rotations)
         path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
         check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
@@ -360,9 +360,9 @@ class Planner:
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
         """Steps between consecutive rows of xs as ratios of the allowed step delta (<= 1 is fine)."""
         m = self.manifold
-        rot = tilt_torsion_to_matrix(xs[:, m.blocks["angles"]])
+        rot = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
         d_rot = so3_distance(rot[:-1], rot[1:])
-        d_pos = np.linalg.norm(np.diff(xs[:, m.blocks["position"]], axis=0), axis=1) * m.rho
+        d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
         return np.maximum(d_rot / self.settings.max_rotation_step,
                           d_pos / self.settings.max_translation_step)
 
@@ -373,10 +373,10 @@ class Planner:
         lam = np.asarray(lam, dtype=float)
         k = len(self.constraint.param_names)
         if lam.shape != (k,):
-            raise ValueError(f"{name} must have {k} parameters "
+            raise ValueError(f'{name} must have {k} parameters '
                              f"({', '.join(self.constraint.param_names)}), got shape {lam.shape}")
         if not np.all(np.isfinite(lam)):
-            raise ValueError(f"{name} has non-finite parameters")
+            raise ValueError(f'{name} has non-finite parameters')
         return lam
 
     def _lift(self, lam: np.ndarray) -> tuple[np.ndarray | None, str]:
@@ -388,42 +388,42 @@ class Planner:
             p, tau = self.constraint.pose(lam)
             ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
             if not ev.nonsingular:
-                return None, "the force Jacobian is singular"
+                return None, 'the force Jacobian is singular'
             name, value = binding_constraint(ev.margins, self.robot)
-            return None, f"{name} margin is {value:.4g}"
+            return None, f'{name} margin is {value:.4g}'
         if not m.in_bounds(x):
             lo = np.asarray(self.constraint.param_lower)
             hi = np.asarray(self.constraint.param_upper)
             if np.any(lam < lo) or np.any(lam > hi):
                 return None, "parameters outside the constraint's range"
             k = int(np.argmin(m.margins(x) / m.ranges))
-            return None, (f"{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} is below the margin floor "
-                          f"({self.settings.margin_floor:g} of its range)")
-        return x, ""
+            return None, (f'{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} is below the margin floor '
+                          f'({self.settings.margin_floor:g} of its range)')
+        return x, ''
 
     def atlas_summary(self) -> dict:
         """Chart centres (as constraint parameters), neighbour edges and chart flags."""
         m = self.manifold
         charts = self.atlas.charts
         return {
-            "params": [(c.center[m.blocks["lam"]] / m.lam_scale).tolist() for c in charts],
-            "edges": sorted({(min(c.index, j), max(c.index, j)) for c in charts for j in c.neighbours}),
-            "expanded": [c.expanded for c in charts],
-            "border": [c.border for c in charts],
+            'params': [(c.center[m.blocks['lam']] / m.lam_scale).tolist() for c in charts],
+            'edges': sorted({(min(c.index, j), max(c.index, j)) for c in charts for j in c.neighbours}),
+            'expanded': [c.expanded for c in charts],
+            'border': [c.border for c in charts],
         }
 
     def _stats(self, t0: float, created: int, expanded: int, newton: int) -> dict:
-        return {"charts_created": created, "charts_expanded": expanded,
-                "charts_total": len(self.atlas), "newton_iterations": newton,
-                "wall_time": time.monotonic() - t0}
+        return {'charts_created': created, 'charts_expanded': expanded,
+                'charts_total': len(self.atlas), 'newton_iterations': newton,
+                'wall_time': time.monotonic() - t0}
 
 
 def _default_cost(constraint: ParametricConstraint, strategy: Strategy) -> str:
     """The paper's choice of c and h for each experiment (Sec. V)."""
     if isinstance(constraint, SliceConstraint):
-        return "so3"
+        return 'so3'
     if isinstance(constraint, SphereConstraint):
-        return "great_circle"
+        return 'great_circle'
     if isinstance(constraint, FreeConstraint) and strategy is Strategy.GBF:
-        return "squared_euclidean"
-    return "euclidean"
+        return 'squared_euclidean'
+    return 'euclidean'

@@ -30,28 +30,28 @@ GOAL = -1
 class Strategy(str, Enum):
     """Expansion order of the atlas."""
 
-    ASTAR = "astar"
-    GBF = "gbf"
-    BFS = "bfs"
+    ASTAR = 'astar'
+    GBF = 'gbf'
+    BFS = 'bfs'
 
     @classmethod
-    def parse(cls, name: "str | Strategy") -> "Strategy":
+    def parse(cls, name: 'str | Strategy') -> 'Strategy':
         """The strategy of that name; ValueError naming the choices otherwise."""
         try:
             return cls(name)
         except ValueError:
-            choices = ", ".join(s.value for s in cls)
-            raise ValueError(f"unknown search strategy {name!r}; choose one of {choices}") from None
+            choices = ', '.join(s.value for s in cls)
+            raise ValueError(f'unknown search strategy {name!r}; choose one of {choices}') from None
 
 
 class SearchStatus(str, Enum):
     """How a search ended."""
 
-    FOUND = "found"
-    NO_PATH = "no_path"
-    BUDGET_EXCEEDED = "budget_exceeded"
-    TIMEOUT = "timeout"
-    CANCELLED = "cancelled"
+    FOUND = 'found'
+    NO_PATH = 'no_path'
+    BUDGET_EXCEEDED = 'budget_exceeded'
+    TIMEOUT = 'timeout'
+    CANCELLED = 'cancelled'
 
 
 @dataclass
@@ -131,10 +131,10 @@ def best_first_search(
 
     while heap:
         if limits.cancelled():
-            return outcome(SearchStatus.CANCELLED, "planning cancelled")
+            return outcome(SearchStatus.CANCELLED, 'planning cancelled')
         now = time.monotonic()
         if now > limits.deadline:
-            return outcome(SearchStatus.TIMEOUT, f"timeout after charting {len(atlas)} charts")
+            return outcome(SearchStatus.TIMEOUT, f'timeout after charting {len(atlas)} charts')
         if limits.progress is not None and now - last_report >= limits.progress_period:
             limits.progress(len(atlas), best_h)
             last_report = now
@@ -144,7 +144,7 @@ def best_first_search(
             while chain[-1] in parent:
                 chain.append(parent[chain[-1]])
             chain.reverse()
-            return SearchOutcome(SearchStatus.FOUND, f"path through {len(chain)} charts",
+            return SearchOutcome(SearchStatus.FOUND, f'path through {len(chain)} charts',
                                  chain, g[GOAL], expanded, 0.0, parent[GOAL] not in near_goal)
         if i in closed:
             continue
@@ -169,7 +169,7 @@ def best_first_search(
                 else:
                     created = atlas.expand(chart, limits.cancelled)
             except AtlasInterrupted:
-                return outcome(SearchStatus.CANCELLED, "planning cancelled")
+                return outcome(SearchStatus.CANCELLED, 'planning cancelled')
             expanded += 1
             # a new chart may also neighbour charts closed earlier: their edges to it count too
             for new in created:
@@ -178,7 +178,7 @@ def best_first_search(
                            cost(atlas.charts[j].center, new.center))
             if len(atlas) > limits.max_charts:
                 return outcome(SearchStatus.BUDGET_EXCEEDED,
-                               f"chart budget of {limits.max_charts} exceeded")
+                               f'chart budget of {limits.max_charts} exceeded')
         if chart.expanded or not grow:
             closed.add(i)
         for j in chart.neighbours:
@@ -188,12 +188,12 @@ def best_first_search(
         holes = sum(atlas.charts[i].incomplete for i in closed)
         if holes:
             return outcome(SearchStatus.BUDGET_EXCEEDED,
-                           f"the component of the start is charted except for {holes} charts whose "
-                           f"expansion was given up: that proves nothing")
+                           f'the component of the start is charted except for {holes} charts whose '
+                           f'expansion was given up: that proves nothing')
         return outcome(SearchStatus.NO_PATH,
-                       f"no path: the connected component of the start is exhausted "
-                       f"({len(atlas)} charts)")
-    return outcome(SearchStatus.NO_PATH, "goal not connected within the kept atlas")
+                       f'no path: the connected component of the start is exhausted '
+                       f'({len(atlas)} charts)')
+    return outcome(SearchStatus.NO_PATH, 'goal not connected within the kept atlas')
 
 
 def _relax(g, hops, parent, heap, tie, priority, i: int, j: int, step: float) -> None:

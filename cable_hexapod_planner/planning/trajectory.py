@@ -86,7 +86,7 @@ class TimedTrajectory:
         lengths[after] = self.lengths[-1]
         inside = ~(before | after)
         if np.any(inside):
-            k = np.clip(np.searchsorted(times, flat[inside], side="right") - 1, 0, len(times) - 2)
+            k = np.clip(np.searchsorted(times, flat[inside], side='right') - 1, 0, len(times) - 2)
             h = (times[k + 1] - times[k])[:, None]
             s = ((flat[inside] - times[k]) / h[:, 0])[:, None]
             p0, p1 = self.lengths[k], self.lengths[k + 1]
@@ -129,7 +129,7 @@ def hermite_extrema(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarr
     b = 6 * delta - 4 * m0 - 2 * m1
     c = m0
     speed = np.maximum(np.abs(velocities[:-1]), np.abs(velocities[1:]))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide='ignore', invalid='ignore'):
         s_star = np.where(a != 0, -b / (2 * a), -1.0)
     inside = (s_star > 0) & (s_star < 1)
     v_star = np.where(inside, np.abs(a * s_star ** 2 + b * s_star + c) / h, 0.0)
@@ -138,7 +138,7 @@ def hermite_extrema(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarr
     lo = lengths.min(axis=0).copy()
     hi = lengths.max(axis=0).copy()
     disc = b * b - 4 * a * c
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide='ignore', invalid='ignore'):
         sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
         roots = [np.where(a != 0, (-b + sq) / (2 * a), np.where(b != 0, -c / b, np.nan)),
                  np.where(a != 0, (-b - sq) / (2 * a), np.nan)]
@@ -155,10 +155,10 @@ def hermite_extrema(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarr
 
 
 def _check_limits(max_speed: float, max_acceleration: float, start_time: float) -> None:
-    for name, value in (("max_speed", max_speed), ("max_acceleration", max_acceleration),
-                        ("start_time", start_time)):
+    for name, value in (('max_speed', max_speed), ('max_acceleration', max_acceleration),
+                        ('start_time', start_time)):
         if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
 
 
 def _knot_velocities(times: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -184,7 +184,7 @@ def _path_speed_profile(lengths: np.ndarray, max_speed: float,
     if n > 2:
         tangents = steps / du[:, None]
         kappa = np.abs(np.diff(tangents, axis=0)).max(axis=1) / (0.5 * (du[:-1] + du[1:]))
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide='ignore'):
             cap[1:-1] = np.minimum(cap[1:-1], np.sqrt((1.0 - TANGENTIAL_SHARE) * max_acceleration
                                                       / kappa))
     cap[0] = cap[-1] = 0.0
@@ -208,14 +208,14 @@ def time_parameterize(lengths: np.ndarray, max_speed: float, max_acceleration: f
     _check_limits(max_speed, max_acceleration, start_time)
     lengths = np.asarray(lengths, float)
     if lengths.ndim != 2 or lengths.shape[1] != N_CABLES or len(lengths) < 1:
-        raise ValueError(f"lengths must have shape (N, {N_CABLES}) with N >= 1, got {lengths.shape}")
+        raise ValueError(f'lengths must have shape (N, {N_CABLES}) with N >= 1, got {lengths.shape}')
     if not np.all(np.isfinite(lengths)):
-        raise ValueError("lengths must be finite")
+        raise ValueError('lengths must be finite')
     n_in = len(lengths)
     positions = np.full((n_in, 3), np.nan) if positions is None else np.asarray(positions, float)
     rotations = np.full((n_in, 3, 3), np.nan) if rotations is None else np.asarray(rotations, float)
     if positions.shape != (n_in, 3) or rotations.shape != (n_in, 3, 3):
-        raise ValueError("positions and rotations must have one pose per length sample")
+        raise ValueError('positions and rotations must have one pose per length sample')
     keep = [0]
     for k in range(1, n_in):
         if np.abs(lengths[k] - lengths[keep[-1]]).max() > DUPLICATE_TOLERANCE:
@@ -232,7 +232,7 @@ def time_parameterize(lengths: np.ndarray, max_speed: float, max_acceleration: f
         du, w = _path_speed_profile(lengths, max_speed, max_acceleration)
         a_t = TANGENTIAL_SHARE * max_acceleration
         wsum = w[:-1] + w[1:]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide='ignore', invalid='ignore'):
             dt = np.where(wsum > 0, 2 * du / wsum, 2 * np.sqrt(du / a_t))
         tau = np.r_[0.0, np.cumsum(dt)]
         velocities = _knot_velocities(tau, lengths)
@@ -262,10 +262,10 @@ class TrajectoryCheck:
 
     ok: bool
     reason: str
-    peak_speed: float = float("nan")
-    peak_acceleration: float = float("nan")
-    min_tension_margin: float = float("nan")
-    min_length_margin: float = float("nan")
+    peak_speed: float = float('nan')
+    peak_acceleration: float = float('nan')
+    min_tension_margin: float = float('nan')
+    min_length_margin: float = float('nan')
     poses_checked: int = 0
 
 
@@ -273,7 +273,7 @@ def _slerp_midpoints(rotations: np.ndarray) -> np.ndarray:
     """Rotation halfway between consecutive rotations (geodesic midpoint)."""
     q0 = matrix_to_quaternion(rotations[:-1])
     q1 = matrix_to_quaternion(rotations[1:])
-    dot = np.einsum("ij,ij->i", q0, q1)
+    dot = np.einsum('ij,ij->i', q0, q1)
     q1 = np.where(dot[:, None] < 0, -q1, q1)
     mid = q0 + q1
     mid /= np.linalg.norm(mid, axis=1, keepdims=True)
@@ -298,38 +298,38 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory, max_speed: floa
 
     if n < 1 or L.shape != (n, N_CABLES) or V.shape != (n, N_CABLES) \
             or traj.positions.shape != (n, 3) or traj.rotations.shape != (n, 3, 3):
-        return fail("inconsistent trajectory shapes")
-    for name, arr in (("time_from_start", t), ("lengths", L), ("velocities", V),
-                      ("poses", traj.positions), ("rotations", traj.rotations)):
+        return fail('inconsistent trajectory shapes')
+    for name, arr in (('time_from_start', t), ('lengths', L), ('velocities', V),
+                      ('poses', traj.positions), ('rotations', traj.rotations)):
         if not np.all(np.isfinite(arr)):
-            return fail(f"non-finite {name}")
+            return fail(f'non-finite {name}')
     if t[0] <= 0:
-        return fail(f"the first time_from_start is {t[0]:.6g} s, not > 0")
+        return fail(f'the first time_from_start is {t[0]:.6g} s, not > 0')
     if n > 1 and np.any(np.diff(t) <= 0):
         k = int(np.argmin(np.diff(t)))
-        return fail(f"time_from_start not strictly increasing at point {k + 1}")
+        return fail(f'time_from_start not strictly increasing at point {k + 1}')
     if np.any(V[-1] != 0.0):
-        return fail("the velocity at the last point is not 0")
+        return fail('the velocity at the last point is not 0')
     ev = evaluate(robot, traj.positions, traj.rotations)
     ik_error = float(np.abs(ev.lengths - L).max())
     if ik_error > IK_TOLERANCE:
         k = int(np.argmax(np.abs(ev.lengths - L).max(axis=1)))
-        return fail(f"cable lengths at point {k} differ from the inverse kinematics of its pose "
-                    f"by {ik_error:.3g} m")
+        return fail(f'cable lengths at point {k} differ from the inverse kinematics of its pose '
+                    f'by {ik_error:.3g} m')
     poses = [ev]
     if n > 1:
         mid_p = 0.5 * (traj.positions[:-1] + traj.positions[1:])
         poses.append(evaluate(robot, mid_p, _slerp_midpoints(traj.rotations)))
-    for kind, e in zip(("point", "midpoint"), poses):
+    for kind, e in zip(('point', 'midpoint'), poses):
         bad = np.flatnonzero(~e.feasible)
         if bad.size:
             k = int(bad[0])
             worst = int(np.argmin(e.margins[k]))
-            return fail(f"pose at {kind} {k} is not wrench-feasible "
-                        f"({MARGIN_NAMES[worst]} margin {e.margins[k, worst]:.4g})")
+            return fail(f'pose at {kind} {k} is not wrench-feasible '
+                        f'({MARGIN_NAMES[worst]} margin {e.margins[k, worst]:.4g})')
     det = np.concatenate([e.det_J for e in poses])
     if not (np.all(det > 0) or np.all(det < 0)):
-        return fail("det J changes sign along the trajectory")
+        return fail('det J changes sign along the trajectory')
     ext = hermite_extrema(t, L, V)
     tension = float(min(tension_margins(e.margins).min() for e in poses))
     length_margin = float(min((ext.min_length - robot.length_min).min(),
@@ -338,11 +338,11 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory, max_speed: floa
                 min_tension_margin=tension, min_length_margin=length_margin,
                 poses_checked=sum(len(e.det_J) for e in poses))
     if length_margin <= 0:
-        return fail(f"a cable length leaves its limits between points (margin {length_margin:.4g} m)",
+        return fail(f'a cable length leaves its limits between points (margin {length_margin:.4g} m)',
                     **info)
     if ext.peak_speed > max_speed * (1 + LIMIT_RTOL):
-        return fail(f"peak cable speed {ext.peak_speed:.6g} m/s exceeds {max_speed:g} m/s", **info)
+        return fail(f'peak cable speed {ext.peak_speed:.6g} m/s exceeds {max_speed:g} m/s', **info)
     if ext.peak_acceleration > max_acceleration * (1 + LIMIT_RTOL):
-        return fail(f"peak cable acceleration {ext.peak_acceleration:.6g} m/s^2 exceeds "
-                    f"{max_acceleration:g} m/s^2", **info)
-    return TrajectoryCheck(True, "", **info)
+        return fail(f'peak cable acceleration {ext.peak_acceleration:.6g} m/s^2 exceeds '
+                    f'{max_acceleration:g} m/s^2', **info)
+    return TrajectoryCheck(True, '', **info)

@@ -39,9 +39,9 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
     positions = np.asarray(positions, float)
     rotations = np.asarray(rotations, float)
     if len(positions) == 0 or len(positions) != len(rotations):
-        return PathVerification(False, "empty path or mismatched samples", -np.inf, -np.inf, 0, 0)
+        return PathVerification(False, 'empty path or mismatched samples', -np.inf, -np.inf, 0, 0)
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(rotations))):
-        return PathVerification(False, "path has non-finite samples", -np.inf, -np.inf, 0, 0)
+        return PathVerification(False, 'path has non-finite samples', -np.inf, -np.inf, 0, 0)
     ev = evaluate(robot, positions, rotations) if feasibility is None else feasibility
     rot_steps = so3_distance(rotations[:-1], rotations[1:]) if len(rotations) > 1 else np.zeros(1)
     pos_steps = (np.linalg.norm(np.diff(positions, axis=0), axis=1) if len(positions) > 1
@@ -54,14 +54,14 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
     if not np.all(ev.feasible):
         i = int(np.argmin(np.where(ev.feasible, np.inf, ev.margins.min(axis=1))))
         k = int(np.argmin(ev.margins[i]))
-        return PathVerification(False, f"sample {i} is not wrench-feasible: {MARGIN_NAMES[k]} "
-                                f"margin {ev.margins[i, k]:.4g}", **result)
+        return PathVerification(False, f'sample {i} is not wrench-feasible: {MARGIN_NAMES[k]} '
+                                f'margin {ev.margins[i, k]:.4g}', **result)
     if np.unique(np.sign(ev.det_J)).size != 1:
-        return PathVerification(False, "det J changes sign along the path", **result)
-    if result["max_rotation_step"] > max_rotation_step * (1 + 1e-9):
+        return PathVerification(False, 'det J changes sign along the path', **result)
+    if result['max_rotation_step'] > max_rotation_step * (1 + 1e-9):
         return PathVerification(False, f"rotation step {result['max_rotation_step']:.4g} rad "
-                                f"exceeds {max_rotation_step:g} rad", **result)
-    if result["max_translation_step"] > max_translation_step * (1 + 1e-9):
+                                f'exceeds {max_rotation_step:g} rad', **result)
+    if result['max_translation_step'] > max_translation_step * (1 + 1e-9):
         return PathVerification(False, f"translation step {result['max_translation_step']:.4g} m "
-                                f"exceeds {max_translation_step:g} m", **result)
-    return PathVerification(True, "", **result)
+                                f'exceeds {max_translation_step:g} m', **result)
+    return PathVerification(True, '', **result)

@@ -43,9 +43,9 @@ from ..files.params_file import load_config
 from ..model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix
 from ..cli.pose_tokens import parse_pose
 
-DEFAULT_SERVICE = "/cable_hexapod_planner/plan_path"
+DEFAULT_SERVICE = '/cable_hexapod_planner/plan_path'
 EXIT_FOUND, EXIT_NO_PATH, EXIT_NO_SERVICE, EXIT_TIMEOUT = 0, 1, 2, 3
-_MODEL_PREFIXES = ("robot.", "limits.", "wrench.", "constraint.", "queries.")
+_MODEL_PREFIXES = ('robot.', 'limits.', 'wrench.', 'constraint.', 'queries.')
 
 
 @dataclass
@@ -57,24 +57,24 @@ class ClientResult:
     values: dict = field(default_factory=dict)
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     quaternions: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    seconds: float = float("nan")
-    level: str = ""
+    seconds: float = float('nan')
+    level: str = ''
 
     @property
     def found(self) -> bool:
-        return self.status == "found" and len(self.positions) > 0
+        return self.status == 'found' and len(self.positions) > 0
 
     def number(self, key: str) -> float:
         """A numeric status value (NaN when absent)."""
         try:
-            return float(self.values.get(key, "nan"))
+            return float(self.values.get(key, 'nan'))
         except ValueError:
-            return float("nan")
+            return float('nan')
 
     def to_json(self) -> dict:
-        return {"status": self.status, "message": self.message, "level": self.level,
-                "seconds": self.seconds, "values": self.values,
-                "poses": [{"position": p.tolist(), "orientation": q.tolist()}
+        return {'status': self.status, 'message': self.message, 'level': self.level,
+                'seconds': self.seconds, 'values': self.values,
+                'poses': [{'position': p.tolist(), 'orientation': q.tolist()}
                           for p, q in zip(self.positions, self.quaternions)]}
 
 
@@ -85,17 +85,17 @@ class PlanClient:
     """
 
     def __init__(self, service: str = DEFAULT_SERVICE, context: Any = None,
-                 node_name: str = "cable_hexapod_plan_client") -> None:
+                 node_name: str = 'cable_hexapod_plan_client') -> None:
         self.service = service
-        self.node_path = service.rsplit("/", 1)[0] or "/"
+        self.node_path = service.rsplit('/', 1)[0] or '/'
         self.node = rclpy.create_node(node_name, context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._plan = self.node.create_client(GetPlan, service)
-        self._cancel = self.node.create_client(Trigger, f"{self.node_path}/cancel")
+        self._cancel = self.node.create_client(Trigger, f'{self.node_path}/cancel')
         self._statuses: dict[str, tuple[str, dict, str]] = {}
         self._last_stamp = 0
-        self.status_topic = f"{self.node_path}/plan_status"
+        self.status_topic = f'{self.node_path}/plan_status'
         self._sub = self.node.create_subscription(DiagnosticArray, self.status_topic,
                                                   self._on_status, 100)
 
@@ -108,8 +108,8 @@ class PlanClient:
     def _on_status(self, msg: DiagnosticArray) -> None:
         for entry in msg.status:
             values = conv.diagnostic_values(entry)
-            if values.get("status") != "planning" and "request_stamp" in values:
-                self._statuses[values["request_stamp"]] = (entry.message, values,
+            if values.get('status') != 'planning' and 'request_stamp' in values:
+                self._statuses[values['request_stamp']] = (entry.message, values,
                                                            conv.level_name(entry.level))
 
     def _spin_until(self, done, timeout: float) -> bool:
@@ -144,8 +144,8 @@ class PlanClient:
 
     def parameters(self, timeout: float = 5.0) -> dict[str, Any] | None:
         """The node's parameters (name -> value), or None when its parameter services don't answer."""
-        lister = self.node.create_client(ListParameters, f"{self.node_path}/list_parameters")
-        getter = self.node.create_client(GetParameters, f"{self.node_path}/get_parameters")
+        lister = self.node.create_client(ListParameters, f'{self.node_path}/list_parameters')
+        getter = self.node.create_client(GetParameters, f'{self.node_path}/get_parameters')
         try:
             if not self._spin_until(lambda: lister.service_is_ready() and getter.service_is_ready(),
                                     timeout):
@@ -169,7 +169,7 @@ class PlanClient:
         if values is None:
             return None
         model = {k: v for k, v in values.items() if k.startswith(_MODEL_PREFIXES)}
-        return config_from_parameters(model), str(values.get("frame_id", "base"))
+        return config_from_parameters(model), str(values.get('frame_id', 'base'))
 
     def cancel(self, timeout: float = 5.0) -> bool:
         """Ask the node to cancel its running plan; True if one was running."""
@@ -179,7 +179,7 @@ class PlanClient:
         return bool(response and response.success)
 
     def plan(self, goal: tuple[np.ndarray, np.ndarray], start: tuple[np.ndarray, np.ndarray] | None,
-             frame_id: str = "base", tolerance: float = 0.0, timeout: float = 120.0,
+             frame_id: str = 'base', tolerance: float = 0.0, timeout: float = 120.0,
              status_wait: float = 3.0) -> ClientResult | None:
         """Call the service; None on timeout (the caller may cancel).  ``start`` None: empty start."""
         stamp = self._stamp()
@@ -200,10 +200,10 @@ class PlanClient:
         positions, quaternions = conv.path_msg_to_arrays(response.plan)
         if key in self._statuses:
             message, values, level = self._statuses.pop(key)
-            status = values.get("status", "unknown")
+            status = values.get('status', 'unknown')
         else:
-            message, values, level = "no status received", {}, ""
-            status = "found" if len(positions) else "unknown"
+            message, values, level = 'no status received', {}, ''
+            status = 'found' if len(positions) else 'unknown'
         return ClientResult(status, message, values, positions, quaternions, seconds, level)
 
 
@@ -211,7 +211,7 @@ class PlanClient:
 def pose_from_tokens(tokens: Sequence[str], config: PlannerConfig | None) -> tuple[np.ndarray, np.ndarray]:
     """(position, quaternion) of a pose form; ``pose ...`` is taken as given (no config needed)."""
     tokens = list(tokens)
-    if tokens and tokens[0] == "pose":
+    if tokens and tokens[0] == 'pose':
         if len(tokens) != 8:
             raise ValueError(f"'pose' takes 7 numbers, got {len(tokens) - 1}")
         try:
@@ -229,32 +229,32 @@ def pose_from_tokens(tokens: Sequence[str], config: PlannerConfig | None) -> tup
 def format_result(result: ClientResult) -> str:
     def num(key: str, fmt: str) -> str:
         value = result.number(key)
-        return format(value, fmt) if math.isfinite(value) else "-"
+        return format(value, fmt) if math.isfinite(value) else '-'
 
-    lines = [f"status: {result.status} ({result.message})",
+    lines = [f'status: {result.status} ({result.message})',
              f"planning time: {num('planning_time', '.3f')} s, charts: {result.values.get('charts', '-')}, "
              f"cost: {num('cost', '.4f')}, min tension margin: {num('min_tension_margin', '.4f')} N"]
     if result.found:
         lines.append(f"path: {len(result.positions)} poses, trajectory {num('trajectory_duration', '.2f')} s "
-                     f"(answer after {result.seconds:.2f} s)")
-    return "\n".join(lines)
+                     f'(answer after {result.seconds:.2f} s)')
+    return '\n'.join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="cable-hexapod-plan", description=__doc__.splitlines()[0])
-    parser.add_argument("--goal", nargs="+", required=True, metavar="TOKEN",
-                        help="goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... | QUERY")
-    parser.add_argument("--start", nargs="+", metavar="TOKEN",
-                        help="start pose (same forms); default: empty, the end of the last plan")
-    parser.add_argument("--service", default=DEFAULT_SERVICE,
-                        help=f"plan service (default {DEFAULT_SERVICE})")
-    parser.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
-    parser.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the service")
-    parser.add_argument("--tolerance", type=float, default=0.0, help="goal tolerance (planner cost units)")
-    parser.add_argument("--config", help="config YAML for query names and angle forms "
+    parser = OneLineParser(prog='cable-hexapod-plan', description=__doc__.splitlines()[0])
+    parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN',
+                        help='goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... | QUERY')
+    parser.add_argument('--start', nargs='+', metavar='TOKEN',
+                        help='start pose (same forms); default: empty, the end of the last plan')
+    parser.add_argument('--service', default=DEFAULT_SERVICE,
+                        help=f'plan service (default {DEFAULT_SERVICE})')
+    parser.add_argument('--timeout', type=float, default=120.0, help='seconds to wait for the answer')
+    parser.add_argument('--wait', type=float, default=10.0, help='seconds to wait for the service')
+    parser.add_argument('--tolerance', type=float, default=0.0, help='goal tolerance (planner cost units)')
+    parser.add_argument('--config', help='config YAML for query names and angle forms '
                         "(default: the node's own parameters)")
-    parser.add_argument("--frame-id", help="frame of the poses (default: the node's frame_id)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument('--frame-id', help="frame of the poses (default: the node's frame_id)")
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
     return parser
 
 
@@ -262,12 +262,12 @@ def run(args: argparse.Namespace) -> int:
     client = PlanClient(args.service)
     try:
         if not client.wait_for_service(args.wait):
-            print(f"error: no service {args.service} within {args.wait:g} s", file=sys.stderr)
+            print(f'error: no service {args.service} within {args.wait:g} s', file=sys.stderr)
             return EXIT_NO_SERVICE
-        config, frame = None, "base"
+        config, frame = None, 'base'
         if args.config:
             config = load_config(args.config)
-        needs_config = any(t and t[0] != "pose" for t in (args.goal, args.start or ["pose"]))
+        needs_config = any(t and t[0] != 'pose' for t in (args.goal, args.start or ['pose']))
         if needs_config or args.frame_id is None:
             remote = client.remote_config()
             if remote is not None:
@@ -283,7 +283,7 @@ def run(args: argparse.Namespace) -> int:
         result = client.plan(goal, start, frame, args.tolerance, args.timeout)
         if result is None:
             client.cancel()
-            print(f"error: no answer from {args.service} within {args.timeout:g} s (plan cancelled)",
+            print(f'error: no answer from {args.service} within {args.timeout:g} s (plan cancelled)',
                   file=sys.stderr)
             return EXIT_TIMEOUT
         print(json.dumps(result.to_json()) if args.json else format_result(result))
@@ -308,5 +308,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown()
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

@@ -26,7 +26,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 #: DiagnosticStatus levels (the message defines them as bytes)
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 #: statuses that are warnings rather than errors
-WARN_STATUSES = frozenset({"cancelled", "busy", "timeout", "budget_exceeded", "planning"})
+WARN_STATUSES = frozenset({'cancelled', 'busy', 'timeout', 'budget_exceeded', 'planning'})
 
 
 # -- time ------------------------------------------------------------------------------------
@@ -34,7 +34,7 @@ def duration_msg(seconds: float) -> Duration:
     """builtin_interfaces/Duration of a non-negative number of seconds (rounded to 1 ns)."""
     total = int(round(float(seconds) * 1e9))
     if total < 0:
-        raise ValueError(f"negative duration {seconds!r}")
+        raise ValueError(f'negative duration {seconds!r}')
     return Duration(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
 
 
@@ -44,7 +44,7 @@ def duration_to_seconds(msg: Duration) -> float:
 
 def stamp_to_str(stamp: Time) -> str:
     """'sec.nanosec' with nine digits, e.g. '12.000000345' (used to match requests to statuses)."""
-    return f"{stamp.sec}.{stamp.nanosec:09d}"
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
 # -- poses -----------------------------------------------------------------------------------
@@ -60,7 +60,7 @@ def is_empty_pose_stamped(msg: PoseStamped) -> bool:
     A default-constructed PoseStamped() is empty.
     """
     p, q = pose_stamped_to_pose(msg)
-    return (msg.header.frame_id == "" and not np.any(p)
+    return (msg.header.frame_id == '' and not np.any(p)
             and (not np.any(q) or tuple(q) == (0.0, 0.0, 0.0, 1.0)))
 
 
@@ -112,7 +112,7 @@ def trajectory_to_joint_trajectory(traj: Any, joint_names: Sequence[str]) -> Joi
     """
     names = list(joint_names)
     if len(names) != traj.lengths.shape[1]:
-        raise ValueError(f"{len(names)} joint names for {traj.lengths.shape[1]} cables")
+        raise ValueError(f'{len(names)} joint names for {traj.lengths.shape[1]} cables')
     msg = JointTrajectory()
     msg.header.stamp = Time(sec=0, nanosec=0)
     msg.joint_names = names
@@ -134,17 +134,17 @@ def joint_trajectory_to_arrays(msg: JointTrajectory) -> dict[str, Any]:
             positions[k] = point.positions
         if len(point.velocities) == j:
             velocities[k] = point.velocities
-    return {"joint_names": list(msg.joint_names),
-            "stamp": (msg.header.stamp.sec, msg.header.stamp.nanosec),
-            "times": np.array([duration_to_seconds(p.time_from_start) for p in msg.points]),
-            "positions": positions, "velocities": velocities}
+    return {'joint_names': list(msg.joint_names),
+            'stamp': (msg.header.stamp.sec, msg.header.stamp.nanosec),
+            'times': np.array([duration_to_seconds(p.time_from_start) for p in msg.points]),
+            'positions': positions, 'velocities': velocities}
 
 
 def lengths_to_float64_multiarray(lengths: Sequence[float]) -> Float64MultiArray:
     """Float64MultiArray of the six cable lengths [m], in winch order."""
     values = [float(v) for v in lengths]
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label="winch", size=len(values), stride=len(values))]
+    msg.layout.dim = [MultiArrayDimension(label='winch', size=len(values), stride=len(values))]
     msg.data = values
     return msg
 
@@ -152,7 +152,7 @@ def lengths_to_float64_multiarray(lengths: Sequence[float]) -> Float64MultiArray
 # -- status ----------------------------------------------------------------------------------
 def status_level(status: str) -> bytes:
     """Diagnostic level of a status name: OK for found, WARN for soft failures, ERROR otherwise."""
-    if status == "found":
+    if status == 'found':
         return OK
     return WARN if status in WARN_STATUSES else ERROR
 
@@ -161,18 +161,18 @@ def _value_text(value: Any) -> str:
     if isinstance(value, (float, np.floating)):
         return repr(float(value)) if math.isfinite(value) else str(float(value))
     if isinstance(value, (list, tuple, np.ndarray)):
-        return " ".join(_value_text(v) for v in value)
+        return ' '.join(_value_text(v) for v in value)
     return str(value)
 
 
 def status_array(name: str, status: str, message: str, values: Mapping[str, Any],
-                 stamp: Time | None = None, hardware_id: str = "",
+                 stamp: Time | None = None, hardware_id: str = '',
                  level: bytes | None = None) -> DiagnosticArray:
     """DiagnosticArray with one status; ``values`` become KeyValues (``status`` first)."""
     entry = DiagnosticStatus(level=status_level(status) if level is None else level, name=name,
                              message=message, hardware_id=hardware_id)
-    entry.values = [KeyValue(key="status", value=status)] + [
-        KeyValue(key=str(k), value=_value_text(v)) for k, v in values.items() if k != "status"]
+    entry.values = [KeyValue(key='status', value=status)] + [
+        KeyValue(key=str(k), value=_value_text(v)) for k, v in values.items() if k != 'status']
     msg = DiagnosticArray()
     if stamp is not None:
         msg.header.stamp = stamp
@@ -187,7 +187,7 @@ def diagnostic_values(entry: DiagnosticStatus) -> dict[str, str]:
 
 def level_name(level: bytes | int) -> str:
     value = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
-    return {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}.get(value, str(value))
+    return {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}.get(value, str(value))
 
 
 # -- parameters ------------------------------------------------------------------------------

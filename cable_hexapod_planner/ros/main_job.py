@@ -30,18 +30,18 @@ from pathlib import Path
 from ..cli.main import OneLineParser
 from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
 
-SERVICE = "/cable_hexapod_planner/plan_path"
-NODE_SCRIPT = "cable-hexapod-planner-node"
+SERVICE = '/cable_hexapod_planner/plan_path'
+NODE_SCRIPT = 'cable-hexapod-planner-node'
 
 
 def ros_environment(base: dict | None = None) -> dict[str, str]:
     """LOCALHOST discovery, no static peers, a domain id (kept if set, else from the PID)."""
     env = dict(os.environ if base is None else base)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_STATIC_PEERS"] = ""
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 101))
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_STATIC_PEERS'] = ''
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 101))
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     return env
 
 
@@ -49,9 +49,9 @@ def node_command(config: Path, rrd: Path) -> list[str]:
     """The node's console script (beside this Python, else on PATH, else ``python -m``)."""
     script = Path(sys.executable).with_name(NODE_SCRIPT)
     found = str(script) if script.exists() else shutil.which(NODE_SCRIPT)
-    head = [found] if found else [sys.executable, "-m", "cable_hexapod_planner.ros.node"]
-    return head + ["--ros-args", "--params-file", str(config),
-                   "-p", "rerun.mode:=save", "-p", f"rerun.path:={rrd}"]
+    head = [found] if found else [sys.executable, '-m', 'cable_hexapod_planner.ros.node']
+    return head + ['--ros-args', '--params-file', str(config),
+                   '-p', 'rerun.mode:=save', '-p', f'rerun.path:={rrd}']
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 20.0) -> int:
@@ -68,17 +68,17 @@ def stop_process(proc: subprocess.Popen, timeout: float = 20.0) -> int:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = ["leg", "status", "seconds", "charts", "cost", "min tension margin [N]",
-            "trajectory [s]", "round trip [s]"]
+    head = ['leg', 'status', 'seconds', 'charts', 'cost', 'min tension margin [N]',
+            'trajectory [s]', 'round trip [s]']
 
     def num(value: float, fmt: str) -> str:
-        return format(value, fmt) if isinstance(value, float) and math.isfinite(value) else "-"
+        return format(value, fmt) if isinstance(value, float) and math.isfinite(value) else '-'
 
-    body = [[r["leg"], r["status"], num(r["seconds"], ".3f"), str(r["charts"]), num(r["cost"], ".4f"),
-             num(r["margin"], ".4f"), num(r["duration"], ".2f"), num(r["round_trip"], ".2f")]
+    body = [[r['leg'], r['status'], num(r['seconds'], '.3f'), str(r['charts']), num(r['cost'], '.4f'),
+             num(r['margin'], '.4f'), num(r['duration'], '.2f'), num(r['round_trip'], '.2f')]
             for r in rows]
     widths = [max(len(line[k]) for line in [head] + body) for k in range(len(head))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(line, widths)).rstrip()
+    return '\n'.join('  '.join(c.ljust(w) for c, w in zip(line, widths)).rstrip()
                      for line in [head] + body)
 
 
@@ -86,15 +86,15 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
     """Plan each leg through the service; rows and an error text (empty when all answered)."""
     from .client import PlanClient, pose_from_tokens
 
-    client = PlanClient(SERVICE, node_name="cable_hexapod_main_job")
+    client = PlanClient(SERVICE, node_name='cable_hexapod_main_job')
     rows: list[dict] = []
     try:
         deadline = time.monotonic() + 60.0
         while not client.wait_for_service(1.0):
             if node.poll() is not None:
-                return rows, f"the node exited with code {node.returncode} before serving"
+                return rows, f'the node exited with code {node.returncode} before serving'
             if time.monotonic() > deadline:
-                return rows, f"no service {SERVICE} within 60 s"
+                return rows, f'no service {SERVICE} within 60 s'
         remote = client.remote_config()
         if remote is None:
             return rows, "could not read the node's parameters"
@@ -105,42 +105,42 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
             result = client.plan(pose_from_tokens([b], config), start, frame, 0.0, timeout)
             if result is None:
                 client.cancel()
-                rows.append(dict(leg=f"{a} -> {b}", status="client_timeout", seconds=float("nan"),
-                                 charts="-", cost=float("nan"), margin=float("nan"),
-                                 duration=float("nan"), round_trip=timeout))
+                rows.append(dict(leg=f'{a} -> {b}', status='client_timeout', seconds=float('nan'),
+                                 charts='-', cost=float('nan'), margin=float('nan'),
+                                 duration=float('nan'), round_trip=timeout))
                 previous_found = False
                 continue
-            rows.append(dict(leg=f"{a} -> {b}", status=result.status,
-                             seconds=result.number("planning_time"),
-                             charts=result.values.get("charts", "-"), cost=result.number("cost"),
-                             margin=result.number("min_tension_margin"),
-                             duration=result.number("trajectory_duration"),
+            rows.append(dict(leg=f'{a} -> {b}', status=result.status,
+                             seconds=result.number('planning_time'),
+                             charts=result.values.get('charts', '-'), cost=result.number('cost'),
+                             margin=result.number('min_tension_margin'),
+                             duration=result.number('trajectory_duration'),
                              round_trip=result.seconds, message=result.message))
             previous_found = result.found
-        return rows, ""
+        return rows, ''
     finally:
         client.close()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m cable_hexapod_planner.ros.main_job",
+    parser = OneLineParser(prog='python -m cable_hexapod_planner.ros.main_job',
                            description=__doc__.splitlines()[0])
-    parser.add_argument("--config", help=f"params YAML (default: the shipped {DEFAULT_CONFIG})")
-    parser.add_argument("--rrd", default="main_job.rrd",
-                        help="rerun recording to write (default main_job.rrd)")
-    parser.add_argument("--legs", default="q1,q2,q3", help="query names, comma-separated (default q1,q2,q3)")
-    parser.add_argument("--timeout", type=float, default=300.0, help="client timeout per leg [s]")
-    parser.add_argument("--keep-log", action="store_true", help="print the node's log at the end")
+    parser.add_argument('--config', help=f'params YAML (default: the shipped {DEFAULT_CONFIG})')
+    parser.add_argument('--rrd', default='main_job.rrd',
+                        help='rerun recording to write (default main_job.rrd)')
+    parser.add_argument('--legs', default='q1,q2,q3', help='query names, comma-separated (default q1,q2,q3)')
+    parser.add_argument('--timeout', type=float, default=300.0, help='client timeout per leg [s]')
+    parser.add_argument('--keep-log', action='store_true', help="print the node's log at the end")
     args = parser.parse_args(argv)
-    legs = [q.strip() for q in args.legs.split(",") if q.strip()]
+    legs = [q.strip() for q in args.legs.split(',') if q.strip()]
     if len(legs) < 2:
-        parser.error("--legs needs at least two query names")
+        parser.error('--legs needs at least two query names')
     try:
         config = Path(args.config) if args.config else shipped_config_path(DEFAULT_CONFIG)
     except ValueError as exc:
         parser.error(str(exc))
     if not config.is_file():
-        parser.error(f"missing file {config}")
+        parser.error(f'missing file {config}')
     rrd = Path(args.rrd).resolve()
     rrd.parent.mkdir(parents=True, exist_ok=True)
     if rrd.exists():
@@ -148,19 +148,19 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import rclpy  # the ROS wheels may re-exec Python on import: do it before making anything
 
-    log_dir = tempfile.mkdtemp(prefix="cable_hexapod_main_job_")
+    log_dir = tempfile.mkdtemp(prefix='cable_hexapod_main_job_')
     env = ros_environment()
-    env["ROS_LOG_DIR"] = log_dir
+    env['ROS_LOG_DIR'] = log_dir
     os.environ.update(env)
-    node_log = Path(log_dir) / "node.log"
+    node_log = Path(log_dir) / 'node.log'
     print(f"{config.name}: planning {' -> '.join(legs)} through {SERVICE} "
           f"(ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, LOCALHOST)", flush=True)
     node = None
     node_code = None
     rows: list[dict] = []
-    error = ""
+    error = ''
     try:
-        with open(node_log, "w") as log:
+        with open(node_log, 'w') as log:
             node = subprocess.Popen(node_command(config, rrd), env=env, stdout=log,
                                     stderr=subprocess.STDOUT)
         rclpy.init(args=[sys.argv[0]])
@@ -169,31 +169,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         finally:
             rclpy.try_shutdown()
     except KeyboardInterrupt:
-        error = "interrupted"
+        error = 'interrupted'
     finally:
         if node is not None:
             node_code = stop_process(node)
-        text = node_log.read_text() if node_log.exists() else ""
+        text = node_log.read_text() if node_log.exists() else ''
         shutil.rmtree(log_dir, ignore_errors=True)
     if rows:
         print(format_table(rows))
         for r in rows:
-            if r["status"] != "found" and r.get("message"):
+            if r['status'] != 'found' and r.get('message'):
                 print(f"{r['leg']}: {r['message']}")
-    ok = bool(rows) and all(r["status"] == "found" for r in rows) and len(rows) == len(legs) - 1
+    ok = bool(rows) and all(r['status'] == 'found' for r in rows) and len(rows) == len(legs) - 1
     if error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f'error: {error}', file=sys.stderr)
     if node_code not in (0, None):
-        print(f"error: the node exited with code {node_code}", file=sys.stderr)
+        print(f'error: the node exited with code {node_code}', file=sys.stderr)
     if rrd.exists() and rrd.stat().st_size > 0:
-        print(f"rerun recording: {rrd} ({rrd.stat().st_size} bytes)")
+        print(f'rerun recording: {rrd} ({rrd.stat().st_size} bytes)')
     else:
-        print(f"error: no rerun recording at {rrd}", file=sys.stderr)
+        print(f'error: no rerun recording at {rrd}', file=sys.stderr)
         ok = False
     if args.keep_log or not ok or node_code not in (0, None):
-        print("--- node log ---\n" + text.rstrip(), file=sys.stderr)
+        print('--- node log ---\n' + text.rstrip(), file=sys.stderr)
     return 0 if ok and not error and node_code == 0 else 1
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

@@ -102,7 +102,7 @@ from .parameters import (GEOMETRY_PREFIXES, ParameterError, Spec,
                               _default_values, _freeze, check_parameter, check_parameters,
                               model_values, planner_values)
 
-NODE_NAME = "cable_hexapod_planner"
+NODE_NAME = 'cable_hexapod_planner'
 EXECUTOR_THREADS = 8
 
 @dataclass(frozen=True)
@@ -160,47 +160,47 @@ class CableHexapodPlannerNode(Node):
         self._apply_parameters()
         self.get_logger().info(
             f"planning for {self._config.robot.name} on {self.get_parameter('constraint.type').value}: "
-            f"service {self._plan_service.service_name}")
+            f'service {self._plan_service.service_name}')
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
         overrides = set(self._parameter_overrides)
         defaults = _default_values()
-        if {"robot.base_anchors", "robot.platform_anchors"} & overrides:
+        if {'robot.base_anchors', 'robot.platform_anchors'} & overrides:
             # a robot of their own: every geometry value must come from the overrides
             defaults = {k: v for k, v in defaults.items()
-                        if not k.startswith(GEOMETRY_PREFIXES + ("queries.",))}
-        if {"wrench.matrix", "wrench.matrix_diagonal"} & overrides:
-            defaults.pop("wrench.matrix", None)
-            defaults.pop("wrench.matrix_diagonal", None)
-        if any(n.startswith("queries.") for n in overrides) or "constraint.type" in overrides:
-            defaults = {k: v for k, v in defaults.items() if not k.startswith("queries.")}
+                        if not k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
+        if {'wrench.matrix', 'wrench.matrix_diagonal'} & overrides:
+            defaults.pop('wrench.matrix', None)
+            defaults.pop('wrench.matrix_diagonal', None)
+        if any(n.startswith('queries.') for n in overrides) or 'constraint.type' in overrides:
+            defaults = {k: v for k, v in defaults.items() if not k.startswith('queries.')}
         specs = dict(_GEOMETRY_SPECS)
         planner_defaults = {f.name: getattr(PlannerSettings(), f.name) for f in fields(PlannerSettings)}
         for key, value in planner_defaults.items():
-            text, units, constraints = _PLANNER_DESCRIPTIONS.get(key, (key, "", ""))
-            specs[f"planner.{key}"] = Spec(value, text, units, constraints)
+            text, units, constraints = _PLANNER_DESCRIPTIONS.get(key, (key, '', ''))
+            specs[f'planner.{key}'] = Spec(value, text, units, constraints)
         specs.update(_NODE_SPECS)
-        names = set(defaults) | {n for n in overrides if n.startswith("queries.")}
-        for name in sorted(n for n in names if n.startswith("queries.")):
-            specs[name] = Spec(_NUMBERS, "named query pose: constraint parameters", "",
-                               "finite numbers, as many as the constraint has parameters",
+        names = set(defaults) | {n for n in overrides if n.startswith('queries.')}
+        for name in sorted(n for n in names if n.startswith('queries.')):
+            specs[name] = Spec(_NUMBERS, 'named query pose: constraint parameters', '',
+                               'finite numbers, as many as the constraint has parameters',
                                dynamic=True)
         for name, spec in specs.items():
             default = spec.default
-            if name in defaults and not name.startswith("planner."):
+            if name in defaults and not name.startswith('planner.'):
                 default = defaults[name]
-            elif name.startswith("planner.") and name in defaults:
+            elif name.startswith('planner.') and name in defaults:
                 default = type(spec.default)(defaults[name]) if not isinstance(spec.default, str) \
                     else defaults[name]
             self._declare(name, default, spec)
         unknown = sorted(n for n in overrides
-                         if not self.has_parameter(n) and not n.startswith("qos_overrides."))
+                         if not self.has_parameter(n) and not n.startswith('qos_overrides.'))
         if unknown:
             raise ParameterError(f"unknown parameter(s): {', '.join(unknown)}")
 
     def _declare(self, name: str, default: Any, spec: Spec) -> None:
-        text = f"{spec.description} [{spec.units}]" if spec.units else spec.description
+        text = f'{spec.description} [{spec.units}]' if spec.units else spec.description
         descriptor = ParameterDescriptor(description=text, additional_constraints=spec.constraints,
                                          read_only=spec.read_only, dynamic_typing=spec.dynamic)
         self.declare_parameter(name, default, descriptor)
@@ -246,7 +246,7 @@ class CableHexapodPlannerNode(Node):
                 try:
                     self._apply_parameters()
                 except Exception:  # noqa: BLE001 - validated before; never stop the executor
-                    self.get_logger().error("applying parameters failed:\n" + traceback.format_exc())
+                    self.get_logger().error('applying parameters failed:\n' + traceback.format_exc())
                 finally:
                     self._plan_lock.release()
             else:
@@ -261,7 +261,7 @@ class CableHexapodPlannerNode(Node):
         settings = PlannerSettings.from_mapping(planner)
         if self._planner is None or geometry != self._geometry_key:
             if self._planner is not None:
-                self.get_logger().info("geometry changed: model rebuilt, atlas dropped")
+                self.get_logger().info('geometry changed: model rebuilt, atlas dropped')
             self._planner = Planner(config.robot, config.constraint, settings)
             self._last_goal = None
             if self._viz is not None:
@@ -270,11 +270,11 @@ class CableHexapodPlannerNode(Node):
             self._planner.update_settings(settings)
         self._config, self._geometry_key, self._planner_key = config, geometry, planner
         self._settings = NodeSettings(
-            frame_id=values["frame_id"], joint_names=tuple(values["trajectory.joint_names"]),
-            max_speed=values["trajectory.max_speed"],
-            max_acceleration=values["trajectory.max_acceleration"],
-            start_time=values["trajectory.start_time"], publish=values["trajectory.publish"],
-            stream_rate=values["trajectory.stream_rate"])
+            frame_id=values['frame_id'], joint_names=tuple(values['trajectory.joint_names']),
+            max_speed=values['trajectory.max_speed'],
+            max_acceleration=values['trajectory.max_acceleration'],
+            start_time=values['trajectory.start_time'], publish=values['trajectory.publish'],
+            stream_rate=values['trajectory.stream_rate'])
         self._configure_stream(self._settings.stream_rate)
 
     # -- ROS interfaces ----------------------------------------------------------------------
@@ -284,22 +284,22 @@ class CableHexapodPlannerNode(Node):
         self._stream_group = MutuallyExclusiveCallbackGroup()
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._status_pub = self.create_publisher(DiagnosticArray, "~/plan_status", 100)
-        self._path_pub = self.create_publisher(Path, "~/path", latched)
+        self._status_pub = self.create_publisher(DiagnosticArray, '~/plan_status', 100)
+        self._path_pub = self.create_publisher(Path, '~/path', latched)
         self._trajectory_pub = self.create_publisher(JointTrajectory,
-                                                     "winch_controller/joint_trajectory", 10)
-        self._commands_pub = self.create_publisher(Float64MultiArray, "winch_controller/commands", 10)
-        self._plan_service = self.create_service(GetPlan, "~/plan_path", self._on_plan_path,
+                                                     'winch_controller/joint_trajectory', 10)
+        self._commands_pub = self.create_publisher(Float64MultiArray, 'winch_controller/commands', 10)
+        self._plan_service = self.create_service(GetPlan, '~/plan_path', self._on_plan_path,
                                                  callback_group=self._plan_group)
-        self._cancel_service = self.create_service(Trigger, "~/cancel", self._on_cancel,
+        self._cancel_service = self.create_service(Trigger, '~/cancel', self._on_cancel,
                                                    callback_group=self._control_group)
         values = self._values()
-        self._status_name = f"{self.get_fully_qualified_name()}: plan_path"
-        if values["rerun.mode"] != "off":
+        self._status_name = f'{self.get_fully_qualified_name()}: plan_path'
+        if values['rerun.mode'] != 'off':
             from ..viz.rerun_recording import Visualizer  # the only rerun user: imported when used
 
-            self._viz = Visualizer.create(values["rerun.mode"], values["rerun.path"],
-                                          values["rerun.url"])
+            self._viz = Visualizer.create(values['rerun.mode'], values['rerun.path'],
+                                          values['rerun.url'])
         self.context.on_shutdown(self._cancel.set)
 
     def _configure_stream(self, rate: float) -> None:
@@ -319,7 +319,7 @@ class CableHexapodPlannerNode(Node):
         try:
             response.plan = self._serve(request)
         except Exception:  # noqa: BLE001 - an exception here would stop the executor
-            self.get_logger().error("plan_path failed:\n" + traceback.format_exc())
+            self.get_logger().error('plan_path failed:\n' + traceback.format_exc())
         return response
 
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -327,7 +327,7 @@ class CableHexapodPlannerNode(Node):
         if running:
             self._cancel.set()
         response.success = running
-        response.message = "cancelling the running plan" if running else "no plan is running"
+        response.message = 'cancelling the running plan' if running else 'no plan is running'
         return response
 
     def _on_stream_timer(self) -> None:
@@ -343,9 +343,9 @@ class CableHexapodPlannerNode(Node):
 
     def _on_progress(self, charts: int, best: float, t0: float, stamp: str) -> None:
         self._status_pub.publish(conv.status_array(
-            self._status_name, "planning", f"planning: {charts} charts, distance to goal {best:.4g}",
-            {"charts": charts, "distance_to_goal": best, "elapsed": time.monotonic() - t0,
-             "request_stamp": stamp}, self.get_clock().now().to_msg(), level=conv.OK))
+            self._status_name, 'planning', f'planning: {charts} charts, distance to goal {best:.4g}',
+            {'charts': charts, 'distance_to_goal': best, 'elapsed': time.monotonic() - t0,
+             'request_stamp': stamp}, self.get_clock().now().to_msg(), level=conv.OK))
 
     # -- one request -------------------------------------------------------------------------
     def _serve(self, request: GetPlan.Request) -> Path:
@@ -354,8 +354,8 @@ class CableHexapodPlannerNode(Node):
             acquired = self._plan_lock.acquire(blocking=False)
             planner, config, settings = self._planner, self._config, self._settings
         if not acquired:
-            outcome = Outcome("busy", "another plan is running; request refused",
-                              {"request_stamp": stamp}, conv.empty_path(settings.frame_id))
+            outcome = Outcome('busy', 'another plan is running; request refused',
+                              {'request_stamp': stamp}, conv.empty_path(settings.frame_id))
         else:
             try:
                 self._cancel.clear()
@@ -363,8 +363,8 @@ class CableHexapodPlannerNode(Node):
                 outcome = self._plan(request, planner, config, settings, stamp)
             except Exception as exc:  # noqa: BLE001 - the node must keep serving
                 self.get_logger().error(traceback.format_exc())
-                outcome = Outcome("internal_error", f"{type(exc).__name__}: {exc}",
-                                  {"request_stamp": stamp}, conv.empty_path(settings.frame_id))
+                outcome = Outcome('internal_error', f'{type(exc).__name__}: {exc}',
+                                  {'request_stamp': stamp}, conv.empty_path(settings.frame_id))
             finally:
                 self._planning.clear()
                 with self._state_lock:
@@ -373,7 +373,7 @@ class CableHexapodPlannerNode(Node):
                             self._pending_apply = False
                             self._apply_parameters()
                     except Exception:  # noqa: BLE001
-                        self.get_logger().error("applying parameters failed:\n"
+                        self.get_logger().error('applying parameters failed:\n'
                                                 + traceback.format_exc())
                     finally:
                         self._plan_lock.release()
@@ -384,22 +384,22 @@ class CableHexapodPlannerNode(Node):
               settings: NodeSettings, stamp: str) -> Outcome:
         t_request = time.monotonic()
         frame = settings.frame_id
-        base = {"request_stamp": stamp}
+        base = {'request_stamp': stamp}
 
         def fail(status: str, message: str, **values: Any) -> Outcome:
             return Outcome(status, message, {**base, **values}, conv.empty_path(frame))
 
         tolerance = float(request.tolerance)
         if not (math.isfinite(tolerance) and tolerance >= 0):
-            return fail("invalid_request", f"tolerance must be finite and >= 0, got {tolerance}")
+            return fail('invalid_request', f'tolerance must be finite and >= 0, got {tolerance}')
         if request.goal.header.frame_id != frame:
-            return fail("wrong_frame", f"goal frame_id {request.goal.header.frame_id!r} is not {frame!r}")
+            return fail('wrong_frame', f'goal frame_id {request.goal.header.frame_id!r} is not {frame!r}')
         if conv.is_empty_pose_stamped(request.start):
             if self._last_goal is None:
-                return fail("no_previous_goal", "empty start but no previous plan to start from")
+                return fail('no_previous_goal', 'empty start but no previous plan to start from')
             start = self._last_goal
         elif request.start.header.frame_id != frame:
-            return fail("wrong_frame", f"start frame_id {request.start.header.frame_id!r} is not {frame!r}")
+            return fail('wrong_frame', f'start frame_id {request.start.header.frame_id!r} is not {frame!r}')
         else:
             start = conv.pose_stamped_to_pose(request.start)
         goal = conv.pose_stamped_to_pose(request.goal)
@@ -407,12 +407,12 @@ class CableHexapodPlannerNode(Node):
             start, goal, cancelled=self._cancel.is_set, goal_tolerance=tolerance,
             progress=lambda charts, best: self._on_progress(charts, best, t_request, stamp))
         stats = result.stats
-        values = {**base, "planning_time": stats.get("wall_time", float("nan")),
-                  "charts": stats.get("charts_created", 0),
-                  "charts_expanded": stats.get("charts_expanded", 0),
-                  "charts_total": stats.get("charts_total", 0),
-                  "cost": result.cost, "min_tension_margin": stats.get("min_tension_margin", float("nan")),
-                  "strategy": stats.get("strategy", planner.settings.strategy)}
+        values = {**base, 'planning_time': stats.get('wall_time', float('nan')),
+                  'charts': stats.get('charts_created', 0),
+                  'charts_expanded': stats.get('charts_expanded', 0),
+                  'charts_total': stats.get('charts_total', 0),
+                  'cost': result.cost, 'min_tension_margin': stats.get('min_tension_margin', float('nan')),
+                  'strategy': stats.get('strategy', planner.settings.strategy)}
         if not result.success:
             return fail(result.status.value, result.message, **values)
         traj = time_cable_path(result.path, settings.max_speed, settings.max_acceleration,
@@ -422,15 +422,15 @@ class CableHexapodPlannerNode(Node):
                       trajectory_duration=traj.duration, peak_speed=check.peak_speed,
                       peak_acceleration=check.peak_acceleration)
         if not check.ok:
-            return fail("trajectory_rejected", f"the timed trajectory failed the safety check: "
-                        f"{check.reason}; nothing published", **values)
+            return fail('trajectory_rejected', f'the timed trajectory failed the safety check: '
+                        f'{check.reason}; nothing published', **values)
         path_msg = conv.path_to_msg(traj.positions, traj.quaternions, frame,
                                     self.get_clock().now().to_msg())
         self._publish_plan(path_msg, traj, settings)
         self._last_goal = (traj.positions[-1].copy(), traj.quaternions[-1].copy())
         self._visualize(result.path, traj, planner, config)
-        values["request_time"] = time.monotonic() - t_request
-        return Outcome("found", result.message, values, path_msg)
+        values['request_time'] = time.monotonic() - t_request
+        return Outcome('found', result.message, values, path_msg)
 
     def _publish_plan(self, path_msg: Path, traj: Any, settings: NodeSettings) -> None:
         self._path_pub.publish(path_msg)
@@ -446,15 +446,15 @@ class CableHexapodPlannerNode(Node):
             self._viz.log_plan(planner.robot, path, traj.time_from_start, planner.atlas_summary(),
                                config.constraint, traj.indices)
         except Exception:  # noqa: BLE001 - drawing must never break planning
-            self.get_logger().warning("rerun logging failed:\n" + traceback.format_exc())
+            self.get_logger().warning('rerun logging failed:\n' + traceback.format_exc())
 
     def _publish_status(self, outcome: Outcome, config: Any) -> None:
-        hardware = config.robot.name if config is not None else ""
+        hardware = config.robot.name if config is not None else ''
         self._status_pub.publish(conv.status_array(
             self._status_name, outcome.status, outcome.message, outcome.values,
             self.get_clock().now().to_msg(), hardware_id=hardware))
-        text = f"plan_path: {outcome.status}: {outcome.message}"
-        if outcome.status == "found":
+        text = f'plan_path: {outcome.status}: {outcome.message}'
+        if outcome.status == 'found':
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
@@ -466,7 +466,7 @@ class CableHexapodPlannerNode(Node):
             viz, self._viz = self._viz, None
             problem = viz.close()
             if problem:
-                self.get_logger().warning(f"rerun: {problem}")
+                self.get_logger().warning(f'rerun: {problem}')
         super().destroy_node()
 
 
@@ -493,5 +493,5 @@ def main(args: list[str] | None = None) -> int:
     return code
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     raise SystemExit(main())

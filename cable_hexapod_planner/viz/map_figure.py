@@ -17,12 +17,12 @@ from ..model.robot import N_CABLES, HexapodRobot
 from .polylines import periodic_polyline, polyline_pieces, straight_line, wrap_points
 
 #: RGB colours of the classes (Fig. 7: green, blue, orange), light enough for lines on top
-CLASS_COLOURS: tuple[str, ...] = ("#8fd18b", "#9cc3ec", "#f7b77a")
-SINGULAR_COLOUR = "#d62728"
+CLASS_COLOURS: tuple[str, ...] = ('#8fd18b', '#9cc3ec', '#f7b77a')
+SINGULAR_COLOUR = '#d62728'
 #: colours of the planned paths (--path files that are not legs of one chain of queries)
-PATH_COLOURS: tuple[str, ...] = ("#b2001e", "#5b2a86", "#1f1f1f", "#8c510a", "#01665e")
-STRAIGHT_COLOUR = "#1746a2"
-GREEK = {"phi": "\u03c6", "theta": "\u03b8", "sigma": "\u03c3", "alpha1": "\u03b11", "alpha2": "\u03b12"}
+PATH_COLOURS: tuple[str, ...] = ('#b2001e', '#5b2a86', '#1f1f1f', '#8c510a', '#01665e')
+STRAIGHT_COLOUR = '#1746a2'
+GREEK = {'phi': '\u03c6', 'theta': '\u03b8', 'sigma': '\u03c3', 'alpha1': '\u03b11', 'alpha2': '\u03b12'}
 
 
 def require_matplotlib() -> None:
@@ -30,7 +30,7 @@ def require_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401 - imported by the drawing functions when they run
     except ImportError:
-        raise ValueError("the map subcommand needs matplotlib: pip install matplotlib") from None
+        raise ValueError('the map subcommand needs matplotlib: pip install matplotlib') from None
 
 
 def chain_names(paths: Sequence[PathDoc], queries: dict[str, np.ndarray], periodic: Sequence[bool]) -> list[str]:
@@ -41,7 +41,7 @@ def chain_names(paths: Sequence[PathDoc], queries: dict[str, np.ndarray], period
             d = np.where(periodic, wrap_angle(d), d)
             if np.all(np.abs(d) < 1e-6):
                 return qname
-        return "(" + ", ".join(f"{v:.3g}" for v in lam) + ")"
+        return '(' + ', '.join(f'{v:.3g}' for v in lam) + ')'
 
     names = []
     for doc in paths:
@@ -57,7 +57,7 @@ def query_title(legs: Sequence[tuple[str, str]]) -> str:
             parts[-1].append(b)
         else:
             parts.append([a, b])
-    return ", ".join(" \u2192 ".join(p) for p in parts)
+    return ', '.join(' \u2192 '.join(p) for p in parts)
 
 
 # -- figures ----------------------------------------------------------------------------------
@@ -67,17 +67,17 @@ def _figure(size: tuple[int, int], dpi: int = 100):
 
     width, height = size
     if width < 200 or height < 150:
-        raise ValueError(f"figure size must be at least 200 x 150 pixels, got {width} x {height}")
-    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, layout="constrained")
+        raise ValueError(f'figure size must be at least 200 x 150 pixels, got {width} x {height}')
+    fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, layout='constrained')
     return fig
 
 
 def _save(fig, out: str | Path, size: tuple[int, int], dpi: int = 100) -> Path:
     out = Path(out)
     if out.parent and not out.parent.is_dir():
-        raise ValueError(f"missing folder {out.parent} for {out}")
+        raise ValueError(f'missing folder {out.parent} for {out}')
     fig.set_size_inches(size[0] / dpi, size[1] / dpi)
-    fig.savefig(out, dpi=dpi, format=out.suffix.lstrip(".").lower() or "png")
+    fig.savefig(out, dpi=dpi, format=out.suffix.lstrip('.').lower() or 'png')
     return out
 
 
@@ -87,11 +87,11 @@ def _label(name: str) -> str:
 
 def _constraint_caption(constraint: ParametricConstraint) -> str:
     if isinstance(constraint, SliceConstraint):
-        p = ", ".join(f"{v:g}" for v in constraint.position)
-        return f"slice p = [{p}] m, \u03c3 = {np.degrees(constraint.torsion):.3g}\u00b0"
+        p = ', '.join(f'{v:g}' for v in constraint.position)
+        return f'slice p = [{p}] m, \u03c3 = {np.degrees(constraint.torsion):.3g}\u00b0'
     if isinstance(constraint, SphereConstraint):
-        c = ", ".join(f"{v:g}" for v in constraint.center)
-        return f"sphere r_c = [{c}] m, r_s = {constraint.radius:g} m"
+        c = ', '.join(f'{v:g}' for v in constraint.center)
+        return f'sphere r_c = [{c}] m, r_s = {constraint.radius:g} m'
     return type(constraint).__name__
 
 
@@ -110,9 +110,9 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
     ax = fig.add_subplot()
     (x0, x1), (y0, y1) = cmap.x_range, cmap.y_range
     ranges = (cmap.x_range, cmap.y_range)
-    ax.imshow(cmap.classes, origin="lower", extent=(x0, x1, y0, y1), aspect="auto",
+    ax.imshow(cmap.classes, origin='lower', extent=(x0, x1, y0, y1), aspect='auto',
               cmap=ListedColormap(CLASS_COLOURS), vmin=-0.5, vmax=len(CLASS_COLOURS) - 0.5,
-              interpolation="nearest", zorder=0)
+              interpolation='nearest', zorder=0)
     # det J = 0, with one wrapped column on each side so curves run through a periodic seam
     x, det = cmap.x, cmap.det_J
     if cmap.periodic[0]:
@@ -123,34 +123,34 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
         ax.contour(x, cmap.y, det, levels=[0.0], colors=SINGULAR_COLOUR, linewidths=1.2, zorder=2)
     counts = cmap.counts()
     total = max(1, sum(counts.values()))
-    handles = [Patch(facecolor=CLASS_COLOURS[k], edgecolor="none",
-                     label=f"{CLASS_NAMES[k]} ({100.0 * counts[CLASS_NAMES[k]] / total:.0f} %)")
+    handles = [Patch(facecolor=CLASS_COLOURS[k], edgecolor='none',
+                     label=f'{CLASS_NAMES[k]} ({100.0 * counts[CLASS_NAMES[k]] / total:.0f} %)')
                for k in range(len(CLASS_NAMES))]
-    handles.append(Line2D([], [], color=SINGULAR_COLOUR, lw=1.2, label="det J = 0"))
+    handles.append(Line2D([], [], color=SINGULAR_COLOUR, lw=1.2, label='det J = 0'))
 
     if atlas:
         shown = False
         for doc in paths:
             if doc.atlas is None:
                 continue
-            c = doc.atlas["params"]
+            c = doc.atlas['params']
             segments = []
-            for i, j in doc.atlas["edges"]:
+            for i, j in doc.atlas['edges']:
                 segments += polyline_pieces(periodic_polyline(c[[i, j]], cmap.periodic, ranges))
-            ax.add_collection(LineCollection(segments, colors="#2d6a2d", linewidths=0.4, alpha=0.6, zorder=3))
-            exp, border = doc.atlas["expanded"], doc.atlas["border"]
-            ax.scatter(*c[exp & ~border].T, s=7, color="#1b7a1b", zorder=4, lw=0)
-            ax.scatter(*c[~exp & ~border].T, s=7, color="#1f4fbf", zorder=4, lw=0)
-            ax.scatter(*c[border].T, s=10, facecolor="none", edgecolor="#222222", lw=0.6, zorder=4)
+            ax.add_collection(LineCollection(segments, colors='#2d6a2d', linewidths=0.4, alpha=0.6, zorder=3))
+            exp, border = doc.atlas['expanded'], doc.atlas['border']
+            ax.scatter(*c[exp & ~border].T, s=7, color='#1b7a1b', zorder=4, lw=0)
+            ax.scatter(*c[~exp & ~border].T, s=7, color='#1f4fbf', zorder=4, lw=0)
+            ax.scatter(*c[border].T, s=10, facecolor='none', edgecolor='#222222', lw=0.6, zorder=4)
             shown = True
         if shown:
             handles += [
-                Line2D([], [], color="#2d6a2d", lw=0.6, marker="o", ms=3, mfc="#1b7a1b", mec="none",
-                       label="atlas: expanded chart"),
-                Line2D([], [], ls="none", marker="o", ms=3, mfc="#1f4fbf", mec="none",
-                       label="atlas: chart not expanded"),
-                Line2D([], [], ls="none", marker="o", ms=4, mfc="none", mec="#222222",
-                       label="atlas: chart at the border of C"),
+                Line2D([], [], color='#2d6a2d', lw=0.6, marker='o', ms=3, mfc='#1b7a1b', mec='none',
+                       label='atlas: expanded chart'),
+                Line2D([], [], ls='none', marker='o', ms=3, mfc='#1f4fbf', mec='none',
+                       label='atlas: chart not expanded'),
+                Line2D([], [], ls='none', marker='o', ms=4, mfc='none', mec='#222222',
+                       label='atlas: chart at the border of C'),
             ]
 
     segments = [(doc.start, doc.goal) for doc in paths] or (
@@ -165,68 +165,68 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
             bad[np.arange(len(bad)) % 8 != 0] = False  # a marker every 8th sample outside C
             if bad.any():
                 ax.scatter(*wrap_points(line[bad], cmap.periodic, ranges).T, s=14, color=STRAIGHT_COLOUR,
-                           marker="x", lw=0.9, zorder=5)
-        handles.append(Line2D([], [], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)), marker="x", ms=4,
-                              label="straight interpolation (x: outside C)"))
+                           marker='x', lw=0.9, zorder=5)
+        handles.append(Line2D([], [], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)), marker='x', ms=4,
+                              label='straight interpolation (x: outside C)'))
 
     chained = len(paths) > 1 and all(leg_names[i][1] == leg_names[i + 1][0] for i in range(len(paths) - 1))
     for i, doc in enumerate(paths):
         colour = PATH_COLOURS[0 if chained else i % len(PATH_COLOURS)]
         poly = periodic_polyline(doc.params, cmap.periodic, ranges)
-        ax.plot(poly[:, 0], poly[:, 1], color="white", lw=4.0, alpha=0.8, zorder=6, solid_capstyle="round")
-        ax.plot(poly[:, 0], poly[:, 1], color=colour, lw=2.2, zorder=7, solid_capstyle="round")
+        ax.plot(poly[:, 0], poly[:, 1], color='white', lw=4.0, alpha=0.8, zorder=6, solid_capstyle='round')
+        ax.plot(poly[:, 0], poly[:, 1], color=colour, lw=2.2, zorder=7, solid_capstyle='round')
         if not chained or i == 0:
-            label = "planned path" if chained else f"planned {leg_names[i][0]} \u2192 {leg_names[i][1]}"
+            label = 'planned path' if chained else f'planned {leg_names[i][0]} \u2192 {leg_names[i][1]}'
             handles.append(Line2D([], [], color=colour, lw=2.2, label=label))
 
     # queries: every named one small, start and goal large
     marks = []
     if start is not None:
-        marks.append(("start", start))
+        marks.append(('start', start))
     if goal is not None:
-        marks.append(("goal", goal))
+        marks.append(('goal', goal))
     for qname, q in (queries or {}).items():
         qx, qy = wrap_points(np.asarray(q, float)[None], cmap.periodic, ranges)[0]
-        ax.plot(qx, qy, "o", ms=6, mfc="white", mec="black", mew=1.2, zorder=8, clip_on=False)
-        ax.annotate(_query_label(qname), (qx, qy), xytext=(6, 5), textcoords="offset points", fontsize=11,
+        ax.plot(qx, qy, 'o', ms=6, mfc='white', mec='black', mew=1.2, zorder=8, clip_on=False)
+        ax.annotate(_query_label(qname), (qx, qy), xytext=(6, 5), textcoords='offset points', fontsize=11,
                     zorder=9, annotation_clip=False,
-                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+                    bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none', alpha=0.7))
     for kind, q in marks:
         qx, qy = wrap_points(np.asarray(q, float)[None], cmap.periodic, ranges)[0]
-        style = dict(marker="o", ms=9, mfc="black") if kind == "start" else dict(marker="*", ms=15, mfc="gold")
-        ax.plot(qx, qy, ls="none", mec="black", mew=1.0, zorder=8, clip_on=False, **style)
+        style = dict(marker='o', ms=9, mfc='black') if kind == 'start' else dict(marker='*', ms=15, mfc='gold')
+        ax.plot(qx, qy, ls='none', mec='black', mew=1.0, zorder=8, clip_on=False, **style)
     if start is not None:
-        handles.append(Line2D([], [], ls="none", marker="o", ms=8, mfc="black", mec="black", label="start"))
+        handles.append(Line2D([], [], ls='none', marker='o', ms=8, mfc='black', mec='black', label='start'))
     if goal is not None:
-        handles.append(Line2D([], [], ls="none", marker="*", ms=12, mfc="gold", mec="black", label="goal"))
+        handles.append(Line2D([], [], ls='none', marker='*', ms=12, mfc='gold', mec='black', label='goal'))
 
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
-    ax.set_xlabel(f"{_label(cmap.param_names[0])} [rad]" + (" (periodic)" if cmap.periodic[0] else ""))
-    ax.set_ylabel(f"{_label(cmap.param_names[1])} [rad]")
+    ax.set_xlabel(f'{_label(cmap.param_names[0])} [rad]' + (' (periodic)' if cmap.periodic[0] else ''))
+    ax.set_ylabel(f'{_label(cmap.param_names[1])} [rad]')
     _pi_ticks(ax, cmap.x_range, cmap.y_range)
     ax.set_title(title, fontsize=11)
-    fig.legend(handles=handles, loc="outside lower center", fontsize=9, frameon=False,
+    fig.legend(handles=handles, loc='outside lower center', fontsize=9, frameon=False,
                ncol=min(4, max(2, size[0] // 300), len(handles)))
     return _save(fig, out, size)
 
 
 def _query_label(name: str) -> str:
     """q_s -> q$_s$, q_s_prime -> q'$_s$, q1 -> q$_1$ (mathtext)."""
-    base, _, rest = name.partition("_")
-    primes = {"prime": "'", "second": "''"}
+    base, _, rest = name.partition('_')
+    primes = {'prime': "'", 'second': "''"}
     if not rest and len(name) > 1 and name[0].isalpha() and name[1:].isdigit():
-        return f"${name[0]}_{{{name[1:]}}}$"
-    parts = rest.split("_")
+        return f'${name[0]}_{{{name[1:]}}}$'
+    parts = rest.split('_')
     if parts and parts[-1] in primes and len(parts) >= 2:
         return f"${base}^{{{primes[parts[-1]]}}}_{{{'_'.join(parts[:-1])}}}$"
-    return f"${base}_{{{rest}}}$" if rest and rest.isalnum() else name
+    return f'${base}_{{{rest}}}$' if rest and rest.isalnum() else name
 
 
 def _pi_ticks(ax, xr: tuple[float, float], yr: tuple[float, float]) -> None:
     def ticks(lo: float, hi: float) -> tuple[list[float], list[str]]:
-        names = {-1.0: "\u2212\u03c0", -0.75: "\u22123\u03c0/4", -0.5: "\u2212\u03c0/2", -0.25: "\u2212\u03c0/4",
-                 0.0: "0", 0.25: "\u03c0/4", 0.5: "\u03c0/2", 0.75: "3\u03c0/4", 1.0: "\u03c0"}
+        names = {-1.0: '\u2212\u03c0', -0.75: '\u22123\u03c0/4', -0.5: '\u2212\u03c0/2', -0.25: '\u2212\u03c0/4',
+                 0.0: '0', 0.25: '\u03c0/4', 0.5: '\u03c0/2', 0.75: '3\u03c0/4', 1.0: '\u03c0'}
         vals = [k for k in names if lo - 1e-9 <= k * np.pi <= hi + 1e-9]
         return [v * np.pi for v in vals], [names[v] for v in vals]
 
@@ -242,50 +242,50 @@ def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robo
 
     fig = _figure(size)
     ax_t, ax_l = fig.subplots(2, 1, sharex=True)
-    colours = mpl.colormaps["tab10"].colors
+    colours = mpl.colormaps['tab10'].colors
     offset = 0.0
     joints = []
     for n, doc in enumerate(paths):
         s = doc.s - doc.s[0] + offset
         for i in range(N_CABLES):
             c = colours[i]
-            label = f"cable {i + 1}" if n == 0 else None
+            label = f'cable {i + 1}' if n == 0 else None
             ax_t.fill_between(s, doc.tension_min[:, i], doc.tension_max[:, i], color=c, alpha=0.18, lw=0)
             ax_t.plot(s, doc.tension_min[:, i], color=c, lw=1.1, label=label)
-            ax_t.plot(s, doc.tension_max[:, i], color=c, lw=1.1, ls="--")
+            ax_t.plot(s, doc.tension_max[:, i], color=c, lw=1.1, ls='--')
             ax_l.plot(s, doc.cable_lengths[:, i], color=c, lw=1.3, label=label)
         if n:
-            joints.append((offset, leg_names[n][0] if n < len(leg_names) else ""))
+            joints.append((offset, leg_names[n][0] if n < len(leg_names) else ''))
         offset = s[-1]
     for ax, lo, hi in ((ax_t, robot.tension_min, robot.tension_max), (ax_l, robot.length_min, robot.length_max)):
-        unit = "N" if ax is ax_t else "m"
-        for limits, what in ((lo, "min"), (hi, "max")):
+        unit = 'N' if ax is ax_t else 'm'
+        for limits, what in ((lo, 'min'), (hi, 'max')):
             for v in np.unique(limits):
-                ax.axhline(v, color="black", lw=1.2, ls="-", zorder=1)
-                ax.annotate(f"{what} {v:g} {unit}", (0.0, v), xycoords=("axes fraction", "data"),
-                            xytext=(4, 3 if what == "min" else -11), textcoords="offset points", fontsize=8)
+                ax.axhline(v, color='black', lw=1.2, ls='-', zorder=1)
+                ax.annotate(f'{what} {v:g} {unit}', (0.0, v), xycoords=('axes fraction', 'data'),
+                            xytext=(4, 3 if what == 'min' else -11), textcoords='offset points', fontsize=8)
         for x, name in joints:
-            ax.axvline(x, color="grey", lw=0.8, ls=":")
-            ax.annotate(_query_label(name), (x, 0.5), xycoords=("data", "axes fraction"), xytext=(3, 0),
-                        textcoords="offset points", fontsize=10, color="dimgrey")
+            ax.axvline(x, color='grey', lw=0.8, ls=':')
+            ax.annotate(_query_label(name), (x, 0.5), xycoords=('data', 'axes fraction'), xytext=(3, 0),
+                        textcoords='offset points', fontsize=10, color='dimgrey')
         ax.grid(alpha=0.3)
         ax.margins(x=0)
     t_lo, t_hi = float(robot.tension_min.min()), float(robot.tension_max.max())
     data_t = np.concatenate([np.r_[d.tension_min.ravel(), d.tension_max.ravel()] for d in paths])
     span = max(t_hi, float(data_t.max())) - min(t_lo, float(data_t.min()))
     ax_t.set_ylim(min(t_lo, float(data_t.min())) - 0.05 * span, max(t_hi, float(data_t.max())) + 0.05 * span)
-    ax_t.set_ylabel("tension [N]\nf0 \u2212 v (solid), f0 + v (dashed)")
-    ax_l.set_ylabel("cable length [m]")
-    ax_l.set_xlabel("path parameter s (rotation [rad] + translation / \u03c1)")
+    ax_t.set_ylabel('tension [N]\nf0 \u2212 v (solid), f0 + v (dashed)')
+    ax_l.set_ylabel('cable length [m]')
+    ax_l.set_xlabel('path parameter s (rotation [rad] + translation / \u03c1)')
     ax_t.set_title(title, fontsize=11)
-    ax_t.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False)
-    ax_l.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False,
+    ax_t.legend(loc='upper left', bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False)
+    ax_l.legend(loc='upper left', bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False,
                 handles=ax_l.get_legend_handles_labels()[0]
-                + [Line2D([], [], color="black", lw=1.2, label="limits")])
+                + [Line2D([], [], color='black', lw=1.2, label='limits')])
     return _save(fig, out, size)
 
 
 def map_title(config_name: str, robot: HexapodRobot, constraint: ParametricConstraint, query: str) -> str:
     """'<config>: <robot>, <constraint caption> — query <q>'."""
-    text = f"{config_name}: {robot.name}, {_constraint_caption(constraint)}"
-    return f"{text}\nquery {query}" if query else text
+    text = f'{config_name}: {robot.name}, {_constraint_caption(constraint)}'
+    return f'{text}\nquery {query}' if query else text

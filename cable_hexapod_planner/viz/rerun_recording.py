@@ -42,8 +42,8 @@ from ..model.feasibility import margin_group
 from ..model.orientation import matrix_to_quaternion
 from ..model.robot import N_CABLES, HexapodRobot
 
-APPLICATION_ID = "cable_hexapod_planner"
-MODES = ("off", "save", "connect")
+APPLICATION_ID = 'cable_hexapod_planner'
+MODES = ('off', 'save', 'connect')
 #: metres of arrow / ellipsoid per newton in the 3-D view
 FORCE_SCALE = 0.01
 #: at most this many 3-D frames (platform, cables) per plan
@@ -75,21 +75,21 @@ class Visualizer:
 
     # -- construction ------------------------------------------------------------------------
     @classmethod
-    def create(cls, mode: str, path: str = "", url: str = "",
-               application_id: str = APPLICATION_ID, recording_id: str | None = None) -> "Visualizer | None":
+    def create(cls, mode: str, path: str = '', url: str = '',
+               application_id: str = APPLICATION_ID, recording_id: str | None = None) -> 'Visualizer | None':
         """None for mode "off"; a recording saved to ``path`` ("save") or sent to ``url``."""
         if mode not in MODES:
             raise ValueError(f"rerun mode must be one of {', '.join(MODES)}, got {mode!r}")
-        if mode == "off":
+        if mode == 'off':
             return None
         rec = rr.RecordingStream(application_id, recording_id=recording_id)
-        if mode == "save":
+        if mode == 'save':
             if not path:
-                raise ValueError("rerun path must be set when the mode is save")
+                raise ValueError('rerun path must be set when the mode is save')
             rec.save(path)
         else:
             if not url:
-                raise ValueError("rerun url must be set when the mode is connect")
+                raise ValueError('rerun url must be set when the mode is connect')
             rec.connect_grpc(url)
         return cls(rec)
 
@@ -98,7 +98,7 @@ class Visualizer:
 
         Never raises: with mode "connect" and no viewer listening, the data is dropped.
         """
-        problem = ""
+        problem = ''
         try:
             self.rec.flush(timeout_sec=timeout)
         except RuntimeError as exc:
@@ -111,15 +111,15 @@ class Visualizer:
     def log_robot(self, robot: HexapodRobot, constraint: Any = None) -> None:
         """Anchors, platform outline, the wrench ellipsoid and the tension limits."""
         rec = self.rec
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-        labels = [f"A{i + 1}" for i in range(N_CABLES)]
-        rec.log("world/base/anchors", rr.Points3D(robot.base_anchors, labels=labels,
+        rec.log('world', rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+        labels = [f'A{i + 1}' for i in range(N_CABLES)]
+        rec.log('world/base/anchors', rr.Points3D(robot.base_anchors, labels=labels,
                                                   radii=0.006, colors=(90, 90, 90)), static=True)
-        rec.log("world/platform/anchors",
-                rr.Points3D(robot.platform_anchors, labels=[f"B{i + 1}" for i in range(N_CABLES)],
+        rec.log('world/platform/anchors',
+                rr.Points3D(robot.platform_anchors, labels=[f'B{i + 1}' for i in range(N_CABLES)],
                             radii=0.005, colors=(30, 30, 30)), static=True)
         outline = np.vstack([robot.platform_anchors, robot.platform_anchors[:1]])
-        rec.log("world/platform/outline", rr.LineStrips3D([outline], colors=(30, 30, 30),
+        rec.log('world/platform/outline', rr.LineStrips3D([outline], colors=(30, 30, 30),
                                                           radii=0.002), static=True)
         ell = robot.ellipsoid
         e_inv = np.linalg.inv(ell.matrix)
@@ -127,31 +127,31 @@ class Visualizer:
         if np.linalg.det(vecs) < 0:
             vecs[:, 0] *= -1
         quat = matrix_to_quaternion(vecs)
-        rec.log("world/wrench/ellipsoid",
+        rec.log('world/wrench/ellipsoid',
                 rr.Ellipsoids3D(half_sizes=[np.sqrt(np.maximum(vals, 0)) * self.force_scale],
                                 centers=[np.asarray(ell.center[:3]) * self.force_scale],
                                 quaternions=[rr.Quaternion(xyzw=quat)], colors=(160, 60, 200)),
                 static=True)
-        text = ("Wrench ellipsoid K (load frame: parallel to the base, at the load point)\n\n"
-                f"centre w0 [N, N m]: {np.array2string(np.asarray(ell.center), precision=4)}\n\n"
-                f"matrix E:\n{np.array2string(np.asarray(ell.matrix), precision=4)}\n\n"
-                f"load point (platform frame) [m]: {np.array2string(np.asarray(ell.load_point))}")
-        rec.log("wrench/ellipsoid", rr.TextDocument(text), static=True)
+        text = ('Wrench ellipsoid K (load frame: parallel to the base, at the load point)\n\n'
+                f'centre w0 [N, N m]: {np.array2string(np.asarray(ell.center), precision=4)}\n\n'
+                f'matrix E:\n{np.array2string(np.asarray(ell.matrix), precision=4)}\n\n'
+                f'load point (platform frame) [m]: {np.array2string(np.asarray(ell.load_point))}')
+        rec.log('wrench/ellipsoid', rr.TextDocument(text), static=True)
         if constraint is not None:
-            rec.log("constraint", rr.TextDocument(
+            rec.log('constraint', rr.TextDocument(
                 f"{type(constraint).__name__}, parameters {', '.join(constraint.param_names)}"),
                 static=True)
-            radius, center = getattr(constraint, "radius", None), getattr(constraint, "center", None)
+            radius, center = getattr(constraint, 'radius', None), getattr(constraint, 'center', None)
             if radius is not None and center is not None:
-                rec.log("world/constraint/sphere",
+                rec.log('world/constraint/sphere',
                         rr.Ellipsoids3D(half_sizes=[[radius] * 3], centers=[center],
                                         colors=(200, 200, 200, 60), line_radii=0.0003),
                         static=True)
-        for name, color in (("min", (200, 0, 0)), ("max", (200, 0, 0))):
-            rec.log(f"plots/tension/limits/{name}", rr.SeriesLines(colors=color, widths=1.0),
+        for name, color in (('min', (200, 0, 0)), ('max', (200, 0, 0))):
+            rec.log(f'plots/tension/limits/{name}', rr.SeriesLines(colors=color, widths=1.0),
                     static=True)
         for i in range(N_CABLES):
-            rec.log(f"plots/cable_length/cable_{i + 1}", rr.SeriesLines(names=f"cable {i + 1}"),
+            rec.log(f'plots/cable_length/cable_{i + 1}', rr.SeriesLines(names=f'cable {i + 1}'),
                     static=True)
 
     # -- one plan ----------------------------------------------------------------------------
@@ -176,69 +176,69 @@ class Visualizer:
         quat = path.quaternions[indices]
 
         # atlas and path, at the start of the plan
-        rec.set_time("time", duration=float(times[0]))
-        rec.set_time("sample", sequence=int(samples[0]))
-        rec.log("world/path", rr.LineStrips3D([pos], colors=(20, 160, 20), radii=0.0015))
+        rec.set_time('time', duration=float(times[0]))
+        rec.set_time('sample', sequence=int(samples[0]))
+        rec.log('world/path', rr.LineStrips3D([pos], colors=(20, 160, 20), radii=0.0015))
         if atlas is not None:
             self._log_atlas(atlas, constraint)
 
         # the motion: platform pose, cables, load point
         frames = np.unique(np.linspace(0, len(indices) - 1, min(len(indices), MAX_FRAMES)).astype(int))
-        tension = np.minimum(margin_group(path.margins, "tension_low"),
-                             margin_group(path.margins, "tension_high"))[indices]
+        tension = np.minimum(margin_group(path.margins, 'tension_low'),
+                             margin_group(path.margins, 'tension_high'))[indices]
         colors = _margin_colors(tension, 0.25 * float(np.min(robot.tension_max - robot.tension_min)))
-        tips = pos[:, None, :] + np.einsum("nij,kj->nki", rot, robot.platform_anchors)
+        tips = pos[:, None, :] + np.einsum('nij,kj->nki', rot, robot.platform_anchors)
         load = pos + rot @ np.asarray(robot.ellipsoid.load_point)
         w0 = np.asarray(robot.ellipsoid.center[:3]) * self.force_scale
         for k in frames:
-            rec.set_time("time", duration=float(times[k]))
-            rec.set_time("sample", sequence=int(samples[k]))
-            rec.log("world/platform", rr.Transform3D(translation=pos[k],
+            rec.set_time('time', duration=float(times[k]))
+            rec.set_time('sample', sequence=int(samples[k]))
+            rec.log('world/platform', rr.Transform3D(translation=pos[k],
                                                      quaternion=rr.Quaternion(xyzw=quat[k])))
             strips = np.stack([robot.base_anchors, tips[k]], axis=1)
-            rec.log("world/cables", rr.LineStrips3D(strips, colors=colors[k], radii=0.0015,
-                                                    labels=[f"{m:.3f} N" for m in tension[k]]))
-            rec.log("world/wrench", rr.Transform3D(translation=load[k]))
-            rec.log("world/wrench/w0", rr.Arrows3D(vectors=[w0], colors=(160, 60, 200)))
+            rec.log('world/cables', rr.LineStrips3D(strips, colors=colors[k], radii=0.0015,
+                                                    labels=[f'{m:.3f} N' for m in tension[k]]))
+            rec.log('world/wrench', rr.Transform3D(translation=load[k]))
+            rec.log('world/wrench/w0', rr.Arrows3D(vectors=[w0], colors=(160, 60, 200)))
 
         # time series (columns: one call per series)
-        index = [rr.TimeColumn("time", duration=times), rr.TimeColumn("sample", sequence=samples)]
+        index = [rr.TimeColumn('time', duration=times), rr.TimeColumn('sample', sequence=samples)]
         for i in range(N_CABLES):
-            rec.send_columns(f"plots/cable_length/cable_{i + 1}", indexes=index,
+            rec.send_columns(f'plots/cable_length/cable_{i + 1}', indexes=index,
                              columns=rr.Scalars.columns(scalars=path.cable_lengths[indices, i]))
-            for name, arr in (("f0", path.f0), ("min", path.tension_min), ("max", path.tension_max)):
-                rec.send_columns(f"plots/tension/cable_{i + 1}/{name}", indexes=index,
+            for name, arr in (('f0', path.f0), ('min', path.tension_min), ('max', path.tension_max)):
+                rec.send_columns(f'plots/tension/cable_{i + 1}/{name}', indexes=index,
                                  columns=rr.Scalars.columns(scalars=arr[indices, i]))
-        ends = [rr.TimeColumn("time", duration=times[[0, -1]]),
-                rr.TimeColumn("sample", sequence=samples[[0, -1]])]
-        rec.send_columns("plots/tension/limits/min", indexes=ends,
+        ends = [rr.TimeColumn('time', duration=times[[0, -1]]),
+                rr.TimeColumn('sample', sequence=samples[[0, -1]])]
+        rec.send_columns('plots/tension/limits/min', indexes=ends,
                          columns=rr.Scalars.columns(scalars=[float(np.min(robot.tension_min))] * 2))
-        rec.send_columns("plots/tension/limits/max", indexes=ends,
+        rec.send_columns('plots/tension/limits/max', indexes=ends,
                          columns=rr.Scalars.columns(scalars=[float(np.max(robot.tension_max))] * 2))
         self.time_offset = float(times[-1])
         self.sample_offset = int(samples[-1]) + 1
         self.plans += 1
 
     def _log_atlas(self, atlas: dict, constraint: Any) -> None:
-        params = np.asarray(atlas.get("params", []), float)
+        params = np.asarray(atlas.get('params', []), float)
         if params.size == 0:
             return
-        expanded = np.asarray(atlas.get("expanded", [False] * len(params)), bool)
-        border = np.asarray(atlas.get("border", [False] * len(params)), bool)
+        expanded = np.asarray(atlas.get('expanded', [False] * len(params)), bool)
+        border = np.asarray(atlas.get('border', [False] * len(params)), bool)
         colors = np.where(expanded[:, None], _EXPANDED, np.where(border[:, None], _BORDER, _OPEN))
         colors = colors.astype(np.uint8)
-        edges = np.asarray(atlas.get("edges", []), int).reshape(-1, 2)
+        edges = np.asarray(atlas.get('edges', []), int).reshape(-1, 2)
         rec = self.rec
         if constraint is not None:
             positions = np.array([constraint.pose(lam)[0] for lam in params])
-            rec.log("world/atlas/centres", rr.Points3D(positions, colors=colors, radii=0.002))
+            rec.log('world/atlas/centres', rr.Points3D(positions, colors=colors, radii=0.002))
             if len(edges):
-                rec.log("world/atlas/edges", rr.LineStrips3D(positions[edges], radii=0.0005,
+                rec.log('world/atlas/edges', rr.LineStrips3D(positions[edges], radii=0.0005,
                                                              colors=(120, 120, 200)))
         plane = params[:, :2] if params.shape[1] >= 2 else np.c_[params[:, :1], np.zeros(len(params))]
-        rec.log("atlas/params/centres", rr.Points2D(plane, colors=colors, radii=0.01))
+        rec.log('atlas/params/centres', rr.Points2D(plane, colors=colors, radii=0.01))
         if len(edges):
             seg = plane[edges]
             short = np.all(np.abs(seg[:, 0] - seg[:, 1]) < np.pi, axis=1)  # skip periodic wraps
-            rec.log("atlas/params/edges", rr.LineStrips2D(seg[short], radii=0.003,
+            rec.log('atlas/params/edges', rr.LineStrips2D(seg[short], radii=0.003,
                                                           colors=(120, 120, 200)))

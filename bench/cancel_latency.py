@@ -18,6 +18,7 @@ from pathlib import Path
 
 from cable_hexapod_planner.cli.plan import planner_for
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 # (config, start, goal, constraint variant, strategy): plans that run for many seconds
 ROWS = [
@@ -37,7 +38,7 @@ def measure(row: tuple, after: float) -> dict:
     raised: list[float] = []
     timer = threading.Timer(after, lambda: raised.append(time.monotonic()))
     timer.start()
-    result = planner.plan(s, g, cancelled=lambda: bool(raised))
+    result = planner.plan(ConstraintParams(s), ConstraintParams(g), cancelled=lambda: bool(raised))
     latency = time.monotonic() - raised[0] if raised else float('nan')
     timer.cancel()
     return {'robot': name, 'query': f'{start} -> {goal}', 'variant': variant or 'config',

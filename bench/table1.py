@@ -22,6 +22,7 @@ from pathlib import Path
 from cable_hexapod_planner.cli.plan import planner_for
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.planning.search import Strategy
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 # (config, start, goal, constraint variant, paper GBF [s], paper A* [s], RRTConnect median [s])
 ROWS = [
@@ -43,7 +44,7 @@ def run_row(row: tuple, strategy: str, timeout: float) -> dict:
                                 config.queries[start], config.queries[goal])
     constraint = planner.constraint
     t0 = time.perf_counter()
-    result = planner.plan(s, g)
+    result = planner.plan(ConstraintParams(s), ConstraintParams(g))
     seconds = time.perf_counter() - t0
     stats = result.stats
     return {

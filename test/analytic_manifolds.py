@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from cable_hexapod_planner.atlas.atlas import AtlasParameters
 from cable_hexapod_planner.manifold.manifold import Manifold
+
+
+def atlas_parameters(**overrides) -> AtlasParameters:
+    """The continuation settings of these fixtures: the paper's r = epsilon = 0.15 and Newton to
+    1e-9 (the planner's own defaults are for its conditioned metric), overridden by keyword."""
+    return AtlasParameters(**{'radius': 0.15, 'epsilon': 0.15, 'newton_tolerance': 1e-9,
+                              **overrides})
 
 
 class Sphere(Manifold):

@@ -14,22 +14,27 @@
 from __future__ import annotations
 
 import functools
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-from analytic_manifolds import (AngleCircle, Circle, Hyperboloid, ParallelPlanes, Plane, Sphere,
+from analytic_manifolds import (atlas_parameters, AngleCircle, Circle, Hyperboloid, ParallelPlanes, Plane, Sphere,
                                 Torus, WavyTorus, random_sphere_points)
 from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
 from cable_hexapod_planner.atlas.chart import tangent_cosine
 from cable_hexapod_planner.planning.costs import EuclideanCost
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.search import SearchLimits, SearchStatus, Strategy, best_first_search
 
 #: largest amount [fraction of r] by which a covered point may lie outside every covering
 #: chart's polytope: the bisector planes of two charts live in two different tangent spaces,
 #: so they meet only up to curvature terms (about 2 % of r measured for the unit sphere, r = 0.3)
 POLYTOPE_LEAK = 0.03
+#: the hyperboloid's sheet, more curved than the unit sphere at r = 0.3, leaks more: up to 3.5 % of
+#: r over 40 random samplings of 1500 points (so a fixed seed must not decide the bound)
+LEAKS = {'hyperboloid_sheet': 0.045}
 
 
 # -- helpers -------------------------------------------------------------------------------------
@@ -43,7 +48,7 @@ class Exhaustion:
 
 def exhaust(manifold, start, **params) -> Exhaustion:
     """Breadth-first search for a goal off M: charts the whole component of ``start``."""
-    atlas = Atlas(manifold, AtlasParameters(**params))
+    atlas = Atlas(manifold, atlas_parameters(**params))
     chart = atlas.add_chart(np.asarray(start, float))
     goal = np.full(manifold.ambient_dim, 7.0)          # on none of the fixtures
     assert np.max(np.abs(manifold.F(goal))) > 1.0
@@ -192,11 +197,12 @@ def test_breadth_first_exhaustion_reports_the_component_exhausted(name):
 def test_full_atlas_covers_the_manifold_without_holes(name):
     ex = exhausted(name)
     manifold = ex.atlas.manifold
-    points = CASES[name][1](manifold, 1500, np.random.default_rng(abs(hash(name)) % 2 ** 32))
+    points = CASES[name][1](manifold, 1500, np.random.default_rng(zlib.crc32(name.encode())))
     assert np.max(np.abs([manifold.F(x) for x in points])) < 1e-9
     covered, excess = coverage(ex.atlas, points)
     assert covered.all(), f"{(~covered).sum()} of {len(points)} samples over no chart's ball"
-    assert excess.max() <= POLYTOPE_LEAK, f'worst polytope excess {excess.max():.4f} r'
+    leak = LEAKS.get(name, POLYTOPE_LEAK)
+    assert excess.max() <= leak, f'worst polytope excess {excess.max():.4f} r'
 
 
 @pytest.mark.parametrize('name', list(CASES))
@@ -265,7 +271,7 @@ def test_bounded_sheet_stays_on_its_sheet_and_has_border_charts():
 
 def _near_points(manifold, center, r, rng, count=20):
     """Points of M near ``center``: psi of random tangent coordinates inside the ball."""
-    atlas = Atlas(manifold, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, epsilon=r))
     chart = atlas.add_chart(center)
     out = []
     for _ in range(count):
@@ -309,7 +315,7 @@ def test_psi_and_phi_are_inverse_near_the_centre(name, manifold, center):
 
 def test_periodic_points_across_the_wrap_have_small_tangent_coordinates():
     m = AngleCircle()
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(np.array([np.pi - 0.05, np.cos(np.pi - 0.05)]))
     other = np.array([-np.pi + 0.05, np.cos(-np.pi + 0.05)])       # 0.1 rad away across +-pi
     assert np.allclose(m.difference(other, chart.center), [0.1, 0.0], atol=1e-12)
@@ -321,7 +327,7 @@ def test_periodic_points_across_the_wrap_have_small_tangent_coordinates():
 def test_plane_chart_maps_are_exact():
     m = Plane(normal=(1.0, -2.0, 0.5), offset=0.7)
     c = m.normal * m.offset
-    atlas = Atlas(m, AtlasParameters(radius=0.4, epsilon=0.01))
+    atlas = Atlas(m, atlas_parameters(radius=0.4, epsilon=0.01))
     chart = atlas.add_chart(c)
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -348,7 +354,7 @@ def test_projection_beyond_the_sphere_reports_non_convergence(u):
     assert proj.converged is False
     assert proj.residual > 1e-10 or not np.isfinite(proj.residual)
     # through the chart (with its step guard) as well
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(center)
     assert chart.psi(m, u, 1e-10, 30).converged is False
 
@@ -408,9 +414,14 @@ def test_atlas_parameters_reject_out_of_range_values_naming_them(name, value):
         AtlasParameters(**{name: value})
 
 
-def test_atlas_parameters_defaults_are_the_papers():
-    p = AtlasParameters()
-    assert p.radius == 0.15 and p.epsilon == 0.15
+def test_atlas_parameters_defaults_are_the_planner_settings():
+    """One truth: the atlas's defaults are the rows planner.chart_radius, ... of settings.py."""
+    p, planner = AtlasParameters(), PlannerSettings()
+    assert (p.radius, p.epsilon, p.max_tangent_angle, p.newton_tolerance,
+            p.newton_max_iterations) == (planner.chart_radius, planner.epsilon,
+                                         planner.max_tangent_angle, planner.newton_tolerance,
+                                         planner.newton_max_iterations)
+    assert planner.atlas_parameters() == p
     AtlasParameters(radius=1e-6, epsilon=10.0, max_tangent_angle=1.5, newton_tolerance=1e-3,
                     newton_max_iterations=1, step_halvings=0, max_attempts_per_chart=1)
 
@@ -419,7 +430,7 @@ def test_atlas_parameters_defaults_are_the_papers():
 
 def test_adding_a_neighbour_clips_both_domains_at_the_bisector():
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     a = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     xb = np.array([np.sin(0.25), 0.0, np.cos(0.25)])
     b = atlas.add_chart(xb)
@@ -433,7 +444,7 @@ def test_adding_a_neighbour_clips_both_domains_at_the_bisector():
 
 def test_parallel_sheets_within_two_radii_are_not_linked():
     m = ParallelPlanes(gap=0.2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.1))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.1))
     top = atlas.add_chart(np.array([0.0, 0.0, 0.1]))
     bottom = atlas.add_chart(np.array([0.05, 0.0, -0.1]))
     assert not top.neighbours and not bottom.neighbours
@@ -446,7 +457,7 @@ def test_parallel_sheets_within_two_radii_are_not_linked():
 def test_step_shrinks_when_the_tangent_space_turns_too_far():
     m = Sphere(2)
     # a step of 0.6 turns the tangent space by asin(0.6) = 0.64 rad > 0.5: halved to 0.3
-    atlas = Atlas(m, AtlasParameters(radius=0.6, epsilon=1.0, max_tangent_angle=0.5))
+    atlas = Atlas(m, atlas_parameters(radius=0.6, epsilon=1.0, max_tangent_angle=0.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert np.linalg.norm(chart.phi(m, new.center)) == pytest.approx(0.3)
@@ -456,7 +467,7 @@ def test_step_shrinks_when_the_tangent_space_turns_too_far():
 def test_step_shrinks_when_the_new_centre_is_too_far_from_the_tangent_plane():
     m = Sphere(2)
     # at |u| = 0.6 the sphere is 0.2 below the tangent plane, at 0.3 only 0.046 < epsilon = 0.05
-    atlas = Atlas(m, AtlasParameters(radius=0.6, epsilon=0.05, max_tangent_angle=1.5))
+    atlas = Atlas(m, atlas_parameters(radius=0.6, epsilon=0.05, max_tangent_angle=1.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert np.linalg.norm(chart.phi(m, new.center)) == pytest.approx(0.3)
@@ -466,7 +477,7 @@ def test_step_shrinks_when_the_new_centre_is_too_far_from_the_tangent_plane():
 def test_step_shrinks_when_the_projection_fails():
     m = Sphere(2)
     # |u| = 1.5 has no point of the unit sphere over it: the projection fails, 0.75 works
-    atlas = Atlas(m, AtlasParameters(radius=1.5, epsilon=1.5, max_tangent_angle=1.5))
+    atlas = Atlas(m, atlas_parameters(radius=1.5, epsilon=1.5, max_tangent_angle=1.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert atlas.failed_projections >= 1
@@ -477,7 +488,7 @@ def test_charts_at_the_search_box_stay_inside_it_and_are_border():
     m = Plane(half_width=1.0)
     basis = np.eye(3)[:, :2]
     for start in ([0.9, 0.9, 0.0], [1.0, 1.0, 0.0], [1.0, -0.2, 0.0]):
-        atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+        atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
         chart = atlas.add_chart(np.array(start), basis=basis)
         created = atlas.expand(chart)
         assert chart.border and chart.expanded and closed(chart)
@@ -493,7 +504,7 @@ def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border
     single chart."""
     m = Sphere(2)
     m.lower = np.array([-np.inf, -np.inf, 0.99999])
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, step_halvings=4))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, step_halvings=4))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     first = atlas.expand_once(chart)
     assert first is None and chart.border
@@ -508,7 +519,7 @@ def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border
 
 def test_expand_once_grows_toward_the_given_direction():
     m = Plane()
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(np.zeros(3), basis=np.eye(3)[:, :2])
     # after a few expansions the domain has many vertices; each step goes to the best aligned one
     for toward in ([1.0, 0.2], [-0.3, 1.0], [-1.0, -1.0], [0.7, -0.2]):
@@ -529,7 +540,7 @@ def test_expand_once_grows_toward_the_given_direction():
 def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k):
     m = Sphere(k)
     r = 0.3
-    atlas = Atlas(m, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(m, atlas_parameters(radius=r, epsilon=r))
     x0 = np.zeros(k + 1)
     x0[-1] = 1.0
     chart = atlas.add_chart(x0)
@@ -558,13 +569,11 @@ def test_expansion_guard_does_not_claim_an_open_chart_closed():
     (not closed), and a search that runs out of charts says so instead of calling the
     component 'exhausted'."""
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(chart)
     assert chart.incomplete and not closed(chart)
-    from cable_hexapod_planner.planning.costs import EuclideanCost
-    from cable_hexapod_planner.planning.search import SearchLimits, SearchStatus, Strategy, best_first_search
-    fresh = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
+    fresh = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     start = fresh.add_chart(np.array([0.0, 0.0, 1.0]))
     out = best_first_search(fresh, start, np.array([0.0, 0.0, 5.0]), EuclideanCost(lambda x: x),
                             Strategy.BFS, SearchLimits())
@@ -581,7 +590,7 @@ def brute_nearby(atlas, x, distance):
 
 
 def _random_atlas(manifold, points, r):
-    atlas = Atlas(manifold, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, epsilon=r))
     for x in points:
         atlas.add_chart(x)
     return atlas
@@ -693,7 +702,7 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
 def test_a_stop_while_clipping_a_chart_in_marks_the_atlas_inconsistent():
     from cable_hexapod_planner.atlas.atlas import AtlasInterrupted
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     first = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(first)
     assert atlas.consistent and len(atlas) > 1

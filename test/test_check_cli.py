@@ -85,7 +85,7 @@ def test_quaternion_pose_and_infeasible_exit_code():
         (['--tt', 'inf', '1', '0'], 'finite'),
         (['--pose', '0', '0', '0.35', '0', '0', '0', '1.00001'], 'not unit'),
         (['--pose', '0', '0', '0.35', '0', '0', '1'], '--pose'),
-        (['--params', '0.1'], '2 components'),
+        (['--params', '0.1'], 'must be 2 numbers'),
         (['--pose', '0', '0', '0', '0', '0', '0', '1'], 'singular'),
     ],
 )
@@ -103,6 +103,10 @@ def _drop(key):
     return lambda params: params[group].pop(name)
 
 
+def _both(first, second):
+    return lambda params: (first(params), second(params))
+
+
 @pytest.mark.parametrize(
     'edit, fragment',
     [
@@ -110,7 +114,10 @@ def _drop(key):
         (_set('limits.tension_min', [0.05, 0.05, 0.6, 0.05, 0.05, 0.05]),
          'limits.tension_min must be < limits.tension_max for cable 3'),
         (_set('limits.length_min', 0.6), 'limits.length_min must be < limits.length_max for cable 1'),
-        (_set('wrench.matrix_diagonal', [1e4, 1e4, -1e4, 1e10, 1e10, 1e10]), 'wrench.matrix is not positive definite'),
+        (_set('wrench.matrix_diagonal', [1e4, 1e4, -1e4, 1e10, 1e10, 1e10]), 'wrench.matrix_diagonal must be > 0'),
+        (_set('wrench.matrix', [1.0] * 36), 'give exactly one of wrench.matrix and wrench.matrix_diagonal'),
+        (_both(_drop('wrench.matrix_diagonal'), _set('wrench.matrix', [1.0] * 36)),
+         'wrench.matrix is not positive definite'),
         (_set('wrench.center', [0.0, 0.0, float('nan'), 0.0, 0.0, 0.0]), 'wrench.center must be finite'),
         (_drop('wrench.load_point'), 'missing parameter wrench.load_point'),
         (_set('constraint.type', 'torus'), 'constraint.type'),

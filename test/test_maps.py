@@ -19,7 +19,10 @@ from cable_hexapod_planner.planning.cable_path import CablePath
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate, margin_group
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
-from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
+from cable_hexapod_planner.planning.planner import Planner, PlanResult
+from cable_hexapod_planner.planning.status import PlanStatus
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 CONFIGS = ('robot1_slice', 'robot2_sphere')
 
@@ -51,17 +54,17 @@ def _path_doc(cfg, params, atlas=None):
     """A path.json dict along constraint parameters params (N, 2), as cmd_plan writes it."""
     params = np.asarray(params, float)
     p, tau = cfg.constraint.pose(params)
-    doc = {'status': 'found', 'message': 'test fixture', 'cost': 1.0, 'stats': {}}
-    doc.update(CablePath.from_samples(cfg.robot, params, np.array(p), tau).to_json())
-    doc.update(start=params[0].tolist(), goal=params[-1].tolist(),
-               constraint=list(cfg.constraint.param_names))
-    if atlas is not None:
-        doc['atlas'] = atlas
-    return doc
+    rotations = tilt_torsion_to_matrix(tau)
+    path = CablePath.from_feasibility(cfg.robot, params, np.array(p), rotations,
+                                      evaluate(cfg.robot, np.array(p), rotations))
+    extra = {} if atlas is None else {'atlas': atlas}
+    return path_document.plan_document(
+        PlanResult(PlanStatus.FOUND, 'test fixture', path, 1.0), start=params[0].tolist(),
+        goal=params[-1].tolist(), constraint=list(cfg.constraint.param_names), **extra)
 
 
 def _write(path, doc):
-    path.write_text(json.dumps(doc))
+    path_document.write_document(path, doc)
     return path
 
 
@@ -70,11 +73,11 @@ def planned_q1_q2(tmp_path_factory):
     """path.json of the planner for Robot 2, q1 -> q2 (Fig. 8), with its atlas."""
     cfg = load_config(shipped_config_path('robot2_sphere'))
     planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
-    result = planner.plan(cfg.queries['q1'], cfg.queries['q2'])
+    result = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))
     assert result.success, result.message
-    doc = result.to_json()
-    doc.update(atlas=planner.atlas_summary(), start=cfg.queries['q1'].tolist(),
-               goal=cfg.queries['q2'].tolist(), constraint=list(cfg.constraint.param_names))
+    doc = path_document.plan_document(
+        result, atlas=planner.atlas_summary(), start=cfg.queries['q1'].tolist(),
+        goal=cfg.queries['q2'].tolist(), constraint=list(cfg.constraint.param_names))
     return _write(tmp_path_factory.mktemp('plan') / 'q1_q2.json', doc)
 
 

@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from cable_hexapod_planner.ros import node as node_module  # noqa: E402
+from cable_hexapod_planner.ros import plan_requests  # noqa: E402
 from cable_hexapod_planner.ros import conversions as conv  # noqa: E402
 from cable_hexapod_planner.model.parameters import flatten  # noqa: E402
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path  # noqa: E402
@@ -232,17 +233,17 @@ BAD_PARAMETERS = [
     ('constraint.type', 'cube', 'constraint.type must be one of'),
     ('constraint.sphere_radius', -0.1, 'constraint.sphere_radius must be > 0'),
     ('queries.q1', [0.5], 'queries.q1 must have 2 numbers'),
-    ('planner.strategy', 'dfs', 'unknown search strategy'),
+    ('planner.strategy', 'dfs', "planner.strategy must be one of 'astar', 'gbf', 'bfs'"),
     ('planner.max_charts', 0, 'max_charts'),
     ('planner.stratgy', 'astar', 'unknown parameter(s): planner.stratgy'),
-    ('trajectory.joint_names', ['a', 'b'], 'trajectory.joint_names must be 6 non-empty names'),
+    ('trajectory.joint_names', ['a', 'b'], 'trajectory.joint_names must be 6 distinct non-empty names'),
     ('trajectory.joint_names', ['a', 'a', 'b', 'c', 'd', 'e'], 'must be distinct'),
     ('trajectory.max_speed', -0.1, 'trajectory.max_speed must be in'),
     ('trajectory.max_acceleration', 0.0, 'trajectory.max_acceleration must be in'),
     ('trajectory.stream_rate', -5.0, 'trajectory.stream_rate must be in'),
     ('frame_id', '', 'frame_id must be a non-empty name'),
     ('rerun.mode', 'spawn', 'rerun.mode must be one of'),
-    ('trajectory.max_speed', 'fast', "expecting type 'DOUBLE'"),
+    ('trajectory.max_speed', 'fast', "trajectory.max_speed must be in (0, 100], got 'fast'"),
 ]
 
 
@@ -271,7 +272,7 @@ def test_a_robot_of_its_own_needs_every_geometry_value(tmp_path):
 
 
 def test_bad_command_line_parameter_fails_too():
-    with pytest.raises(BAD_PARAMETER_ERRORS, match='unknown search strategy'):
+    with pytest.raises(BAD_PARAMETER_ERRORS, match='planner.strategy must be one of'):
         with harness('planner.strategy:=dfs'):
             pass
 
@@ -332,7 +333,7 @@ def test_runtime_parameter_changes():
         assert not answer.results[0].successful and 'trajectory.max_speed' in answer.results[0].reason
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=0.05).to_parameter_msg()]))
-        assert answer.results[0].successful and node._settings.max_speed == 0.05
+        assert answer.results[0].successful and node._settings.limits.max_speed == 0.05
         # geometry: the model is rebuilt and the atlas and the last goal are dropped
         assert node.set_parameters([Parameter('limits.tension_max', value=6.0)])[0].successful
         assert node._planner.atlas is not atlas and len(node._planner.atlas) == 0
@@ -396,7 +397,7 @@ def test_publishing_can_be_switched_off():
 
 def test_a_failed_safety_check_publishes_nothing(monkeypatch):
     with harness() as h:
-        monkeypatch.setattr(node_module, 'check_trajectory',
+        monkeypatch.setattr(plan_requests, 'check_trajectory',
                             lambda *a: TrajectoryCheck(False, 'peak cable speed too high'))
         path, (status, message, _, level) = h.plan(
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
@@ -579,7 +580,3 @@ def test_conversions_round_trip():
     assert conv.status_level('no_path') == conv.ERROR
     status = conv.status_array('n', 'found', 'm', {'cost': 0.5, 'charts': 3}).status[0]
     assert conv.diagnostic_values(status) == {'status': 'found', 'cost': '0.5', 'charts': '3'}
-
-
-def test_package_paths_exist():
-    assert Path(node_module.__file__).name == 'node.py'

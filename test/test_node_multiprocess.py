@@ -180,8 +180,9 @@ def test_node_client_and_winch_subscriber(tmp_path):
         np.testing.assert_allclose(got['commands'][-1], got['trajectories'][-1]['positions'][-1],
                                    atol=1e-12)
 
-        # exit codes of the client: 1 no path, 2 no service or bad input, 3 timeout; the three
-        # that plan nothing run side by side
+        # exit codes of the client (planning.status.ExitCode): 2 for a request the node refuses
+        # as bad input, no service or bad arguments, 3 for no answer in time; the three that
+        # plan nothing run side by side
         parallel = {
             'off': start_client(clients, env, '--start', 'q1', '--goal', 'pose', '0', '0', '0.3',
                                 '0', '0', '0', '1', '--wait', '30'),
@@ -191,7 +192,7 @@ def test_node_client_and_winch_subscriber(tmp_path):
         }
         done = {name: finish(proc) for name, proc in parallel.items()}
         code, out_text, err_text = done['off']
-        assert code == 1 and 'goal_off_constraint' in out_text, out_text + err_text
+        assert code == 2 and 'goal_off_constraint' in out_text, out_text + err_text
         code, _, err_text = done['missing']
         assert code == 2 and 'no service' in err_text, err_text
         code, _, err_text = done['bad']

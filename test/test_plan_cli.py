@@ -70,11 +70,11 @@ def test_pose_forms_agree(tmp_path):
 
 @pytest.mark.parametrize('args, fragment', [
     (['--start', 'q1', '--goal', 'params', 'nan', '0.75'], 'finite'),
-    (['--start', 'q1', '--goal', 'q9'], 'unknown pose form or query'),
+    (['--start', 'q1', '--goal', 'q9'], 'unknown query or pose form'),
     (['--start', 'q1', '--goal', 'pose', '0', '0', '0.3', '0', '0', '0', '1'], 'off the'),
     (['--start', 'q1', '--goal', 'pose', '0', '0', '0.176', '0', '0', '0', '2'], 'quaternion'),
     (['--start', 'q1', '--goal', 'params', '0', '0'], 'infeasible'),
-    (['--start', 'q1', '--goal', 'q2', '--strategy', 'rrt'], 'invalid choice'),
+    (['--start', 'q1', '--goal', 'q2', '--strategy', 'rrt'], 'planner.strategy must be one of'),
     (['--config', '/nonexistent.yaml', '--start', 'q1', '--goal', 'q2'], 'missing file'),
 ])
 def test_bad_input_exits_2_with_one_line(args, fragment):

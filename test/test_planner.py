@@ -10,8 +10,11 @@ from cable_hexapod_planner.files.params_file import load_config, shipped_config_
 from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
-from cable_hexapod_planner.planning.planner import Planner, PlannerSettings, PlanStatus
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.status import PlanStatus
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.verification import verify_path
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams, Pose, TiltTorsion
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
@@ -52,7 +55,7 @@ def assert_verified(result, p: Planner, start, goal) -> None:
 @pytest.fixture(scope='module')
 def robot1_astar():
     p = planner(ROBOT1, strategy='astar')
-    return p, p.plan(ROBOT1.queries['q_s'], ROBOT1.queries['q_g'])
+    return p, p.plan(ConstraintParams(ROBOT1.queries['q_s']), ConstraintParams(ROBOT1.queries['q_g']))
 
 
 def test_sec_va_straight_interpolation_is_infeasible():
@@ -77,12 +80,12 @@ def test_sec_va_astar_path_is_feasible_and_not_shorter_than_the_geodesic(robot1_
 def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
     p, first = robot1_astar
     charts = len(p.atlas)
-    again = p.plan(ROBOT1.queries['q_s'], ROBOT1.queries['q_g'])
+    again = p.plan(ConstraintParams(ROBOT1.queries['q_s']), ConstraintParams(ROBOT1.queries['q_g']))
     assert again.status is PlanStatus.FOUND and again.stats['kept_atlas']
     assert again.stats['charts_created'] == 0 and len(p.atlas) == charts
     # another pair of poses inside the atlas: two chart centres on the first path
     inner = [p.manifold.params(p.atlas.charts[i].center) for i in (3, 9)]
-    third = p.plan(*inner)
+    third = p.plan(*(ConstraintParams(x) for x in inner))
     assert third.status is PlanStatus.FOUND and third.stats['charts_created'] == 0
     assert_verified(third, p, *inner)
 
@@ -110,12 +113,12 @@ def test_no_path_between_components_after_exhausting_the_start_component():
     label_of = _component_labels(ROBOT2)
     assert label_of(ISLAND_A) and label_of(ISLAND_B) and label_of(ISLAND_A) != label_of(ISLAND_B)
     p = planner(ROBOT2, strategy='bfs')
-    result = p.plan(ISLAND_A, ISLAND_B)
+    result = p.plan(ConstraintParams(ISLAND_A), ConstraintParams(ISLAND_B))
     assert result.status is PlanStatus.NO_PATH
     assert 'exhausted' in result.message
     assert all(c.expanded for c in p.atlas.charts)
     # A* on the same pair also proves it (the component is finite)
-    assert planner(ROBOT2, strategy='astar').plan(ISLAND_A, ISLAND_B).status is PlanStatus.NO_PATH
+    assert planner(ROBOT2, strategy='astar').plan(ConstraintParams(ISLAND_A), ConstraintParams(ISLAND_B)).status is PlanStatus.NO_PATH
 
 
 def test_no_path_between_components_of_the_slice():
@@ -125,7 +128,7 @@ def test_no_path_between_components_of_the_slice():
     goal = ROBOT1.queries['q_g']
     assert label_of(SLICE_ISLAND) and label_of(goal) and label_of(SLICE_ISLAND) != label_of(goal)
     p = planner(ROBOT1, strategy='bfs')
-    result = p.plan(SLICE_ISLAND, goal)
+    result = p.plan(ConstraintParams(SLICE_ISLAND), ConstraintParams(goal))
     assert result.status is PlanStatus.NO_PATH and 'exhausted' in result.message
     assert result.stats['charts_created'] == len(p.atlas) > 10
 
@@ -140,7 +143,7 @@ def test_no_path_between_components_of_the_slice():
 ])
 def test_found_paths_pass_independent_verification(constraint, start, goal, strategy):
     p = planner(ROBOT2, constraint, strategy=strategy)
-    result = p.plan(start, goal)
+    result = p.plan(ConstraintParams(start), ConstraintParams(goal))
     assert_verified(result, p, start, goal)
     assert result.stats['charts_created'] > 0 and result.stats['newton_iterations'] > 0
 
@@ -151,15 +154,15 @@ def test_robot2_q2_q3_straight_line_is_infeasible_but_planned_path_is_not():
     p, tau = ROBOT2.constraint.pose(lam2 + t * (lam3 - lam2))
     assert not evaluate(ROBOT2.robot, p, tilt_torsion_to_matrix(tau)).feasible.all()
     pl = planner(ROBOT2, strategy='astar')
-    assert_verified(pl.plan(lam2, lam3), pl, lam2, lam3)
+    assert_verified(pl.plan(ConstraintParams(lam2), ConstraintParams(lam3)), pl, lam2, lam3)
 
 
 def test_smoothing_keeps_verification_and_clearance_and_lowers_cost():
     args = (ROBOT2.queries['q2'], ROBOT2.queries['q3'])
     rough_p = planner(ROBOT2, strategy='astar', smoothing=False)
-    rough = rough_p.plan(*args)
+    rough = rough_p.plan(*(ConstraintParams(x) for x in args))
     smooth_p = planner(ROBOT2, strategy='astar', smoothing=True)
-    smooth = smooth_p.plan(*args)
+    smooth = smooth_p.plan(*(ConstraintParams(x) for x in args))
     assert_verified(rough, rough_p, *args)
     assert_verified(smooth, smooth_p, *args)
     assert not rough.stats['smoothed'] and smooth.stats['smoothed']
@@ -170,7 +173,7 @@ def test_smoothing_keeps_verification_and_clearance_and_lowers_cost():
 
 def test_goal_tolerance_ends_at_a_chart_near_the_goal():
     p = planner(ROBOT2, strategy='gbf')
-    result = p.plan(ROBOT2.queries['q2'], ROBOT2.queries['q3'], goal_tolerance=0.02)
+    result = p.plan(ConstraintParams(ROBOT2.queries['q2']), ConstraintParams(ROBOT2.queries['q3']), goal_tolerance=0.02)
     assert result.status is PlanStatus.FOUND
     end = p.manifold.lift(result.path.params[-1])
     goal = p.manifold.lift(ROBOT2.queries['q3'])
@@ -178,7 +181,7 @@ def test_goal_tolerance_ends_at_a_chart_near_the_goal():
 
 
 def _status(p, start, goal, **kwargs):
-    return p.plan(np.asarray(start, float), np.asarray(goal, float), **kwargs)
+    return p.plan(ConstraintParams(np.asarray(start, float)), ConstraintParams(np.asarray(goal, float)), **kwargs)
 
 
 def test_typed_failures():
@@ -204,26 +207,30 @@ def test_typed_failures():
     assert _status(p, q1, q2, strategy='dijkstra').status is PlanStatus.INVALID_REQUEST
 
 
-def test_plan_poses_maps_off_constraint_and_bad_quaternions():
+def test_poses_map_off_constraint_and_bad_quaternions():
     p = planner(ROBOT2)
     pos, tau = ROBOT2.constraint.pose(ROBOT2.queries['q2'])
     quat = matrix_to_quaternion(tilt_torsion_to_matrix(tau))
     goal_p, goal_tau = ROBOT2.constraint.pose(ROBOT2.queries['q1'])
-    goal = (goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(goal_tau)))
-    ok = p.plan_poses((pos, quat), goal)
+    goal = Pose(goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(goal_tau)))
+    ok = p.plan(Pose(pos, quat), goal)
     assert ok.status is PlanStatus.FOUND
-    off = p.plan_poses((pos + np.array([0.0, 0.0, 0.01]), quat), goal)
+    off = p.plan(Pose(pos + np.array([0.0, 0.0, 0.01]), quat), goal)
     assert off.status is PlanStatus.START_OFF_CONSTRAINT
-    off_goal = p.plan_poses((pos, quat), (goal[0], matrix_to_quaternion(tilt_torsion_to_matrix(tau + 0.1))))
+    off_goal = p.plan(Pose(pos, quat), Pose(goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(tau + 0.1))))
     assert off_goal.status is PlanStatus.GOAL_OFF_CONSTRAINT
-    assert p.plan_poses((pos, 1.01 * quat), goal).status is PlanStatus.INVALID_REQUEST
-    assert p.plan_poses((pos, np.array([np.nan, 0, 0, 1.0])), goal).status is PlanStatus.INVALID_REQUEST
+    assert p.plan(Pose(pos, 1.01 * quat), goal).status is PlanStatus.INVALID_REQUEST
+    assert p.plan(Pose(pos, np.array([np.nan, 0, 0, 1.0])), goal).status is PlanStatus.INVALID_REQUEST
+    # angles and parameters take the same doorway
+    assert p.plan(TiltTorsion(tau), ConstraintParams(ROBOT2.queries['q1'])).status is PlanStatus.FOUND
+    bad = p.plan(ConstraintParams(ROBOT2.queries['q1'][:1]), goal)
+    assert bad.status is PlanStatus.INVALID_REQUEST and 'start' in bad.message
 
 
 def test_forbidden_transitions_block_the_search():
     p = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy='astar'),
                 transition_allowed=lambda a, b: False)
-    result = p.plan(ROBOT2.queries['q1'], ROBOT2.queries['q2'])
+    result = p.plan(ConstraintParams(ROBOT2.queries['q1']), ConstraintParams(ROBOT2.queries['q2']))
     assert result.status is PlanStatus.NO_PATH
 
 
@@ -241,7 +248,7 @@ def test_verification_rejects_what_the_limits_forbid():
 def test_settings_are_validated():
     with pytest.raises(ValueError, match='unknown planner setting'):
         PlannerSettings.from_mapping({'chart_radius': 0.1, 'radius': 0.2})
-    with pytest.raises(ValueError, match='unknown search strategy'):
+    with pytest.raises(ValueError, match="planner.strategy must be one of 'astar', 'gbf', 'bfs'"):
         PlannerSettings(strategy='rrt')
     for field, value in (('chart_radius', -1.0), ('margin_floor', 0.0), ('timeout', np.nan),
                          ('max_rotation_step', 1.0)):
@@ -262,7 +269,7 @@ def test_atlas_edges_never_hop_over_infeasible_slivers():
     statuses = set()
     for _ in range(12):
         a, b = points[rng.integers(len(points), size=2)]
-        result = p.plan(a, b)
+        result = p.plan(ConstraintParams(a), ConstraintParams(b))
         statuses.add(result.status)
         assert result.status in (PlanStatus.FOUND, PlanStatus.NO_PATH, PlanStatus.START_INFEASIBLE,
                                  PlanStatus.GOAL_INFEASIBLE), result.message
@@ -287,10 +294,10 @@ def test_cancel_inside_a_chart_drops_the_atlas_and_the_planner_keeps_working():
     def cancelled() -> bool:
         calls['n'] += 1
         return calls['n'] > 400
-    result = p.plan(start, goal, cancelled=cancelled)
+    result = p.plan(ConstraintParams(start), ConstraintParams(goal), cancelled=cancelled)
     assert result.status is PlanStatus.CANCELLED
     assert p.atlas.consistent
     # the flag was seen inside a chart (atlas dropped) or between two (atlas kept)
     assert ('dropped' in result.message) == (len(p.atlas) == 0)
-    again = p.plan(start, goal, strategy='gbf')
+    again = p.plan(ConstraintParams(start), ConstraintParams(goal), strategy='gbf')
     assert_verified(again, p, start, goal)

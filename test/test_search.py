@@ -14,8 +14,8 @@ import time
 import numpy as np
 import pytest
 
-from analytic_manifolds import AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
-from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
+from analytic_manifolds import atlas_parameters, AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
+from cable_hexapod_planner.atlas.atlas import Atlas
 from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
 from cable_hexapod_planner.planning.path import atlas_path, chart_curve, densify, flatten, shortcut
 from cable_hexapod_planner.planning.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
@@ -45,7 +45,7 @@ def on_sphere(angle, azimuth=0.9273):
 
 def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
     params.setdefault('epsilon', r)
-    atlas = Atlas(manifold, AtlasParameters(radius=r, **params))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, **params))
     chart = atlas.add_chart(np.asarray(start, float))
     out = best_first_search(atlas, chart, np.asarray(goal, float), cost, strategy,
                             limits or SearchLimits(max_charts=5000))
@@ -328,7 +328,7 @@ def _cancel_after(calls, atlas_box):
 @pytest.mark.parametrize('calls', [1, 5, 40])
 def test_cancellation_stops_promptly(strategy, calls):
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     cancelled, state = _cancel_after(calls, [atlas])
     off_manifold = np.array([0.0, 0.0, -2.0])            # never reached: only the cancel ends it
@@ -345,7 +345,7 @@ def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
     m = Sphere(6)
     start = np.zeros(7)
     start[-1] = 1.0
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(start)
     cancelled, state = _cancel_after(4, [atlas])
     out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR, SearchLimits(cancelled=cancelled))
@@ -439,14 +439,14 @@ def test_strategy_parse_rejects_unknown_names_listing_the_choices(name):
 
 
 def test_search_rejects_an_unknown_strategy():
-    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(Sphere(2), atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     with pytest.raises(ValueError, match='astar, gbf, bfs'):
         best_first_search(atlas, chart, -NORTH, GREAT_CIRCLE, 'rrt', SearchLimits())
 
 
 def test_reaches_goal_needs_a_goal_on_the_manifold_over_the_ball():
-    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(Sphere(2), atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     assert reaches_goal(atlas, chart, on_sphere(0.2))
     assert not reaches_goal(atlas, chart, on_sphere(0.5))          # beyond the ball
@@ -493,7 +493,7 @@ def test_densify_reports_a_curve_that_fails():
 
 def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     a, b = on_sphere(0.2, 0.0), on_sphere(0.25, 2.0)
     curve = chart_curve(atlas, chart, a, b)

@@ -6,11 +6,15 @@ import pytest
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
-from cable_hexapod_planner.planning.trajectory import (TimedTrajectory, check_trajectory, hermite_extrema,
-                                              time_cable_path, time_parameterize)
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.trajectory import (TimedTrajectory, TrajectoryLimits,
+                                                       check_trajectory, hermite_extrema,
+                                                       time_cable_path, time_parameterize)
 
 V_MAX, A_MAX = 0.05, 0.2
+LIMITS = TrajectoryLimits(V_MAX, A_MAX)
 
 
 @pytest.fixture(scope='module')
@@ -18,7 +22,7 @@ def planned():
     """A found q1 -> q2 path of Robot 2 on the sphere (plans in well under a second)."""
     cfg = load_config(shipped_config_path('robot2_sphere'))
     planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
-    result = planner.plan(cfg.queries['q1'], cfg.queries['q2'])
+    result = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))
     assert result.success, result.message
     return cfg, result.path
 
@@ -54,7 +58,7 @@ def _assert_controller_rules(traj, start_time=0.1):
 
 @pytest.mark.parametrize('lengths', [_line(), _curve()], ids=['line', 'curve_with_corners'])
 def test_timing_respects_speed_and_acceleration(lengths):
-    traj = time_parameterize(lengths, V_MAX, A_MAX)
+    traj = time_parameterize(lengths, LIMITS)
     _assert_controller_rules(traj)
     ext = hermite_extrema(traj.time_from_start, traj.lengths, traj.velocities)
     assert ext.peak_speed <= V_MAX * (1 + 1e-9)
@@ -64,14 +68,14 @@ def test_timing_respects_speed_and_acceleration(lengths):
 
 def test_straight_line_is_close_to_the_trapezoid():
     lengths = _line(n=200, travel=0.2)
-    traj = time_parameterize(lengths, V_MAX, A_MAX)
+    traj = time_parameterize(lengths, LIMITS)
     travel = np.abs(lengths[-1] - lengths[0]).max()
     optimum = travel / V_MAX + V_MAX / A_MAX  # trapezoid of the fastest cable
     assert optimum <= traj.duration - 0.1 <= 1.5 * optimum
 
 
 def test_exact_extrema_match_dense_sampling():
-    traj = time_parameterize(_curve(80), V_MAX, A_MAX)
+    traj = time_parameterize(_curve(80), LIMITS)
     ext = hermite_extrema(traj.time_from_start, traj.lengths, traj.velocities)
     speed, acc, lengths = _dense_extrema(traj)
     assert speed <= ext.peak_speed * (1 + 1e-9) and speed >= 0.98 * ext.peak_speed
@@ -81,7 +85,7 @@ def test_exact_extrema_match_dense_sampling():
 
 
 def test_sample_hits_the_knots_and_holds_outside():
-    traj = time_parameterize(_curve(60), V_MAX, A_MAX)
+    traj = time_parameterize(_curve(60), LIMITS)
     lengths, speeds = traj.sample(traj.time_from_start)
     np.testing.assert_allclose(lengths, traj.lengths, atol=1e-12)
     np.testing.assert_allclose(speeds[1:-1], traj.velocities[1:-1], atol=1e-9)
@@ -90,43 +94,48 @@ def test_sample_hits_the_knots_and_holds_outside():
 
 
 def test_lower_limits_mean_a_slower_trajectory():
-    fast = time_parameterize(_curve(), V_MAX, A_MAX)
-    slow = time_parameterize(_curve(), V_MAX / 2, A_MAX / 4)
+    fast = time_parameterize(_curve(), LIMITS)
+    slow = time_parameterize(_curve(), TrajectoryLimits(V_MAX / 2, A_MAX / 4))
     assert slow.duration > 1.5 * fast.duration
 
 
 def test_repeated_samples_are_dropped():
     lengths = np.repeat(_line(20), 2, axis=0)
-    traj = time_parameterize(lengths, V_MAX, A_MAX)
+    traj = time_parameterize(lengths, LIMITS)
     assert len(traj) == 20
     _assert_controller_rules(traj)
     assert traj.indices[-1] == len(lengths) - 1
 
 
 def test_a_single_sample_is_a_hold():
-    traj = time_parameterize(_line(1), V_MAX, A_MAX, start_time=0.5)
+    traj = time_parameterize(_line(1), TrajectoryLimits(V_MAX, A_MAX, start_time=0.5))
     assert len(traj) == 1 and traj.duration == 0.5 and not np.any(traj.velocities)
 
 
-@pytest.mark.parametrize('kwargs, match', [
-    (dict(max_speed=-1.0), 'max_speed'),
-    (dict(max_acceleration=0.0), 'max_acceleration'),
-    (dict(max_speed=float('nan')), 'max_speed'),
-    (dict(start_time=0.0), 'start_time'),
-    (dict(lengths=np.full((5, 6), np.nan)), 'finite'),
-    (dict(lengths=np.zeros((5, 5))), 'shape'),
+@pytest.mark.parametrize('limits, match', [
+    (dict(max_speed=-1.0), 'trajectory.max_speed'),
+    (dict(max_acceleration=0.0), 'trajectory.max_acceleration'),
+    (dict(max_speed=float('nan')), 'trajectory.max_speed'),
+    (dict(start_time=0.0), 'trajectory.start_time'),
 ])
-def test_bad_input_is_rejected(kwargs, match):
-    args = dict(lengths=_line(), max_speed=V_MAX, max_acceleration=A_MAX)
-    args.update(kwargs)
+def test_bad_limits_are_rejected_naming_the_parameter(limits, match):
     with pytest.raises(ValueError, match=match):
-        time_parameterize(**args)
+        TrajectoryLimits(**{'max_speed': V_MAX, 'max_acceleration': A_MAX, **limits})
+
+
+@pytest.mark.parametrize('lengths, match', [
+    (np.full((5, 6), np.nan), 'finite'),
+    (np.zeros((5, 5)), 'shape'),
+])
+def test_bad_lengths_are_rejected(lengths, match):
+    with pytest.raises(ValueError, match=match):
+        time_parameterize(lengths, LIMITS)
 
 
 def test_planned_path_passes_the_check(planned):
     cfg, path = planned
-    traj = time_cable_path(path, V_MAX, A_MAX)
-    check = check_trajectory(cfg.robot, traj, V_MAX, A_MAX)
+    traj = time_cable_path(path, LIMITS)
+    check = check_trajectory(cfg.robot, traj, LIMITS)
     assert check.ok, check.reason
     assert check.peak_speed <= V_MAX * (1 + 1e-9) and check.peak_acceleration <= A_MAX * (1 + 1e-9)
     assert check.min_tension_margin > 0 and check.min_length_margin > 0
@@ -145,7 +154,7 @@ def _modified(traj, **changes):
 def test_check_catches_each_violation(planned):
     cfg, path = planned
     robot = cfg.robot
-    traj = time_cable_path(path, V_MAX, A_MAX)
+    traj = time_cable_path(path, LIMITS)
     t = traj.time_from_start
     bad_time = t.copy()
     bad_time[5] = bad_time[4]
@@ -170,11 +179,11 @@ def test_check_catches_each_violation(planned):
                 'non-finite'),
     }
     for name, (rob, tr, v, a, match) in cases.items():
-        check = check_trajectory(rob, tr, v, a)
+        check = check_trajectory(rob, tr, TrajectoryLimits(v, a))
         assert not check.ok, name
         assert match in check.reason, (name, check.reason)
 
 
 def test_timed_trajectory_is_a_plain_value():
-    traj = time_parameterize(_line(3), V_MAX, A_MAX)
+    traj = time_parameterize(_line(3), LIMITS)
     assert isinstance(traj, TimedTrajectory) and len(traj) == 3

@@ -5,13 +5,15 @@ import numpy as np
 import pytest
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.planning.planner import Planner, PlannerSettings
-from cable_hexapod_planner.planning.trajectory import time_cable_path
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.planning.trajectory import TrajectoryLimits, time_cable_path
 
 rr = pytest.importorskip('rerun')
 from rerun.chunk import RrdReader  # noqa: E402
 
 from cable_hexapod_planner.viz.rerun_recording import Visualizer  # noqa: E402
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'cable_hexapod_planner'
 
@@ -20,10 +22,10 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'cable_hexapod_planner'
 def two_legs():
     cfg = load_config(shipped_config_path('robot2_sphere'))
     planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
-    first = planner.plan(cfg.queries['q1'], cfg.queries['q2'])
+    first = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))
     assert first.success, first.message
     atlas_first = planner.atlas_summary()
-    second = planner.plan(first.path.params[-1], cfg.queries['q1'])  # back again: kept atlas
+    second = planner.plan(ConstraintParams(first.path.params[-1]), ConstraintParams(cfg.queries['q1']))  # back again: kept atlas
     assert second.success, second.message
     return cfg, planner, [(first.path, atlas_first), (second.path, planner.atlas_summary())]
 
@@ -64,7 +66,7 @@ def recording(two_legs, tmp_path_factory):
     viz.log_robot(cfg.robot, cfg.constraint)
     trajectories = []
     for cable_path, atlas in legs:
-        traj = time_cable_path(cable_path, 0.1, 0.25)
+        traj = time_cable_path(cable_path, TrajectoryLimits())
         viz.log_plan(cfg.robot, cable_path, traj.time_from_start, atlas, cfg.constraint, traj.indices)
         trajectories.append(traj)
     viz.close()

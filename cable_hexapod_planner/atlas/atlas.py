@@ -13,45 +13,55 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chart import Chart, tangent_cosine
+from .. import settings
 from ..manifold.manifold import Manifold, Projection
 from .polytope import Polytope
 from .spatial_index import SpatialIndex
 
 
+#: continuation parameters that are user settings, and their rows in :mod:`...settings`
+_SETTING_OF = {'radius': 'planner.chart_radius', 'epsilon': 'planner.epsilon',
+               'max_tangent_angle': 'planner.max_tangent_angle',
+               'newton_tolerance': 'planner.newton_tolerance',
+               'newton_max_iterations': 'planner.newton_max_iterations'}
+
+
+def _default(name: str) -> float:
+    return settings.row(_SETTING_OF[name]).default
+
+
 @dataclass(frozen=True)
 class AtlasParameters:
-    """Continuation settings.  Lengths are in the manifold's (scaled, unitless) ambient metric.
+    """
+    Continuation settings.  Lengths are in the manifold's (scaled, unitless) ambient metric.
 
-    radius            r, chart radius (the paper: 0.15)
-    epsilon           largest distance of a new centre from its parent's tangent plane (0.15)
+    radius            r, chart radius
+    epsilon           largest distance of a new centre from its parent's tangent plane
     max_tangent_angle largest principal angle [rad] between neighbouring tangent spaces
     newton_tolerance  residual at which a Newton projection has converged
     newton_max_iterations  iterations before a projection is declared failed
     step_halvings     how often an expansion step is halved before the direction is given up
     max_attempts_per_chart  guard on expansion attempts of one chart
+
+    The first five are user settings (defaults and ranges: their rows in :mod:`...settings`).
     """
 
-    radius: float = 0.15
-    epsilon: float = 0.15
-    max_tangent_angle: float = 0.5
-    newton_tolerance: float = 1e-9
-    newton_max_iterations: int = 20
+    radius: float = _default('radius')
+    epsilon: float = _default('epsilon')
+    max_tangent_angle: float = _default('max_tangent_angle')
+    newton_tolerance: float = _default('newton_tolerance')
+    newton_max_iterations: int = _default('newton_max_iterations')
     step_halvings: int = 4
     max_attempts_per_chart: int = 400
 
     def __post_init__(self) -> None:
-        checks = [
-            ('radius', 1e-6 <= self.radius <= 10.0, 'in [1e-6, 10]'),
-            ('epsilon', 1e-6 <= self.epsilon <= 10.0, 'in [1e-6, 10]'),
-            ('max_tangent_angle', 0.0 < self.max_tangent_angle < np.pi / 2, 'in (0, pi/2) rad'),
-            ('newton_tolerance', 0.0 < self.newton_tolerance <= 1e-3, 'in (0, 1e-3]'),
-            ('newton_max_iterations', 1 <= self.newton_max_iterations <= 1000, 'in [1, 1000]'),
-            ('step_halvings', 0 <= self.step_halvings <= 20, 'in [0, 20]'),
-            ('max_attempts_per_chart', 1 <= self.max_attempts_per_chart, '>= 1'),
-        ]
-        for name, ok, rule in checks:
-            if not ok:
-                raise ValueError(f'atlas parameter {name}={getattr(self, name)!r} must be {rule}')
+        for name, setting in _SETTING_OF.items():
+            settings.check(setting, getattr(self, name))
+        if not 0 <= self.step_halvings <= 20:
+            raise ValueError(f'step_halvings must be in [0, 20], got {self.step_halvings!r}')
+        if not self.max_attempts_per_chart >= 1:
+            raise ValueError(f'max_attempts_per_chart must be >= 1, got '
+                             f'{self.max_attempts_per_chart!r}')
 
 
 class AtlasInterrupted(Exception):

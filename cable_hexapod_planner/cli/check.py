@@ -8,49 +8,41 @@ import json
 import numpy as np
 
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
-
+from ..model.feasibility import (MARGIN_GROUPS, WrenchFeasibility, binding_constraint, evaluate,
+                                 margin_group)
+from ..model.orientation import matrix_to_tilt_torsion
 from ..model.parameters import PlannerConfig
-from ..model.feasibility import MARGIN_GROUPS, WrenchFeasibility, binding_constraint, evaluate, margin_group
-from ..model.orientation import check_unit_quaternion, matrix_to_tilt_torsion, quaternion_to_matrix, tilt_torsion_to_matrix
+from ..model.pose_parameters import waypoint_pose
 from ..model.robot import N_CABLES, ModelError
+from ..planning.status import ExitCode
+from .pose_tokens import parse_waypoint
 
 _UNITS = {'tension_low': 'N', 'tension_high': 'N', 'length_low': 'm', 'length_high': 'm'}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser('check', help='wrench feasibility of one pose',
-                                   description='Wrench feasibility of one pose (exit 0 feasible, 1 not, 2 bad input).')
+    parser = subparsers.add_parser(
+        'check', help='wrench feasibility of one pose',
+        description='Wrench feasibility of one pose (exit 0 feasible, 1 not, 2 bad input).')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     pose = parser.add_mutually_exclusive_group(required=True)
-    pose.add_argument('--pose', nargs=7, type=float, metavar=('X', 'Y', 'Z', 'QX', 'QY', 'QZ', 'QW'),
+    pose.add_argument('--pose', nargs=7, metavar=('X', 'Y', 'Z', 'QX', 'QY', 'QZ', 'QW'),
                       help='position (m) and unit quaternion of the platform')
-    pose.add_argument('--tt', nargs=3, type=float, metavar=('PHI', 'THETA', 'SIGMA'),
-                      help="tilt-and-torsion angles (rad) at the config's constraint.position")
-    pose.add_argument('--params', nargs='+', type=float, metavar='LAMBDA',
-                      help="parameters of the config's constraint (e.g. alpha1 alpha2 on the sphere)")
+    pose.add_argument('--tt', nargs=3, metavar=('PHI', 'THETA', 'SIGMA'),
+                      help='tilt-and-torsion angles (rad) at the position the constraint gives '
+                           "them (the slice's own, the sphere's tangent point)")
+    pose.add_argument('--params', nargs='+', metavar='LAMBDA',
+                      help="parameters of the config's constraint (alpha1 alpha2 on the sphere)")
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(run=run)
 
 
-def _finite(values: list[float], option: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ModelError(f'{option} values must be finite, got {values}')
-    return arr
-
-
 def _pose(args: argparse.Namespace, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(p, R) from whichever of --pose, --tt, --params was given."""
-    if args.pose is not None:
-        vals = _finite(args.pose, '--pose')
-        return vals[:3], quaternion_to_matrix(check_unit_quaternion(vals[3:]))
-    if args.tt is not None:
-        position = getattr(cfg.constraint, 'position', None)
-        if position is None:
-            raise ModelError('--tt needs a config with constraint.position (constraint.type slice)')
-        return position, tilt_torsion_to_matrix(_finite(args.tt, '--tt'))
-    p, tau = cfg.constraint.pose(_finite(args.params, '--params'))
-    return p, tilt_torsion_to_matrix(tau)
+    """(p, R) of whichever of --pose, --tt, --params was given (the pose-token forms)."""
+    form, values = next((f, v) for f, v in (('pose', args.pose), ('tt', args.tt),
+                                             ('params', args.params)) if v is not None)
+    waypoint = parse_waypoint([form, *values], cfg.queries)
+    return waypoint_pose(cfg.constraint, waypoint)
 
 
 def _as_json(feas: WrenchFeasibility) -> dict:
@@ -91,4 +83,4 @@ def run(args: argparse.Namespace) -> int:
     if not feas.nonsingular:
         raise ModelError(f'the force Jacobian J is singular at this pose (det J = {float(feas.det_J):.3g})')
     print(json.dumps(_as_json(feas)) if args.json else _as_text(cfg, p, rot, feas))
-    return 0 if feas.feasible else 1
+    return ExitCode.SUCCESS if feas.feasible else ExitCode.FAILURE

@@ -11,9 +11,10 @@ import importlib
 import sys
 from typing import Callable, NoReturn, Sequence
 
+from ..planning.status import ExitCode
+
 #: subcommand modules of this package, in the order shown by --help
 SUBCOMMANDS: list[str] = ['check', 'plan', 'map']
-EXIT_BAD_INPUT = 2
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -21,7 +22,7 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         print(f'error: {self.prog}: {message}', file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
+        raise SystemExit(ExitCode.BAD_INPUT)
 
 
 def guarded(action: Callable[[], int]) -> int:
@@ -31,7 +32,7 @@ def guarded(action: Callable[[], int]) -> int:
     except (ValueError, OSError) as exc:
         message = ' '.join(str(exc).split()) or type(exc).__name__
         print(f'error: {message}', file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return ExitCode.BAD_INPUT
 
 
 def build_parser() -> argparse.ArgumentParser:

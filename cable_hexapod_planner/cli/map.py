@@ -11,6 +11,9 @@ import numpy as np
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
 from ..files.path_document import load_path
 from ..model.cspace import compute_map, require_2d
+from ..model.pose_parameters import waypoint_params
+from ..planning.status import ExitCode
+from .pose_tokens import parse_waypoint
 
 FORMATS = ('png', 'pdf', 'svg')
 MAX_RESOLUTION = 8000
@@ -95,12 +98,10 @@ def run(args: argparse.Namespace) -> int:
         start, goal = paths[0].start, paths[-1].goal
     else:
         names = list(args.query) if args.query else list(cfg.queries)[:2]
-        for name in names:
-            if name not in cfg.queries:
-                raise ValueError(f"unknown query {name!r}; known: {', '.join(cfg.queries) or 'none'}")
+        ends = [waypoint_params(cfg.constraint, parse_waypoint([name], cfg.queries))
+                for name in names]
         legs = [tuple(names)] if len(names) == 2 else []
-        start = cfg.queries[names[0]] if len(names) == 2 else None
-        goal = cfg.queries[names[1]] if len(names) == 2 else None
+        start, goal = ends if len(names) == 2 else (None, None)
     query = map_figure.query_title(legs)
     title = map_figure.map_title(config_path.name, cfg.robot, cfg.constraint, query)
 
@@ -121,4 +122,4 @@ def run(args: argparse.Namespace) -> int:
         lo = min(float(np.min(d.tension_min)) for d in paths)
         hi = max(float(np.max(d.tension_max)) for d in paths)
         print(f'{envelope}: tensions in [{lo:.4g}, {hi:.4g}] N along {sum(len(d.s) for d in paths)} samples')
-    return 0
+    return ExitCode.SUCCESS

@@ -3,44 +3,103 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
-
+from ..files.path_document import plan_document, write_document
 from ..model.parameters import PlannerConfig
-from ..planning.planner import Planner, PlannerSettings, PlanResult, PlanStatus
-from ..model.pose_parameters import CONSTRAINT_CHOICES, constraint_variant, convert_params
-from .pose_tokens import parse_pose
-from ..planning.search import Strategy
+from ..model.pose_parameters import (CONSTRAINT_CHOICES, ConstraintParams, constraint_variant,
+                                     convert_params, waypoint_params)
+from ..planning.planner import Planner, PlanResult
+from ..planning.planner_settings import PlannerSettings
+from ..planning.status import exit_code
+from .pose_tokens import HELP as POSE_HELP
+from .pose_tokens import parse_waypoint
 
-#: exit codes: 0 found, 1 no path within the budget, 2 bad input
-EXIT_FOUND, EXIT_NO_PATH, EXIT_BAD_INPUT = 0, 1, 2
-_BAD_INPUT = {PlanStatus.INVALID_REQUEST, PlanStatus.START_INFEASIBLE, PlanStatus.GOAL_INFEASIBLE,
-              PlanStatus.START_OFF_CONSTRAINT, PlanStatus.GOAL_OFF_CONSTRAINT}
-POSE_HELP = ("'pose X Y Z QX QY QZ QW' (m, quaternion x y z w), 'tt PHI THETA SIGMA' (rad), "
-             "'params ...' (the constraint's parameters) or a query name of the config")
+#: options that set one planner setting each (their type, choices and help come from its row)
+SETTING_OPTIONS = {'--strategy': 'planner.strategy', '--max-charts': 'planner.max_charts',
+                   '--timeout': 'planner.timeout'}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'plan', help='plan a wrench-feasible path',
-        description='Plan a wrench-feasible path (exit 0 found, 1 no path or budget, 2 bad input).')
+        description='Plan a wrench-feasible path (exit 0 found, 1 not found: no path, budget or '
+                    'timeout, 2 bad input).')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--start', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
     parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
-    parser.add_argument('--strategy', choices=[s.value for s in Strategy])
+    for flag, name in SETTING_OPTIONS.items():
+        r = settings.row(name)
+        parser.add_argument(flag, dest=r.short_name, type=_text_parser(r),
+                            choices=list(r.choices) or None, help=_help(r))
+    parser.add_argument('--no-smoothing', action='store_true',
+                        help='keep the chart path as found (planner.smoothing false)')
+    parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='any planner.* setting, as ROS writes it (e.g. '
+                             '-p planner.margin_floor:=0.01); `settings` lists them')
     parser.add_argument('--constraint', choices=CONSTRAINT_CHOICES,
                         help="plan on the config's constraint (default) or a variant of it")
     parser.add_argument('--output', type=Path, help='write path.json here')
-    parser.add_argument('--max-charts', type=int, help='chart budget')
-    parser.add_argument('--timeout', type=float, help='wall-clock budget [s]')
-    parser.add_argument('--no-smoothing', action='store_true', help='keep the chart path as found')
     parser.add_argument('--atlas', action='store_true', help='include the atlas in path.json')
     parser.set_defaults(run=run)
+
+
+def _help(r: settings.Setting) -> str:
+    unit = f' [{r.unit}]' if r.unit and r.unit != '-' else ''
+    return f'{r.description}{unit}: {r.rule()} (default: the config, else {r.default})'
+
+
+def _text_parser(r: settings.Setting):
+    """Text -> value of a row's kind, checked by the row (argparse reports the error)."""
+    def parse(text: str) -> Any:
+        value = setting_value(r, text)
+        reason = r.problem(value)
+        if reason:
+            raise argparse.ArgumentTypeError(reason)
+        return value
+
+    parse.__name__ = r.kind
+    return parse
+
+
+def setting_value(r: settings.Setting, text: str) -> Any:
+    """The value a text means for a row (as ROS reads a ``-p name:=value``)."""
+    if r.kind == 'bool':
+        lowered = text.strip().lower()
+        return {'true': True, 'false': False}.get(lowered, text)
+    if r.kind in ('int', 'float'):
+        try:
+            return int(text) if r.kind == 'int' else float(text)
+        except ValueError:
+            return text
+    return text
+
+
+def planner_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """Planner settings given on the command line, by short name."""
+    out = {}
+    for item in args.param:
+        name, sep, text = item.partition(':=')
+        if not sep or not name.startswith('planner.') or name not in settings.SETTINGS:
+            raise ValueError(f'-p {item}: give planner.NAME:=VALUE with NAME one of '
+                             f"{', '.join(settings.section(settings.PLANNER, 'planner'))}")
+        r = settings.row(name)
+        value = setting_value(r, text)
+        r.check(value)
+        out[r.short_name] = value
+    for name in SETTING_OPTIONS.values():
+        short = settings.row(name).short_name
+        if getattr(args, short) is not None:
+            out[short] = getattr(args, short)
+    if args.no_smoothing:
+        out['smoothing'] = False
+    return out
 
 
 def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: dict,
@@ -51,36 +110,29 @@ def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: d
     constraint = config.constraint
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)
-    settings = PlannerSettings.from_mapping({**config.planner, **overrides})
-    return (Planner(config.robot, constraint, settings),
+    planner_settings = PlannerSettings.from_mapping({**config.planner, **overrides})
+    return (Planner(config.robot, constraint, planner_settings),
             convert_params(start, config.constraint, constraint),
             convert_params(goal, config.constraint, constraint))
 
 
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config or shipped_config_path())
-    overrides = {k: v for k, v in (('strategy', args.strategy), ('max_charts', args.max_charts),
-                                   ('timeout', args.timeout)) if v is not None}
-    if args.no_smoothing:
-        overrides['smoothing'] = False
-    planner, start, goal = planner_for(config, args.constraint, overrides,
-                                       parse_pose(args.start, config), parse_pose(args.goal, config))
-    constraint = planner.constraint
+    start, goal = (waypoint_params(config.constraint, parse_waypoint(tokens, config.queries))
+                   for tokens in (args.start, args.goal))
+    planner, start, goal = planner_for(config, args.constraint, planner_overrides(args),
+                                       start, goal)
     progress = _progress_line if sys.stderr.isatty() else None
-    result = planner.plan(start, goal, progress=progress)
+    result = planner.plan(ConstraintParams(start), ConstraintParams(goal), progress=progress)
     if progress is not None:
         print('\r\033[K', end='', file=sys.stderr)
     _report(result)
     if args.output is not None:
-        doc = result.to_json()
-        doc.update(start=start.tolist(), goal=goal.tolist(), constraint=list(constraint.param_names),
-                   config=str(config.source))
-        if args.atlas:
-            doc['atlas'] = planner.atlas_summary()
-        args.output.write_text(json.dumps(doc, indent=1, allow_nan=False, default=_json_default))
-    if result.success:
-        return EXIT_FOUND
-    return EXIT_BAD_INPUT if result.status in _BAD_INPUT else EXIT_NO_PATH
+        extra = {'atlas': planner.atlas_summary()} if args.atlas else {}
+        write_document(args.output, plan_document(
+            result, start=start.tolist(), goal=goal.tolist(),
+            constraint=list(planner.constraint.param_names), config=str(config.source), **extra))
+    return int(exit_code(result.status))
 
 
 def _progress_line(charts: int, best: float) -> None:
@@ -96,9 +148,3 @@ def _report(result: PlanResult) -> None:
     if result.path is not None:
         print(f'cost {result.cost:.4f}, {len(result.path)} samples, min tension margin '
               f'{result.path.min_tension_margin:.4f} N')
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    raise TypeError(f'not JSON serialisable: {type(value).__name__}')

@@ -1,4 +1,5 @@
-"""Start and goal poses as people type them, one parser for every command.
+"""
+Start and goal poses as people type them: one parser for plan, check, map and the client.
 
 Forms (the first word picks one):
   pose X Y Z QX QY QZ QW   position [m] and unit quaternion (x, y, z, w) in the base frame
@@ -10,19 +11,23 @@ Forms (the first word picks one):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..model.parameters import PlannerConfig
-from ..model.pose_parameters import params_from_pose, params_from_tilt_torsion
+from ..model.pose_parameters import ConstraintParams, Pose, TiltTorsion, Waypoint
 
 FORMS = ('pose', 'tt', 'params')
+#: the help text of an option taking a pose
+HELP = ("'pose X Y Z QX QY QZ QW' (m, quaternion x y z w), 'tt PHI THETA SIGMA' (rad), "
+        "'params ...' (the constraint's parameters) or a query name of the config")
 
 
-def _numbers(tokens: Sequence[str], count: int, form: str) -> np.ndarray:
-    if len(tokens) != count:
+def _numbers(tokens: Sequence[str], count: int | None, form: str) -> np.ndarray:
+    if count is not None and len(tokens) != count:
         raise ValueError(f"'{form}' takes {count} numbers, got {len(tokens)}")
+    if not tokens:
+        raise ValueError(f"'{form}' takes numbers, got none")
     try:
         values = np.array([float(t) for t in tokens])
     except ValueError:
@@ -32,22 +37,22 @@ def _numbers(tokens: Sequence[str], count: int, form: str) -> np.ndarray:
     return values
 
 
-def parse_pose(tokens: Sequence[str], config: PlannerConfig) -> np.ndarray:
-    """lambda from one of the forms above; ValueError (OffConstraintError) with a clear message."""
+def parse_waypoint(tokens: Sequence[str], queries: Mapping[str, np.ndarray]) -> Waypoint:
+    """The waypoint of one of the forms above; ValueError with a clear message otherwise."""
     if not tokens:
         raise ValueError("empty pose: give 'pose ...', 'tt ...', 'params ...' or a query name")
     form, rest = tokens[0], list(tokens[1:])
-    constraint = config.constraint
     if form == 'pose':
         values = _numbers(rest, 7, form)
-        return params_from_pose(constraint, values[:3], values[3:])
+        return Pose(values[:3], values[3:])
     if form == 'tt':
-        return params_from_tilt_torsion(constraint, _numbers(rest, 3, form))
+        return TiltTorsion(_numbers(rest, 3, form))
     if form == 'params':
-        return _numbers(rest, len(constraint.param_names), form)
+        return ConstraintParams(_numbers(rest, None, form))
     if rest:
-        raise ValueError(f"unknown pose form {form!r}; use one of {', '.join(FORMS)} or a query name")
-    if form not in config.queries:
-        known = ', '.join(config.queries) or 'none'
-        raise ValueError(f'unknown pose form or query {form!r}; queries in the config: {known}')
-    return np.asarray(config.queries[form], float)
+        raise ValueError(f"unknown pose form {form!r}; use one of {', '.join(FORMS)} "
+                         f'or a query name')
+    if form not in queries:
+        known = ', '.join(queries) or 'none'
+        raise ValueError(f'unknown query or pose form {form!r}; queries in the config: {known}')
+    return ConstraintParams(np.asarray(queries[form], float))

@@ -1,19 +1,79 @@
-"""path.json: the planner's output document, written and read here and nowhere else."""
+"""
+path.json, the planner's output document: written and read here and nowhere else.
+
+Fields (SI units, base frame, quaternions x y z w): ``format_version``, ``status``,
+``message``, ``cost`` (null when none), ``stats``, ``poses`` (position, orientation),
+``params`` (the constraint's lambda), ``cable_lengths``, ``f0``, ``tension_min`` and
+``tension_max`` (= f0 -/+ v, the envelope of Fig. 7), ``path_parameter``; what the caller adds
+(``start``, ``goal``, ``constraint`` (parameter names), ``config``, ``atlas``).  A document
+without ``format_version`` is read as version 1 (the same fields).
+"""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..model.constraints import ParametricConstraint
 from ..model.orientation import quaternion_to_matrix, so3_distance, tilt_torsion_to_matrix
 from ..model.robot import N_CABLES
+from ..planning.cable_path import CablePath
+from ..planning.planner import PlanResult
 
+FORMAT_VERSION = 1
 #: tolerance [m, rad] of the check that a path.json's poses lie on the config's constraint
 ON_CONSTRAINT_TOL = 1e-4
+
+
+def poses_field(positions: np.ndarray, quaternions: np.ndarray) -> list[dict]:
+    """The ``poses`` of a document: position [m] and orientation (x, y, z, w) per sample."""
+    return [{'position': p.tolist(), 'orientation': q.tolist()}
+            for p, q in zip(np.asarray(positions, float), np.asarray(quaternions, float))]
+
+
+def path_fields(path: CablePath | None) -> dict[str, Any]:
+    """The per-sample fields of a document (empty lists without a path)."""
+    if path is None:
+        return {'poses': [], 'cable_lengths': [], 'tension_min': [], 'tension_max': []}
+    return {'poses': poses_field(path.positions, path.quaternions),
+            'params': path.params.tolist(), 'cable_lengths': path.cable_lengths.tolist(),
+            'f0': path.f0.tolist(), 'tension_min': path.tension_min.tolist(),
+            'tension_max': path.tension_max.tolist(), 'path_parameter': path.s.tolist()}
+
+
+def header(status: str, message: str, cost: float) -> dict[str, Any]:
+    """The fields every document starts with."""
+    return {'format_version': FORMAT_VERSION, 'status': status, 'message': message,
+            'cost': float(cost) if np.isfinite(cost) else None}
+
+
+def plan_document(result: PlanResult, **extra: Any) -> dict[str, Any]:
+    """The document of a planner's result, with the caller's fields (start, goal, ...)."""
+    doc = header(result.status.value, result.message, result.cost)
+    doc['stats'] = result.stats
+    doc.update(path_fields(result.path))
+    doc.update(extra)
+    return doc
+
+
+def dumps(doc: dict[str, Any]) -> str:
+    """The JSON text of a document (numpy scalars as numbers, no NaN)."""
+    return json.dumps(doc, indent=1, allow_nan=False, default=_json_default)
+
+
+def write_document(path: str | Path, doc: dict[str, Any]) -> None:
+    """Write a document to a file."""
+    Path(path).write_text(dumps(doc))
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    raise TypeError(f'not JSON serialisable: {type(value).__name__}')
 
 
 @dataclass(frozen=True)
@@ -61,6 +121,10 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
         raise ValueError(f'{name} is not a path.json: {str(exc).splitlines()[0]}') from None
     if not isinstance(doc, dict):
         raise ValueError(f'{name} is not a path.json: expected a JSON object')
+    version = doc.get('format_version', FORMAT_VERSION)
+    if version != FORMAT_VERSION:
+        raise ValueError(f'{name} has format_version {version!r}; this planner reads '
+                         f'{FORMAT_VERSION}')
     status = str(doc.get('status', 'found'))
     k = constraint.dim
     names = doc.get('constraint')

@@ -40,6 +40,7 @@ from ..model.constraints import ParametricConstraint
 from ..model.feasibility import N_MARGINS, WrenchFeasibility, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
 from ..model.orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
+from ..settings import check
 from ..model.robot import HexapodRobot, ModelError
 
 _ANGLE_PERIODIC = np.array([True, False, True])
@@ -53,10 +54,8 @@ class ConditionedNavigationManifold(Manifold):
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
                  slack_weight: float = 0.2, margin_floor: float = 1e-3,
                  edge_step: float = 0.01) -> None:
-        if not 0.0 < slack_weight <= 10.0:
-            raise ValueError(f'slack_weight must be in (0, 10], got {slack_weight}')
-        if not 0.0 < margin_floor < 1.0:
-            raise ValueError(f'margin_floor must be in (0, 1), got {margin_floor}')
+        check('planner.slack_weight', slack_weight)
+        check('planner.margin_floor', margin_floor)
         self.robot = robot
         self.constraint = constraint
         self.slack_weight = float(slack_weight)
@@ -64,7 +63,7 @@ class ConditionedNavigationManifold(Manifold):
         if not 0.0 < edge_step <= 1.0:
             raise ValueError(f'edge_step must be in (0, 1], got {edge_step}')
         self.edge_step = float(edge_step)
-        self.rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+        self.rho = robot.platform_radius
         k = len(constraint.param_names)
         self.dim = k
         self.layout = Layout([('lam', (k,)), ('position', (3,)), ('angles', (3,)),

@@ -1,16 +1,10 @@
-"""The robot, its pose constraint and named queries from flat, dotted ROS parameter names (SI).
+"""
+The robot, its pose constraint and named queries from flat, dotted ROS parameter names (SI).
 
 A parameters file's nested mappings flatten to these names (arrays are flat, as ROS
-parameters cannot be nested lists); :mod:`..files.params_file` reads the file:
-
-- robot.name, robot.base_anchors (18, m), robot.platform_anchors (18, m)
-- limits.length_min / length_max (m), limits.tension_min / tension_max (N): 6 values or one
-- wrench.center (6: N, N m), wrench.matrix (36, row-major) or wrench.matrix_diagonal (6),
-  wrench.load_point (3, m, platform frame)
-- constraint.type: slice | sphere | sphere_free_torsion | free; slice: constraint.position (3),
-  constraint.torsion (rad); sphere: constraint.sphere_center (3), constraint.sphere_radius
-- queries.<name>: constraint parameters of a named pose
-- planner.*: planner settings, kept as given
+parameters cannot be nested lists); :mod:`..files.params_file` reads the file.  The names,
+sizes and ranges are the rows of :mod:`..settings` (robot.*, limits.*, wrench.*,
+constraint.*, queries.*); planner.* values are kept as given for the planner's settings.
 """
 
 from __future__ import annotations
@@ -22,15 +16,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .constraints import (
-    FreeConstraint,
-    ParametricConstraint,
-    SliceConstraint,
-    SphereConstraint,
-)
-from .robot import N_CABLES, HexapodRobot, ModelError, WrenchEllipsoid
+from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
+from .robot import LIMIT_NAMES, N_CABLES, HexapodRobot, ModelError, WrenchEllipsoid
+from .. import settings
 
-CONSTRAINT_TYPES = ('slice', 'sphere', 'sphere_free_torsion', 'free')
+CONSTRAINT_TYPES = settings.row('constraint.type').choices
 # model field names (as in ModelError messages) -> parameter names
 _FIELD_KEYS = {
     'base_anchors': 'robot.base_anchors',
@@ -43,7 +33,7 @@ _FIELD_KEYS = {
     'matrix': 'wrench.matrix',
     'load_point': 'wrench.load_point',
 }
-_FIELD_RE = re.compile(r'\b(' + '|'.join(_FIELD_KEYS) + r')\b')
+_FIELD_RE = re.compile(r'(?<![.\w])(' + '|'.join(_FIELD_KEYS) + r')\b')
 
 
 @dataclass(frozen=True)
@@ -63,61 +53,62 @@ class PlannerConfig:
         return self.constraint.pose(self.queries[name])
 
 
-def _array(params: Mapping[str, Any], key: str, size: int, scalar_ok: bool = False) -> np.ndarray:
+def _numbers(params: Mapping[str, Any], key: str) -> np.ndarray:
+    """The value of a numeric parameter, checked against its row (sizes, bounds, finite)."""
     if key not in params:
         raise ModelError(f'missing parameter {key}')
+    value = params[key]
+    value = value.tolist() if isinstance(value, np.ndarray) else value
     try:
-        arr = np.asarray(params[key])
-    except ValueError as exc:  # ragged nesting
-        raise ModelError(f'{key} must be a flat list of numbers') from exc
-    if arr.dtype.kind not in 'iuf':  # e.g. YAML 1.1 reads 1.0e4 (no exponent sign) as a string
-        raise ModelError(f'{key} must be numeric, got {params[key]!r}')
-    arr = arr.astype(float)
-    if scalar_ok and arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    arr = np.atleast_1d(arr)
-    if arr.shape != (size,):
-        raise ModelError(f"{key} must have {size} number{'s' if size > 1 else ''}, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ModelError(f'{key} must be finite')
-    return arr
+        settings.check(key, list(value) if isinstance(value, tuple) else value)
+    except settings.SettingError as exc:
+        raise ModelError(str(exc)) from None
+    return np.atleast_1d(np.asarray(value, dtype=float))
 
 
-def _scalar(params: Mapping[str, Any], key: str) -> float:
-    return float(_array(params, key, 1)[0])
+def _limit(params: Mapping[str, Any], key: str) -> np.ndarray | float:
+    """A limit given for every cable or once for all of them."""
+    arr = _numbers(params, key)
+    return float(arr[0]) if arr.size == 1 else arr
 
 
 def _robot(params: Mapping[str, Any]) -> HexapodRobot:
     if ('wrench.matrix' in params) == ('wrench.matrix_diagonal' in params):
         raise ModelError('give exactly one of wrench.matrix and wrench.matrix_diagonal')
     if 'wrench.matrix' in params:
-        matrix = _array(params, 'wrench.matrix', 36).reshape(6, 6)
+        matrix = _numbers(params, 'wrench.matrix').reshape(6, 6)
     else:
-        matrix = np.diag(_array(params, 'wrench.matrix_diagonal', 6))
-    center, load_point = _array(params, 'wrench.center', 6), _array(params, 'wrench.load_point', 3)
-    anchors = {n: _array(params, f'robot.{n}', 3 * N_CABLES).reshape(N_CABLES, 3)
+        matrix = np.diag(_numbers(params, 'wrench.matrix_diagonal'))
+    center, load_point = _numbers(params, 'wrench.center'), _numbers(params, 'wrench.load_point')
+    anchors = {n: _numbers(params, f'robot.{n}').reshape(N_CABLES, 3)
                for n in ('base_anchors', 'platform_anchors')}
-    limits = {n: _array(params, f'limits.{n}', N_CABLES, scalar_ok=True)
-              for n in ('length_min', 'length_max', 'tension_min', 'tension_max')}
+    limits = {n: _limit(params, f'limits.{n}') for n in LIMIT_NAMES}
+    name = params.get('robot.name', settings.row('robot.name').default)
     try:
+        settings.check('robot.name', name)
         ellipsoid = WrenchEllipsoid(center, matrix, load_point)
-        return HexapodRobot(**anchors, **limits, ellipsoid=ellipsoid, name=str(params.get('robot.name', 'hexapod')))
+        return HexapodRobot(**anchors, **limits, ellipsoid=ellipsoid, name=name)
     except ModelError as exc:  # name the parameters, not the model's fields
         raise ModelError(_FIELD_RE.sub(lambda m: _FIELD_KEYS[m.group(1)], str(exc))) from exc
+    except settings.SettingError as exc:
+        raise ModelError(str(exc)) from None
 
 
 def _constraint(params: Mapping[str, Any]) -> ParametricConstraint:
     kind = params.get('constraint.type')
-    if kind not in CONSTRAINT_TYPES:
-        raise ModelError(f"constraint.type must be one of {', '.join(CONSTRAINT_TYPES)}, got {kind!r}")
+    try:
+        settings.check('constraint.type', kind)
+    except settings.SettingError as exc:
+        raise ModelError(str(exc)) from None
     try:
         if kind == 'slice':
-            return SliceConstraint(_array(params, 'constraint.position', 3), _scalar(params, 'constraint.torsion'))
+            return SliceConstraint(_numbers(params, 'constraint.position'),
+                                   float(_numbers(params, 'constraint.torsion')[0]))
         if kind == 'free':
             return FreeConstraint()
         return SphereConstraint(
-            _array(params, 'constraint.sphere_center', 3),
-            _scalar(params, 'constraint.sphere_radius'),
+            _numbers(params, 'constraint.sphere_center'),
+            float(_numbers(params, 'constraint.sphere_radius')[0]),
             free_torsion=(kind == 'sphere_free_torsion'),
         )
     except ModelError:
@@ -126,15 +117,22 @@ def _constraint(params: Mapping[str, Any]) -> ParametricConstraint:
         raise ModelError(f'constraint: {exc}') from exc
 
 
+def _query(params: Mapping[str, Any], key: str, constraint: ParametricConstraint) -> np.ndarray:
+    lam = _numbers(params, key)
+    if lam.size != constraint.dim:
+        raise ModelError(f"{key} must have {constraint.dim} number{'s' if constraint.dim > 1 else ''}"
+                         f', got {lam.size}')
+    return lam
+
+
 def config_from_parameters(params: Mapping[str, Any], source: Path | None = None) -> PlannerConfig:
     """Build and validate a PlannerConfig from flat dotted parameter names (YAML or ROS node)."""
     robot = _robot(params)
     constraint = _constraint(params)
-    queries = {
-        key.split('.', 1)[1]: _array(params, key, constraint.dim)
-        for key in params if key.startswith('queries.')
-    }
-    planner = {key.split('.', 1)[1]: value for key, value in params.items() if key.startswith('planner.')}
+    queries = {key.split('.', 1)[1]: _query(params, key, constraint)
+               for key in params if key.startswith('queries.')}
+    planner = {key.split('.', 1)[1]: value for key, value in params.items()
+               if key.startswith('planner.')}
     return PlannerConfig(robot, constraint, queries, planner, source)
 
 

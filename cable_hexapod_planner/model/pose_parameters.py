@@ -3,6 +3,8 @@ constraint's relatives (sphere with sigma free, free-flying) and representation 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
@@ -22,9 +24,7 @@ class OffConstraintError(ValueError):
 def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
                      quaternion: np.ndarray) -> np.ndarray:
     """lambda of a pose given as position and quaternion (x, y, z, w); OffConstraintError if off."""
-    position = np.asarray(position, float)
-    if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise ValueError('position must be 3 finite numbers')
+    position = _finite(position, 3, 'position')
     rot = quaternion_to_matrix(check_unit_quaternion(np.asarray(quaternion, float)))
     try:
         return constraint.params_from_pose(position, matrix_to_tilt_torsion(rot))
@@ -32,15 +32,21 @@ def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
         raise OffConstraintError(str(exc)) from None
 
 
+def tilt_torsion_position(constraint: ParametricConstraint, tau: np.ndarray) -> np.ndarray:
+    """The platform position the constraint gives an orientation: the slice's own, or the
+    point of the sphere where the platform is tangent with that tilt and azimuth (Eq. 16)."""
+    tau = _finite(tau, 3, 'tilt-and-torsion angles')
+    if isinstance(constraint, SliceConstraint):
+        return constraint.position
+    if isinstance(constraint, SphereConstraint):
+        return constraint.pose(np.r_[tau[0] + np.pi, 0.5 * np.pi - tau[1], tau[2]][
+            :len(constraint.param_names)])[0]
+    raise ValueError("tilt-and-torsion angles alone do not fix the position here; use 'pose'")
+
+
 def params_from_tilt_torsion(constraint: ParametricConstraint, tau: np.ndarray) -> np.ndarray:
     """lambda of an orientation alone, where the constraint fixes the position from it."""
-    if isinstance(constraint, SliceConstraint):
-        position = constraint.position
-    elif isinstance(constraint, SphereConstraint):
-        position = constraint.pose(np.r_[tau[0] + np.pi, 0.5 * np.pi - tau[1], tau[2]][
-            :len(constraint.param_names)])[0]
-    else:
-        raise ValueError("tilt-and-torsion angles alone do not fix the position here; use 'pose'")
+    position = tilt_torsion_position(constraint, tau)
     try:
         return constraint.params_from_pose(position, np.asarray(tau, float))
     except ValueError as exc:
@@ -103,3 +109,65 @@ def align_representation(constraint: ParametricConstraint, lam: np.ndarray,
         if np.linalg.norm(p1 - p0) < 1e-9 and so3_distance(r0, tilt_torsion_to_matrix(tau1)) < 1e-9:
             lam = trial
     return lam
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A platform pose in the base frame: position [m] and quaternion (x, y, z, w)."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+
+
+@dataclass(frozen=True)
+class TiltTorsion:
+    """An orientation as tilt-and-torsion angles [rad]; the constraint fixes the position."""
+
+    angles: np.ndarray
+
+
+@dataclass(frozen=True)
+class ConstraintParams:
+    """The pose constraint's own parameters lambda (Eq. 14)."""
+
+    values: np.ndarray
+
+
+#: a start or goal as a user, a message or a config gives it
+Waypoint = Pose | TiltTorsion | ConstraintParams
+
+
+def waypoint_params(constraint: ParametricConstraint, waypoint: Waypoint) -> np.ndarray:
+    """lambda of a waypoint; OffConstraintError if the constraint does not hold it, ValueError
+    if it is malformed (non-finite, non-unit quaternion, wrong number of parameters)."""
+    if isinstance(waypoint, Pose):
+        return params_from_pose(constraint, waypoint.position, waypoint.quaternion)
+    if isinstance(waypoint, TiltTorsion):
+        return params_from_tilt_torsion(constraint, waypoint.angles)
+    if isinstance(waypoint, ConstraintParams):
+        return _finite(waypoint.values, constraint.dim,
+                       f"parameters ({', '.join(constraint.param_names)})")
+    raise TypeError(f'not a waypoint: {waypoint!r}')
+
+
+def waypoint_pose(constraint: ParametricConstraint,
+                  waypoint: Waypoint) -> tuple[np.ndarray, np.ndarray]:
+    """(position, rotation matrix) of a waypoint; a Pose, or angles at the position the
+    constraint gives them, need not lie on the constraint."""
+    if isinstance(waypoint, Pose):
+        position = _finite(waypoint.position, 3, 'position')
+        return position, quaternion_to_matrix(check_unit_quaternion(waypoint.quaternion))
+    if isinstance(waypoint, TiltTorsion):
+        return (tilt_torsion_position(constraint, waypoint.angles),
+                tilt_torsion_to_matrix(waypoint.angles))
+    p, tau = constraint.pose(waypoint_params(constraint, waypoint))
+    return p, tilt_torsion_to_matrix(tau)
+
+
+def _finite(values: np.ndarray, size: int, what: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f'{what} must be {size} numbers, got shape {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{what} must be finite')
+    return arr

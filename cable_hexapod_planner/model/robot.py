@@ -11,7 +11,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from .. import settings
+
 N_CABLES = 6
+#: the four per-cable limits (Eqs. 3, 8, 9), as fields of HexapodRobot and as limits.* parameters
+LIMIT_NAMES = ('length_min', 'length_max', 'tension_min', 'tension_max')
 
 
 class ModelError(ValueError):
@@ -130,17 +134,18 @@ class HexapodRobot:
     base_anchor_skews: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3)) for n in ('base_anchors', 'platform_anchors')}
-        limits = {
-            n: _array(getattr(self, n), n, (N_CABLES,), broadcast=True)
-            for n in ('length_min', 'length_max', 'tension_min', 'tension_max')
-        }
+        anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3))
+                   for n in ('base_anchors', 'platform_anchors')}
+        limits = {n: _array(getattr(self, n), n, (N_CABLES,), broadcast=True) for n in LIMIT_NAMES}
+        for n, values in limits.items():
+            try:
+                settings.check(f'limits.{n}', values.tolist())
+            except settings.SettingError as exc:
+                raise ModelError(str(exc)) from None
         for lo, hi in (('length_min', 'length_max'), ('tension_min', 'tension_max')):
             for i in range(N_CABLES):
-                if not limits[lo][i] > 0.0:
-                    raise ModelError(f'{lo} must be > 0 for cable {i + 1}, got {limits[lo][i]:g}')
                 if not limits[lo][i] < limits[hi][i]:
-                    raise ModelError(f'{lo} must be < {hi} for cable {i + 1}, got '
+                    raise ModelError(f'limits.{lo} must be < limits.{hi} for cable {i + 1}, got '
                                      f'{limits[lo][i]:g} >= {limits[hi][i]:g}')
         if not isinstance(self.ellipsoid, WrenchEllipsoid):
             raise ModelError('ellipsoid must be a WrenchEllipsoid')
@@ -150,3 +155,12 @@ class HexapodRobot:
         skews = skew(self.base_anchors)
         skews.setflags(write=False)
         object.__setattr__(self, 'base_anchor_skews', skews)
+        if not self.platform_radius > 0.0:
+            raise ModelError('platform_anchors are all at the platform origin: the platform '
+                             'radius is 0')
+
+    @property
+    def platform_radius(self) -> float:
+        """rho, the largest distance of a platform anchor from P [m] (a rotation of 1 rad moves
+        the anchors by about rho: the length that weighs like one radian)."""
+        return float(np.max(np.linalg.norm(self.platform_anchors, axis=1)))

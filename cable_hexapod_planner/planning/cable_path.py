@@ -38,18 +38,10 @@ class CablePath:
     s: np.ndarray
 
     @classmethod
-    def from_samples(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
-                     angles: np.ndarray) -> 'CablePath':
-        """Evaluate the model along samples given as params, positions and tilt-torsion angles."""
-        rotations = tilt_torsion_to_matrix(angles)
-        return cls.from_feasibility(robot, params, positions, rotations,
-                                    evaluate(robot, positions, rotations))
-
-    @classmethod
     def from_feasibility(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
                          rotations: np.ndarray, ev: WrenchFeasibility) -> 'CablePath':
         """The path of samples whose model evaluation ``ev`` the caller already has."""
-        rho = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+        rho = robot.platform_radius
         steps = np.zeros(len(positions))
         if len(positions) > 1:
             steps[1:] = (so3_distance(rotations[:-1], rotations[1:])
@@ -70,16 +62,3 @@ class CablePath:
     def min_tension_margin(self) -> float:
         """Smallest distance [N] of the tension envelope from the tension limits."""
         return float(tension_margins(self.margins).min())
-
-    def to_json(self) -> dict:
-        """The path part of path.json (metres, newtons, base frame, quaternions x y z w)."""
-        return {
-            'poses': [{'position': p.tolist(), 'orientation': q.tolist()}
-                      for p, q in zip(self.positions, self.quaternions)],
-            'params': self.params.tolist(),
-            'cable_lengths': self.cable_lengths.tolist(),
-            'f0': self.f0.tolist(),
-            'tension_min': self.tension_min.tolist(),
-            'tension_max': self.tension_max.tolist(),
-            'path_parameter': self.s.tolist(),
-        }

@@ -9,13 +9,12 @@ cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields, replace
-from enum import Enum
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..atlas.atlas import Atlas, AtlasParameters
+from ..atlas.atlas import Atlas
 from .cable_path import CablePath
 from ..manifold.conditioned_manifold import ConditionedNavigationManifold
 from ..model.constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
@@ -23,99 +22,14 @@ from .costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3Geodesi
 from ..model.feasibility import MARGIN_NAMES, binding_constraint, evaluate
 from ..manifold.manifold import wrap_angles
 from ..model.orientation import so3_distance, tilt_torsion_to_matrix
-from ..model.pose_parameters import OffConstraintError, align_representation, params_from_pose
+from ..model.pose_parameters import (OffConstraintError, Pose, Waypoint, align_representation,
+                                     waypoint_params)
 from .path import atlas_path, densify, flatten, shortcut
 from ..model.robot import HexapodRobot, ModelError
+from .planner_settings import PlannerSettings
 from .search import SearchLimits, SearchStatus, Strategy, best_first_search
+from .status import PlanStatus
 from .verification import PathVerification, verify_path
-
-COST_NAMES = ('so3', 'great_circle', 'euclidean', 'squared_euclidean')
-
-
-class PlanStatus(str, Enum):
-    """Every way a planning request can end."""
-
-    FOUND = 'found'
-    NO_PATH = 'no_path'
-    BUDGET_EXCEEDED = 'budget_exceeded'
-    TIMEOUT = 'timeout'
-    CANCELLED = 'cancelled'
-    START_INFEASIBLE = 'start_infeasible'
-    GOAL_INFEASIBLE = 'goal_infeasible'
-    START_OFF_CONSTRAINT = 'start_off_constraint'
-    GOAL_OFF_CONSTRAINT = 'goal_off_constraint'
-    INVALID_REQUEST = 'invalid_request'
-    VERIFICATION_FAILED = 'verification_failed'
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """Planner parameters (units in brackets; lengths of the atlas are in its unitless metric).
-
-    strategy          astar | gbf | bfs
-    cost              so3 | great_circle | euclidean | squared_euclidean | "" (by constraint)
-    chart_radius      r of the atlas [-]            epsilon  tangent-plane tolerance [-]
-    max_tangent_angle [rad] between neighbouring charts
-    newton_tolerance, newton_max_iterations   Newton projection settings.  The tolerance bounds
-                      the error of a projection's tangent coordinates; the points themselves are
-                      exactly on M (conditioned_manifold lifts lambda explicitly), so 1e-6 of a
-                      chart radius of 0.15 is plenty
-    max_charts        chart budget of one request   timeout  wall-clock budget [s]
-    slack_weight      weight of the log-slack variables in the metric (conditioned_manifold)
-    margin_floor      smallest margin searched, as a fraction of each limit interval [-]
-    max_rotation_step [rad] and max_translation_step [m]: the step delta between path samples
-    smoothing         shortcut smoothing of found paths
-    """
-
-    strategy: str = 'astar'
-    cost: str = ''
-    chart_radius: float = 0.25
-    epsilon: float = 0.25
-    max_tangent_angle: float = 0.5
-    newton_tolerance: float = 1e-6
-    newton_max_iterations: int = 20
-    max_charts: int = 20000
-    timeout: float = 60.0
-    slack_weight: float = 0.2
-    margin_floor: float = 1e-3
-    max_rotation_step: float = 0.01
-    max_translation_step: float = 0.001
-    smoothing: bool = True
-
-    def __post_init__(self) -> None:
-        Strategy.parse(self.strategy)
-        if self.cost not in ('',) + COST_NAMES:
-            raise ValueError(f"unknown cost {self.cost!r}; choose one of {', '.join(COST_NAMES)}")
-        ranges = {
-            'max_charts': (1, 10_000_000), 'timeout': (1e-3, 86400.0),
-            'slack_weight': (1e-3, 10.0), 'margin_floor': (1e-9, 0.5),
-            'max_rotation_step': (1e-5, 0.5), 'max_translation_step': (1e-6, 0.1),
-        }
-        for name, (lo, hi) in ranges.items():
-            value = getattr(self, name)
-            if not (np.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f'planner setting {name}={value!r} must be in [{lo}, {hi}]')
-        try:
-            self.atlas_parameters()
-        except ValueError as exc:  # name the setting, not the atlas parameter
-            raise ValueError(str(exc).replace('atlas parameter radius', 'planner setting chart_radius')
-                             .replace('atlas parameter', 'planner setting')) from None
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, object]) -> 'PlannerSettings':
-        """Settings from a dict (e.g. the ``planner`` section of a config); unknown keys rejected."""
-        known = {f.name: f.type for f in fields(cls)}
-        unknown = sorted(set(values) - set(known))
-        if unknown:
-            raise ValueError(f"unknown planner setting(s): {', '.join(unknown)}")
-        return replace(cls(), **dict(values))
-
-    def atlas_parameters(self) -> AtlasParameters:
-        """The continuation part of these settings."""
-        return AtlasParameters(radius=self.chart_radius, epsilon=self.epsilon,
-                               max_tangent_angle=self.max_tangent_angle,
-                               newton_tolerance=self.newton_tolerance,
-                               newton_max_iterations=self.newton_max_iterations)
 
 
 @dataclass
@@ -132,16 +46,6 @@ class PlanResult:
     def success(self) -> bool:
         """True when a verified path was found."""
         return self.status is PlanStatus.FOUND
-
-    def to_json(self) -> dict:
-        """The path.json document (metres, newtons, base frame)."""
-        doc = {'status': self.status.value, 'message': self.message,
-               'cost': float(self.cost) if np.isfinite(self.cost) else None, 'stats': self.stats}
-        if self.path is not None:
-            doc.update(self.path.to_json())
-        else:
-            doc.update({'poses': [], 'cable_lengths': [], 'tension_min': [], 'tension_max': []})
-        return doc
 
 
 _SEARCH_TO_PLAN = {
@@ -184,7 +88,7 @@ class Planner:
     def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
         """slack_weight, margin_floor and edge_step of the conditioned manifold; atlas edges
         are checked at the path's step delta."""
-        rho = float(np.max(np.linalg.norm(self.robot.platform_anchors, axis=1)))
+        rho = self.robot.platform_radius
         edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
         return settings.slack_weight, settings.margin_floor, edge_step
 
@@ -217,24 +121,29 @@ class Planner:
         return cost
 
     # -- planning ----------------------------------------------------------------------------
-    def plan(self, start: np.ndarray, goal: np.ndarray,
+    def plan(self, start: Waypoint, goal: Waypoint,
              cancelled: Callable[[], bool] = lambda: False,
              progress: Callable[[int, float], None] | None = None,
              strategy: str | None = None, timeout: float | None = None,
              goal_tolerance: float = 0.0) -> PlanResult:
-        """Plan from start to goal, both given as constraint parameters lambda (Eq. 14).
+        """Plan from start to goal: poses, angles or constraint parameters (Eq. 14).
 
-        With goal_tolerance > 0 (in the units of the cost), a chart centre that close to the goal
-        also ends the search; the path then ends there.
+        Waypoints that the constraint does not hold end as START/GOAL_OFF_CONSTRAINT, malformed
+        ones (NaN, non-unit quaternion, a wrong number of parameters) as INVALID_REQUEST.  A
+        Pose on a representation singularity takes the parameters nearest the other end
+        (align_representation).  With goal_tolerance > 0 (in the units of the cost), a chart
+        centre that close to the goal also ends the search; the path then ends there.
         """
         t0 = time.monotonic()
         s = self.settings
         try:
             strat = Strategy.parse(strategy or s.strategy)
-            start = self._params(start, 'start')
-            goal = self._params(goal, 'goal')
         except ValueError as exc:
             return PlanResult(PlanStatus.INVALID_REQUEST, str(exc), stats=self._stats(t0, 0, 0, 0))
+        params = self._request_params(start, goal, t0)
+        if isinstance(params, PlanResult):
+            return params
+        start, goal = params
         lifted = {}
         for name, lam, status in (('start', start, PlanStatus.START_INFEASIBLE),
                                   ('goal', goal, PlanStatus.GOAL_INFEASIBLE)):
@@ -277,28 +186,26 @@ class Planner:
             stats['goal_error'] = cost(end, xg)
         return self._finish(xs, end, outcome.charts, cost, stats, t0)
 
-    def plan_poses(self, start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.ndarray],
-                   **kwargs) -> PlanResult:
-        """plan() between poses given as (position [m], quaternion (x, y, z, w)).
-
-        Poses that the constraint does not contain end as START/GOAL_OFF_CONSTRAINT, malformed
-        ones (NaN, non-unit quaternion) as INVALID_REQUEST.  A pose on a representation
-        singularity takes the parameters nearest the other end (align_representation).
-        """
+    def _request_params(self, start: Waypoint, goal: Waypoint,
+                        t0: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:
+        """lambda of both ends, or the result that refuses the request."""
         params = []
-        for name, pose, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
-                                ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
+        for name, waypoint, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
+                                    ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
             try:
-                params.append(params_from_pose(self.constraint, *pose))
+                params.append(waypoint_params(self.constraint, waypoint))
             except OffConstraintError as exc:
                 return PlanResult(off, f'{name} is off the constraint: {exc}',
-                                  stats=self._stats(time.monotonic(), 0, 0, 0))
+                                  stats=self._stats(t0, 0, 0, 0))
             except ValueError as exc:
                 return PlanResult(PlanStatus.INVALID_REQUEST, f'{name}: {exc}',
-                                  stats=self._stats(time.monotonic(), 0, 0, 0))
-        start = align_representation(self.constraint, params[0], params[1])
-        goal = align_representation(self.constraint, params[1], start)
-        return self.plan(start, goal, **kwargs)
+                                  stats=self._stats(t0, 0, 0, 0))
+        lam_start, lam_goal = params
+        if isinstance(start, Pose):
+            lam_start = align_representation(self.constraint, lam_start, lam_goal)
+        if isinstance(goal, Pose):
+            lam_goal = align_representation(self.constraint, lam_goal, lam_start)
+        return lam_start, lam_goal
 
     def _finish(self, xs: np.ndarray, xg: np.ndarray, chain: list[int], cost: Cost,
                 stats: dict, t0: float) -> PlanResult:
@@ -368,16 +275,6 @@ class Planner:
 
     def _same_pose(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)
-
-    def _params(self, lam: np.ndarray, name: str) -> np.ndarray:
-        lam = np.asarray(lam, dtype=float)
-        k = len(self.constraint.param_names)
-        if lam.shape != (k,):
-            raise ValueError(f'{name} must have {k} parameters '
-                             f"({', '.join(self.constraint.param_names)}), got shape {lam.shape}")
-        if not np.all(np.isfinite(lam)):
-            raise ValueError(f'{name} has non-finite parameters')
-        return lam
 
     def _lift(self, lam: np.ndarray) -> tuple[np.ndarray | None, str]:
         """x on M for lam, or None and why not."""

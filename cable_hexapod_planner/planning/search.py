@@ -23,16 +23,13 @@ import numpy as np
 from ..atlas.atlas import Atlas, AtlasInterrupted
 from ..atlas.chart import Chart
 from .costs import Cost
+from ..settings import row
 
 GOAL = -1
 
 
-class Strategy(str, Enum):
-    """Expansion order of the atlas."""
-
-    ASTAR = 'astar'
-    GBF = 'gbf'
-    BFS = 'bfs'
+class _StrategyKind(str, Enum):
+    """Base of :data:`Strategy`: the names are the choices of the row planner.strategy."""
 
     @classmethod
     def parse(cls, name: 'str | Strategy') -> 'Strategy':
@@ -42,6 +39,10 @@ class Strategy(str, Enum):
         except ValueError:
             choices = ', '.join(s.value for s in cls)
             raise ValueError(f'unknown search strategy {name!r}; choose one of {choices}') from None
+
+
+#: expansion order of the atlas: ASTAR, GBF, BFS
+Strategy = _StrategyKind('Strategy', {c.upper(): c for c in row('planner.strategy').choices})
 
 
 class SearchStatus(str, Enum):

@@ -29,13 +29,15 @@ state is the implicit point at time 0, so the segment before the first point hol
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from ..model.feasibility import MARGIN_NAMES, evaluate, tension_margins
 from ..model.orientation import matrix_to_quaternion, quaternion_to_matrix
 from ..model.robot import N_CABLES, HexapodRobot
+from ..settings import TRAJECTORY, section
+from .cable_path import CablePath
 
 #: cable-length steps at or below this [m] count as repeated samples and are dropped
 DUPLICATE_TOLERANCE = 1e-12
@@ -45,6 +47,27 @@ TANGENTIAL_SHARE = 0.5
 LIMIT_RTOL = 1e-9
 #: knot lengths must match the inverse kinematics of the knot poses this closely [m]
 IK_TOLERANCE = 1e-9
+
+
+_ROWS = section(TRAJECTORY, 'trajectory')
+
+
+@dataclass(frozen=True)
+class TrajectoryLimits:
+    """Winch limits and the time of the first point: the rows trajectory.<field> of settings."""
+
+    max_speed: float = _ROWS['max_speed'].default
+    max_acceleration: float = _ROWS['max_acceleration'].default
+    start_time: float = _ROWS['start_time'].default
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _ROWS[f.name].check(getattr(self, f.name))
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The field names (trajectory.<name> parameters)."""
+        return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)
@@ -154,13 +177,6 @@ def hermite_extrema(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarr
     return SplineExtrema(peak_speed, peak_acc, lo, hi)
 
 
-def _check_limits(max_speed: float, max_acceleration: float, start_time: float) -> None:
-    for name, value in (('max_speed', max_speed), ('max_acceleration', max_acceleration),
-                        ('start_time', start_time)):
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
-
-
 def _knot_velocities(times: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Three-point (non-uniform) derivative at the interior knots, 0 at both ends."""
     vel = np.zeros_like(lengths)
@@ -196,16 +212,16 @@ def _path_speed_profile(lengths: np.ndarray, max_speed: float,
     return du, w
 
 
-def time_parameterize(lengths: np.ndarray, max_speed: float, max_acceleration: float,
-                      positions: np.ndarray | None = None, rotations: np.ndarray | None = None,
-                      start_time: float = 0.1) -> TimedTrajectory:
+def time_parameterize(lengths: np.ndarray, limits: TrajectoryLimits,
+                      positions: np.ndarray | None = None,
+                      rotations: np.ndarray | None = None) -> TimedTrajectory:
     """Time the cable-length path ``lengths`` (N, 6) within the speed and acceleration limits.
 
     ``positions`` (N, 3) and ``rotations`` (N, 3, 3) are the poses of the samples (carried
     along for the check and the messages; NaN when not given).  Repeated samples are dropped
     (``indices`` tells which were kept).  ValueError on bad input.
     """
-    _check_limits(max_speed, max_acceleration, start_time)
+    max_speed, max_acceleration = limits.max_speed, limits.max_acceleration
     lengths = np.asarray(lengths, float)
     if lengths.ndim != 2 or lengths.shape[1] != N_CABLES or len(lengths) < 1:
         raise ValueError(f'lengths must have shape (N, {N_CABLES}) with N >= 1, got {lengths.shape}')
@@ -226,7 +242,7 @@ def time_parameterize(lengths: np.ndarray, max_speed: float, max_acceleration: f
     lengths = lengths[idx]
     n = len(lengths)
     if n == 1:
-        times = np.array([start_time])
+        times = np.array([limits.start_time])
         velocities = np.zeros((1, N_CABLES))
     else:
         du, w = _path_speed_profile(lengths, max_speed, max_acceleration)
@@ -242,18 +258,16 @@ def time_parameterize(lengths: np.ndarray, max_speed: float, max_acceleration: f
             scale *= 1.0 + 1e-6
             tau = tau * scale
             velocities = velocities / scale
-        times = start_time + tau
+        times = limits.start_time + tau
     rot = rotations[idx]
     quats = (matrix_to_quaternion(rot) if np.all(np.isfinite(rot))
              else np.full((n, 4), np.nan))
     return TimedTrajectory(times, lengths, velocities, positions[idx], rot, quats, idx)
 
 
-def time_cable_path(path, max_speed: float, max_acceleration: float,
-                    start_time: float = 0.1) -> TimedTrajectory:
+def time_cable_path(path: CablePath, limits: TrajectoryLimits) -> TimedTrajectory:
     """:func:`time_parameterize` of a CablePath (its cable lengths and poses)."""
-    return time_parameterize(path.cable_lengths, max_speed, max_acceleration,
-                             path.positions, path.rotations, start_time)
+    return time_parameterize(path.cable_lengths, limits, path.positions, path.rotations)
 
 
 @dataclass(frozen=True)
@@ -280,8 +294,8 @@ def _slerp_midpoints(rotations: np.ndarray) -> np.ndarray:
     return quaternion_to_matrix(mid)
 
 
-def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory, max_speed: float,
-                     max_acceleration: float) -> TrajectoryCheck:
+def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
+                     limits: TrajectoryLimits) -> TrajectoryCheck:
     """Independent check of a timed trajectory before it is sent to the winches.
 
     Checks: finite values and consistent shapes; times strictly increasing from > 0; velocity 0
@@ -331,6 +345,7 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory, max_speed: floa
     if not (np.all(det > 0) or np.all(det < 0)):
         return fail('det J changes sign along the trajectory')
     ext = hermite_extrema(t, L, V)
+    max_speed, max_acceleration = limits.max_speed, limits.max_acceleration
     tension = float(min(tension_margins(e.margins).min() for e in poses))
     length_margin = float(min((ext.min_length - robot.length_min).min(),
                               (robot.length_max - ext.max_length).min()))

@@ -9,15 +9,16 @@ three need the robot's constraint: by default it is read from the node's own par
 always matches the node), or from ``--config``.  Without ``--start`` the start is empty: the
 node starts from the end of its last successful plan.
 
-Prints the status, planning time, charts, cost and minimum tension margin (``--json``: one JSON
-object with the poses).  Exit code: 0 found, 1 no path (any other planner status), 2 no service
-(or bad input), 3 timeout (no answer within ``--timeout``; the plan is then cancelled).
+Prints the status, planning time, charts, cost and minimum tension margin (``--json``: the
+path document of files.path_document with the poses and the status values).  Exit codes are
+planning.status.ExitCode: 0 found, 1 not found (no path, budget, timeout, cancelled, busy,
+trajectory rejected), 2 bad input (the arguments, or a request the node refused as such) or
+no service, 3 no answer within ``--timeout`` (the plan is then cancelled).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -36,16 +37,18 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
-from . import conversions as conv
 from ..cli.main import OneLineParser
-from ..model.parameters import PlannerConfig, config_from_parameters
+from ..cli.pose_tokens import parse_waypoint
 from ..files.params_file import load_config
-from ..model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix
-from ..cli.pose_tokens import parse_pose
+from ..files.path_document import dumps, header, poses_field
+from ..model.orientation import matrix_to_quaternion
+from ..model.parameters import PlannerConfig, config_from_parameters
+from ..model.pose_parameters import Pose, waypoint_pose
+from ..planning.status import ExitCode, exit_code
+from . import conversions as conv
+from .interface import PLAN_SERVICE
+from .parameters import GEOMETRY_PREFIXES
 
-DEFAULT_SERVICE = '/cable_hexapod_planner/plan_path'
-EXIT_FOUND, EXIT_NO_PATH, EXIT_NO_SERVICE, EXIT_TIMEOUT = 0, 1, 2, 3
-_MODEL_PREFIXES = ('robot.', 'limits.', 'wrench.', 'constraint.', 'queries.')
 
 
 @dataclass
@@ -72,10 +75,11 @@ class ClientResult:
             return float('nan')
 
     def to_json(self) -> dict:
-        return {'status': self.status, 'message': self.message, 'level': self.level,
-                'seconds': self.seconds, 'values': self.values,
-                'poses': [{'position': p.tolist(), 'orientation': q.tolist()}
-                          for p, q in zip(self.positions, self.quaternions)]}
+        """A path document (files.path_document) with what the node answered."""
+        doc = header(self.status, self.message, self.number('cost'))
+        doc.update(level=self.level, seconds=self.seconds, values=self.values,
+                   poses=poses_field(self.positions, self.quaternions))
+        return doc
 
 
 class PlanClient:
@@ -84,7 +88,7 @@ class PlanClient:
     Owns a node and a single-threaded executor in ``context`` (default: the global one).
     """
 
-    def __init__(self, service: str = DEFAULT_SERVICE, context: Any = None,
+    def __init__(self, service: str = PLAN_SERVICE, context: Any = None,
                  node_name: str = 'cable_hexapod_plan_client') -> None:
         self.service = service
         self.node_path = service.rsplit('/', 1)[0] or '/'
@@ -168,7 +172,7 @@ class PlanClient:
         values = self.parameters(timeout)
         if values is None:
             return None
-        model = {k: v for k, v in values.items() if k.startswith(_MODEL_PREFIXES)}
+        model = {k: v for k, v in values.items() if k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
         return config_from_parameters(model), str(values.get('frame_id', 'base'))
 
     def cancel(self, timeout: float = 5.0) -> bool:
@@ -208,22 +212,16 @@ class PlanClient:
 
 
 # -- command line ------------------------------------------------------------------------------
-def pose_from_tokens(tokens: Sequence[str], config: PlannerConfig | None) -> tuple[np.ndarray, np.ndarray]:
-    """(position, quaternion) of a pose form; ``pose ...`` is taken as given (no config needed)."""
-    tokens = list(tokens)
-    if tokens and tokens[0] == 'pose':
-        if len(tokens) != 8:
-            raise ValueError(f"'pose' takes 7 numbers, got {len(tokens) - 1}")
-        try:
-            values = np.array([float(t) for t in tokens[1:]])
-        except ValueError:
-            raise ValueError(f"'pose' values must be numbers, got {' '.join(tokens[1:])}") from None
-        return values[:3], values[3:]
+def pose_from_tokens(tokens: Sequence[str],
+                     config: PlannerConfig | None) -> tuple[np.ndarray, np.ndarray]:
+    """(position, quaternion) of a pose form; ``pose ...`` is sent as given (no config needed)."""
+    waypoint = parse_waypoint(tokens, config.queries if config is not None else {})
+    if isinstance(waypoint, Pose):
+        return waypoint.position, waypoint.quaternion
     if config is None:
-        raise ValueError("this pose form needs the robot's config (node parameters or --config)")
-    params = parse_pose(tokens, config)
-    position, tau = config.constraint.pose(params)
-    return np.asarray(position, float), matrix_to_quaternion(tilt_torsion_to_matrix(np.asarray(tau)))
+        raise ValueError('this pose form needs the robot\'s config (node parameters or --config)')
+    position, rotation = waypoint_pose(config.constraint, waypoint)
+    return np.asarray(position, float), matrix_to_quaternion(rotation)
 
 
 def format_result(result: ClientResult) -> str:
@@ -246,8 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... | QUERY')
     parser.add_argument('--start', nargs='+', metavar='TOKEN',
                         help='start pose (same forms); default: empty, the end of the last plan')
-    parser.add_argument('--service', default=DEFAULT_SERVICE,
-                        help=f'plan service (default {DEFAULT_SERVICE})')
+    parser.add_argument('--service', default=PLAN_SERVICE,
+                        help=f'plan service (default {PLAN_SERVICE})')
     parser.add_argument('--timeout', type=float, default=120.0, help='seconds to wait for the answer')
     parser.add_argument('--wait', type=float, default=10.0, help='seconds to wait for the service')
     parser.add_argument('--tolerance', type=float, default=0.0, help='goal tolerance (planner cost units)')
@@ -263,7 +261,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if not client.wait_for_service(args.wait):
             print(f'error: no service {args.service} within {args.wait:g} s', file=sys.stderr)
-            return EXIT_NO_SERVICE
+            return ExitCode.BAD_INPUT
         config, frame = None, 'base'
         if args.config:
             config = load_config(args.config)
@@ -279,15 +277,15 @@ def run(args: argparse.Namespace) -> int:
             start = pose_from_tokens(args.start, config) if args.start else None
         except ValueError as exc:
             print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-            return EXIT_NO_SERVICE
+            return ExitCode.BAD_INPUT
         result = client.plan(goal, start, frame, args.tolerance, args.timeout)
         if result is None:
             client.cancel()
             print(f'error: no answer from {args.service} within {args.timeout:g} s (plan cancelled)',
                   file=sys.stderr)
-            return EXIT_TIMEOUT
-        print(json.dumps(result.to_json()) if args.json else format_result(result))
-        return EXIT_FOUND if result.found else EXIT_NO_PATH
+            return ExitCode.NO_ANSWER
+        print(dumps(result.to_json()) if args.json else format_result(result))
+        return ExitCode.SUCCESS if result.found else exit_code(result.status)
     finally:
         client.close()
 
@@ -303,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except ValueError as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return EXIT_NO_SERVICE
+        return ExitCode.BAD_INPUT
     finally:
         rclpy.try_shutdown()
 

@@ -23,10 +23,11 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..planning.status import Severity, severity
+
 #: DiagnosticStatus levels (the message defines them as bytes)
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-#: statuses that are warnings rather than errors
-WARN_STATUSES = frozenset({'cancelled', 'busy', 'timeout', 'budget_exceeded', 'planning'})
+_LEVELS = {Severity.OK: OK, Severity.WARN: WARN, Severity.ERROR: ERROR}
 
 
 # -- time ------------------------------------------------------------------------------------
@@ -151,10 +152,8 @@ def lengths_to_float64_multiarray(lengths: Sequence[float]) -> Float64MultiArray
 
 # -- status ----------------------------------------------------------------------------------
 def status_level(status: str) -> bytes:
-    """Diagnostic level of a status name: OK for found, WARN for soft failures, ERROR otherwise."""
-    if status == 'found':
-        return OK
-    return WARN if status in WARN_STATUSES else ERROR
+    """Diagnostic level of a status value: its severity in planning.status."""
+    return _LEVELS[severity(status)]
 
 
 def _value_text(value: Any) -> str:

@@ -29,8 +29,8 @@ from pathlib import Path
 
 from ..cli.main import OneLineParser
 from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
+from .interface import PLAN_SERVICE
 
-SERVICE = '/cable_hexapod_planner/plan_path'
 NODE_SCRIPT = 'cable-hexapod-planner-node'
 
 
@@ -86,7 +86,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
     """Plan each leg through the service; rows and an error text (empty when all answered)."""
     from .client import PlanClient, pose_from_tokens
 
-    client = PlanClient(SERVICE, node_name='cable_hexapod_main_job')
+    client = PlanClient(PLAN_SERVICE, node_name='cable_hexapod_main_job')
     rows: list[dict] = []
     try:
         deadline = time.monotonic() + 60.0
@@ -94,7 +94,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
             if node.poll() is not None:
                 return rows, f'the node exited with code {node.returncode} before serving'
             if time.monotonic() > deadline:
-                return rows, f'no service {SERVICE} within 60 s'
+                return rows, f'no service {PLAN_SERVICE} within 60 s'
         remote = client.remote_config()
         if remote is None:
             return rows, "could not read the node's parameters"
@@ -153,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     env['ROS_LOG_DIR'] = log_dir
     os.environ.update(env)
     node_log = Path(log_dir) / 'node.log'
-    print(f"{config.name}: planning {' -> '.join(legs)} through {SERVICE} "
+    print(f"{config.name}: planning {' -> '.join(legs)} through {PLAN_SERVICE} "
           f"(ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, LOCALHOST)", flush=True)
     node = None
     node_code = None

@@ -1,7 +1,10 @@
-"""The ROS 2 node: a plan-path service backed by the continuation planner, winch trajectories,
-planner status, cancel and rerun output.  Wiring only: the planning core knows nothing of ROS,
-message conversions live in :mod:`.ros_conversions`, timing and the safety check in
-:mod:`.trajectory`, drawing in :mod:`.visualization`.
+"""
+The ROS 2 node: a plan-path service backed by the continuation planner.
+
+Winch trajectories, planner status, cancel and rerun output.  Wiring only: the planning core
+knows nothing of ROS; one request is served by :mod:`.plan_requests`, the parameters are
+:mod:`.parameters` (rows of :mod:`...settings`), message conversions :mod:`.conversions`, the
+names :mod:`.interface`, drawing :mod:`...viz.rerun_recording`.
 
 Start::
 
@@ -51,11 +54,11 @@ Interface (names relative to the node; ``~`` is ``<namespace>/cable_hexapod_plan
     With ``trajectory.stream_rate`` > 0 Hz: the six lengths [m] sampled along the trajectory.
 
 Safety: before anything is published the timed trajectory is checked independently
-(:func:`.trajectory.check_trajectory`); a failure publishes nothing and reports
+(:func:`...planning.trajectory.check_trajectory`); a failure publishes nothing and reports
 ``trajectory_rejected`` with the reason.
 
 Parameters: the flat names of a config file (robot.*, limits.*, wrench.*, constraint.*,
-queries.*, planner.*; see :mod:`.config` and :class:`.planner.PlannerSettings`) plus
+queries.*, planner.*; every one is a row of :mod:`...settings`) plus
 ``frame_id``, ``trajectory.{joint_names, max_speed, max_acceleration, start_time, publish,
 stream_rate}`` and ``rerun.{mode, path, url}``.  Each is validated by a callback registered
 before declaring, so a bad file fails at start with the reason; at runtime a rejected change
@@ -67,21 +70,17 @@ Changes made while a plan runs are applied when it ends.  ``trajectory.joint_nam
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, fields
 from typing import Any
-
-import numpy as np
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
@@ -93,58 +92,33 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from ..model.pose_parameters import Pose
+from ..planning.planner import Planner
+from ..planning.status import ServiceStatus
 from . import conversions as conv
-from ..model.parameters import config_from_parameters
-from ..planning.planner import Planner, PlannerSettings
-from ..planning.trajectory import check_trajectory, time_cable_path
-from .parameters import (GEOMETRY_PREFIXES, ParameterError, Spec,
-                              _GEOMETRY_SPECS, _NODE_SPECS, _NUMBERS, _PLANNER_DESCRIPTIONS,
-                              _default_values, _freeze, check_parameter, check_parameters,
-                              model_values, planner_values)
+from . import interface as names
+from .parameters import (NodeConfiguration, ParameterError, build_configuration, check_parameter,
+                         declared_defaults, descriptor)
+from .plan_requests import Outcome, plan_request, refused
 
-NODE_NAME = 'cable_hexapod_planner'
 EXECUTOR_THREADS = 8
-
-@dataclass(frozen=True)
-class NodeSettings:
-    """The node's own parameters, read once per request."""
-
-    frame_id: str
-    joint_names: tuple[str, ...]
-    max_speed: float
-    max_acceleration: float
-    start_time: float
-    publish: bool
-    stream_rate: float
-
-
-@dataclass
-class Outcome:
-    """What one request ends with."""
-
-    status: str
-    message: str
-    values: dict
-    path: Path
 
 
 class CableHexapodPlannerNode(Node):
     """The planner node (see the module docstring for its interface)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **kwargs)
-        self._state_lock = threading.Lock()     # guards planner/config swaps and _pending_apply
+        super().__init__(names.NODE_NAME, **kwargs)
+        self._state_lock = threading.Lock()     # guards planner/config swaps and _pending
         self._plan_lock = threading.Lock()      # held while a plan runs: one at a time
         self._cancel = threading.Event()
         self._planning = threading.Event()      # set while the planner runs (what cancel stops)
-        self._pending_apply = False
+        self._pending: NodeConfiguration | None = None   # validated, applied after the plan
+        self._candidate: NodeConfiguration | None = None  # validated by the last set callback
         self._ready = False
         self._planner: Planner | None = None
-        self._config = None
-        self._geometry_key: Any = None
-        self._planner_key: Any = None
-        self._settings: NodeSettings | None = None
-        self._last_goal: tuple[np.ndarray, np.ndarray] | None = None
+        self._configuration: NodeConfiguration | None = None
+        self._last_goal: Pose | None = None
         self._stream: tuple[Any, float] | None = None
         self._stream_timer = None
         self._stream_period = 0.0
@@ -152,154 +126,119 @@ class CableHexapodPlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self._declare_parameters()
-        reason = check_parameters(self._values())
-        if reason:
-            raise ParameterError(reason)
-        self._create_interfaces()
+        configuration = build_configuration(self._values())
+        self._create_interfaces(configuration)
         self._ready = True
-        self._apply_parameters()
+        self._apply(configuration)
         self.get_logger().info(
-            f"planning for {self._config.robot.name} on {self.get_parameter('constraint.type').value}: "
-            f'service {self._plan_service.service_name}')
+            f'planning for {configuration.config.robot.name} on '
+            f"{self.get_parameter('constraint.type').value}: service "
+            f'{self._plan_service.service_name}')
+
+    @property
+    def _settings(self):
+        """The node settings in effect."""
+        return self._configuration.node
 
     # -- parameters --------------------------------------------------------------------------
     def _declare_parameters(self) -> None:
-        overrides = set(self._parameter_overrides)
-        defaults = _default_values()
-        if {'robot.base_anchors', 'robot.platform_anchors'} & overrides:
-            # a robot of their own: every geometry value must come from the overrides
-            defaults = {k: v for k, v in defaults.items()
-                        if not k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
-        if {'wrench.matrix', 'wrench.matrix_diagonal'} & overrides:
-            defaults.pop('wrench.matrix', None)
-            defaults.pop('wrench.matrix_diagonal', None)
-        if any(n.startswith('queries.') for n in overrides) or 'constraint.type' in overrides:
-            defaults = {k: v for k, v in defaults.items() if not k.startswith('queries.')}
-        specs = dict(_GEOMETRY_SPECS)
-        planner_defaults = {f.name: getattr(PlannerSettings(), f.name) for f in fields(PlannerSettings)}
-        for key, value in planner_defaults.items():
-            text, units, constraints = _PLANNER_DESCRIPTIONS.get(key, (key, '', ''))
-            specs[f'planner.{key}'] = Spec(value, text, units, constraints)
-        specs.update(_NODE_SPECS)
-        names = set(defaults) | {n for n in overrides if n.startswith('queries.')}
-        for name in sorted(n for n in names if n.startswith('queries.')):
-            specs[name] = Spec(_NUMBERS, 'named query pose: constraint parameters', '',
-                               'finite numbers, as many as the constraint has parameters',
-                               dynamic=True)
-        for name, spec in specs.items():
-            default = spec.default
-            if name in defaults and not name.startswith('planner.'):
-                default = defaults[name]
-            elif name.startswith('planner.') and name in defaults:
-                default = type(spec.default)(defaults[name]) if not isinstance(spec.default, str) \
-                    else defaults[name]
-            self._declare(name, default, spec)
+        overrides = {n: p.value for n, p in self._parameter_overrides.items()}
+        for name, value in overrides.items():     # the first bad value, with our reason
+            reason = check_parameter(name, value)
+            if reason:
+                raise ParameterError(reason)
+        defaults = declared_defaults(set(overrides))
+        for name, default in defaults.items():
+            self.declare_parameter(name, default, descriptor(name))
         unknown = sorted(n for n in overrides
                          if not self.has_parameter(n) and not n.startswith('qos_overrides.'))
         if unknown:
             raise ParameterError(f"unknown parameter(s): {', '.join(unknown)}")
 
-    def _declare(self, name: str, default: Any, spec: Spec) -> None:
-        text = f'{spec.description} [{spec.units}]' if spec.units else spec.description
-        descriptor = ParameterDescriptor(description=text, additional_constraints=spec.constraints,
-                                         read_only=spec.read_only, dynamic_typing=spec.dynamic)
-        self.declare_parameter(name, default, descriptor)
-
     def _values(self) -> dict[str, Any]:
-        """All set parameters of this node (unset ones left out), arrays as lists."""
+        """All set parameters of this node (unset ones left out)."""
         values = {}
         for name in self._parameters:
             try:
                 value = self.get_parameter(name).value
             except ParameterUninitializedException:
                 continue
-            if value is None:
-                continue
-            values[name] = list(value) if not isinstance(value, (str, bool, int, float)) else value
+            if value is not None:
+                values[name] = value
         return values
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """Validation: each value alone; once declared, the whole set with the changes."""
+        """Validation: each value alone; once running, the whole set with the changes, built into
+        the configuration that will be applied."""
+        for p in params:
+            if p.type_ != Parameter.Type.NOT_SET:
+                reason = check_parameter(p.name, p.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        if not self._ready:
+            return SetParametersResult(successful=True)
+        values = self._values()
         for p in params:
             if p.type_ == Parameter.Type.NOT_SET:
-                continue
-            reason = check_parameter(p.name, p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        if self._ready:
-            values = self._values()
-            for p in params:
-                if p.type_ == Parameter.Type.NOT_SET:
-                    values.pop(p.name, None)        # unset (dynamically typed parameters)
-                else:
-                    values[p.name] = p.value
-            reason = check_parameters(values)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
+                values.pop(p.name, None)        # unset (dynamically typed parameters)
+            else:
+                values[p.name] = p.value
+        try:
+            self._candidate = build_configuration(values)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, params: list[Parameter]) -> None:
         if not self._ready:
             return
         with self._state_lock:
+            configuration = self._candidate
             if self._plan_lock.acquire(blocking=False):
                 try:
-                    self._apply_parameters()
-                except Exception:  # noqa: BLE001 - validated before; never stop the executor
-                    self.get_logger().error('applying parameters failed:\n' + traceback.format_exc())
+                    self._apply(configuration)
                 finally:
                     self._plan_lock.release()
             else:
-                self._pending_apply = True      # applied when the running plan ends
+                self._pending = configuration   # applied when the running plan ends
 
-    def _apply_parameters(self) -> None:
-        """Make the planner, model and node settings match the parameters (plan not running)."""
-        values = self._values()
-        geometry = {k: _freeze(v) for k, v in values.items() if k.startswith(GEOMETRY_PREFIXES)}
-        planner = planner_values(values)
-        config = config_from_parameters(model_values(values))
-        settings = PlannerSettings.from_mapping(planner)
-        if self._planner is None or geometry != self._geometry_key:
+    def _apply(self, configuration: NodeConfiguration) -> None:
+        """Make the planner and the node settings match a validated configuration."""
+        config = configuration.config
+        previous = self._configuration
+        if self._planner is None or configuration.geometry != previous.geometry:
             if self._planner is not None:
                 self.get_logger().info('geometry changed: model rebuilt, atlas dropped')
-            self._planner = Planner(config.robot, config.constraint, settings)
+            self._planner = Planner(config.robot, config.constraint, configuration.planner)
             self._last_goal = None
             if self._viz is not None:
                 self._viz.log_robot(config.robot, config.constraint)
-        elif planner != self._planner_key:
-            self._planner.update_settings(settings)
-        self._config, self._geometry_key, self._planner_key = config, geometry, planner
-        self._settings = NodeSettings(
-            frame_id=values['frame_id'], joint_names=tuple(values['trajectory.joint_names']),
-            max_speed=values['trajectory.max_speed'],
-            max_acceleration=values['trajectory.max_acceleration'],
-            start_time=values['trajectory.start_time'], publish=values['trajectory.publish'],
-            stream_rate=values['trajectory.stream_rate'])
-        self._configure_stream(self._settings.stream_rate)
+        elif configuration.planner != previous.planner:
+            self._planner.update_settings(configuration.planner)
+        self._configuration = configuration
+        self._configure_stream(configuration.node.stream_rate)
 
     # -- ROS interfaces ----------------------------------------------------------------------
-    def _create_interfaces(self) -> None:
+    def _create_interfaces(self, configuration: NodeConfiguration) -> None:
         self._plan_group = ReentrantCallbackGroup()       # so a second request can be refused
         self._control_group = MutuallyExclusiveCallbackGroup()
         self._stream_group = MutuallyExclusiveCallbackGroup()
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._status_pub = self.create_publisher(DiagnosticArray, '~/plan_status', 100)
-        self._path_pub = self.create_publisher(Path, '~/path', latched)
-        self._trajectory_pub = self.create_publisher(JointTrajectory,
-                                                     'winch_controller/joint_trajectory', 10)
-        self._commands_pub = self.create_publisher(Float64MultiArray, 'winch_controller/commands', 10)
-        self._plan_service = self.create_service(GetPlan, '~/plan_path', self._on_plan_path,
+        self._status_pub = self.create_publisher(DiagnosticArray, names.PLAN_STATUS, 100)
+        self._path_pub = self.create_publisher(Path, names.PATH, latched)
+        self._trajectory_pub = self.create_publisher(JointTrajectory, names.JOINT_TRAJECTORY, 10)
+        self._commands_pub = self.create_publisher(Float64MultiArray, names.COMMANDS, 10)
+        self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
                                                  callback_group=self._plan_group)
-        self._cancel_service = self.create_service(Trigger, '~/cancel', self._on_cancel,
+        self._cancel_service = self.create_service(Trigger, names.CANCEL, self._on_cancel,
                                                    callback_group=self._control_group)
-        values = self._values()
         self._status_name = f'{self.get_fully_qualified_name()}: plan_path'
-        if values['rerun.mode'] != 'off':
+        rerun = configuration.rerun
+        if rerun['mode'] != 'off':
             from ..viz.rerun_recording import Visualizer  # the only rerun user: imported when used
 
-            self._viz = Visualizer.create(values['rerun.mode'], values['rerun.path'],
-                                          values['rerun.url'])
+            self._viz = Visualizer.create(rerun['mode'], rerun['path'], rerun['url'])
         self.context.on_shutdown(self._cancel.set)
 
     def _configure_stream(self, rate: float) -> None:
@@ -315,7 +254,8 @@ class CableHexapodPlannerNode(Node):
         self._stream_period = period
 
     # -- callbacks ---------------------------------------------------------------------------
-    def _on_plan_path(self, request: GetPlan.Request, response: GetPlan.Response) -> GetPlan.Response:
+    def _on_plan_path(self, request: GetPlan.Request,
+                      response: GetPlan.Response) -> GetPlan.Response:
         try:
             response.plan = self._serve(request)
         except Exception:  # noqa: BLE001 - an exception here would stop the executor
@@ -343,118 +283,78 @@ class CableHexapodPlannerNode(Node):
 
     def _on_progress(self, charts: int, best: float, t0: float, stamp: str) -> None:
         self._status_pub.publish(conv.status_array(
-            self._status_name, 'planning', f'planning: {charts} charts, distance to goal {best:.4g}',
+            self._status_name, ServiceStatus.PLANNING.value,
+            f'planning: {charts} charts, distance to goal {best:.4g}',
             {'charts': charts, 'distance_to_goal': best, 'elapsed': time.monotonic() - t0,
-             'request_stamp': stamp}, self.get_clock().now().to_msg(), level=conv.OK))
+             'request_stamp': stamp}, self.get_clock().now().to_msg()))
 
     # -- one request -------------------------------------------------------------------------
     def _serve(self, request: GetPlan.Request) -> Path:
         stamp = conv.stamp_to_str(request.goal.header.stamp)
         with self._state_lock:
             acquired = self._plan_lock.acquire(blocking=False)
-            planner, config, settings = self._planner, self._config, self._settings
+            planner, configuration = self._planner, self._configuration
+        settings = configuration.node
         if not acquired:
-            outcome = Outcome('busy', 'another plan is running; request refused',
-                              {'request_stamp': stamp}, conv.empty_path(settings.frame_id))
+            outcome = refused(ServiceStatus.BUSY.value, 'another plan is running; request refused',
+                              settings.frame_id)
         else:
             try:
                 self._cancel.clear()
                 self._planning.set()
-                outcome = self._plan(request, planner, config, settings, stamp)
+                outcome = self._plan(request, planner, settings, stamp)
             except Exception as exc:  # noqa: BLE001 - the node must keep serving
                 self.get_logger().error(traceback.format_exc())
-                outcome = Outcome('internal_error', f'{type(exc).__name__}: {exc}',
-                                  {'request_stamp': stamp}, conv.empty_path(settings.frame_id))
+                outcome = refused(ServiceStatus.INTERNAL_ERROR.value,
+                                  f'{type(exc).__name__}: {exc}', settings.frame_id)
             finally:
                 self._planning.clear()
                 with self._state_lock:
+                    pending, self._pending = self._pending, None
                     try:
-                        if self._pending_apply:
-                            self._pending_apply = False
-                            self._apply_parameters()
-                    except Exception:  # noqa: BLE001
-                        self.get_logger().error('applying parameters failed:\n'
-                                                + traceback.format_exc())
+                        if pending is not None:
+                            self._apply(pending)
                     finally:
                         self._plan_lock.release()
-        self._publish_status(outcome, config)
+        outcome.values['request_stamp'] = stamp
+        self._publish_status(outcome, configuration)
         return outcome.path
 
-    def _plan(self, request: GetPlan.Request, planner: Planner, config: Any,
-              settings: NodeSettings, stamp: str) -> Outcome:
-        t_request = time.monotonic()
-        frame = settings.frame_id
-        base = {'request_stamp': stamp}
+    def _plan(self, request: GetPlan.Request, planner: Planner, settings: Any,
+              stamp: str) -> Outcome:
+        t0 = time.monotonic()
+        outcome = plan_request(
+            request, planner, settings, self._last_goal, self._cancel.is_set,
+            lambda charts, best: self._on_progress(charts, best, t0, stamp),
+            lambda: self.get_clock().now().to_msg())
+        if outcome.trajectory is not None:
+            traj = outcome.trajectory
+            self._path_pub.publish(outcome.path)
+            if settings.publish:
+                self._trajectory_pub.publish(
+                    conv.trajectory_to_joint_trajectory(traj, settings.joint_names))
+                if settings.stream_rate > 0:
+                    self._stream = (traj, time.monotonic())
+            self._last_goal = Pose(traj.positions[-1].copy(), traj.quaternions[-1].copy())
+            self._visualize(outcome, planner)
+        return outcome
 
-        def fail(status: str, message: str, **values: Any) -> Outcome:
-            return Outcome(status, message, {**base, **values}, conv.empty_path(frame))
-
-        tolerance = float(request.tolerance)
-        if not (math.isfinite(tolerance) and tolerance >= 0):
-            return fail('invalid_request', f'tolerance must be finite and >= 0, got {tolerance}')
-        if request.goal.header.frame_id != frame:
-            return fail('wrong_frame', f'goal frame_id {request.goal.header.frame_id!r} is not {frame!r}')
-        if conv.is_empty_pose_stamped(request.start):
-            if self._last_goal is None:
-                return fail('no_previous_goal', 'empty start but no previous plan to start from')
-            start = self._last_goal
-        elif request.start.header.frame_id != frame:
-            return fail('wrong_frame', f'start frame_id {request.start.header.frame_id!r} is not {frame!r}')
-        else:
-            start = conv.pose_stamped_to_pose(request.start)
-        goal = conv.pose_stamped_to_pose(request.goal)
-        result = planner.plan_poses(
-            start, goal, cancelled=self._cancel.is_set, goal_tolerance=tolerance,
-            progress=lambda charts, best: self._on_progress(charts, best, t_request, stamp))
-        stats = result.stats
-        values = {**base, 'planning_time': stats.get('wall_time', float('nan')),
-                  'charts': stats.get('charts_created', 0),
-                  'charts_expanded': stats.get('charts_expanded', 0),
-                  'charts_total': stats.get('charts_total', 0),
-                  'cost': result.cost, 'min_tension_margin': stats.get('min_tension_margin', float('nan')),
-                  'strategy': stats.get('strategy', planner.settings.strategy)}
-        if not result.success:
-            return fail(result.status.value, result.message, **values)
-        traj = time_cable_path(result.path, settings.max_speed, settings.max_acceleration,
-                               settings.start_time)
-        check = check_trajectory(planner.robot, traj, settings.max_speed, settings.max_acceleration)
-        values.update(samples=len(result.path), trajectory_points=len(traj),
-                      trajectory_duration=traj.duration, peak_speed=check.peak_speed,
-                      peak_acceleration=check.peak_acceleration)
-        if not check.ok:
-            return fail('trajectory_rejected', f'the timed trajectory failed the safety check: '
-                        f'{check.reason}; nothing published', **values)
-        path_msg = conv.path_to_msg(traj.positions, traj.quaternions, frame,
-                                    self.get_clock().now().to_msg())
-        self._publish_plan(path_msg, traj, settings)
-        self._last_goal = (traj.positions[-1].copy(), traj.quaternions[-1].copy())
-        self._visualize(result.path, traj, planner, config)
-        values['request_time'] = time.monotonic() - t_request
-        return Outcome('found', result.message, values, path_msg)
-
-    def _publish_plan(self, path_msg: Path, traj: Any, settings: NodeSettings) -> None:
-        self._path_pub.publish(path_msg)
-        if settings.publish:
-            self._trajectory_pub.publish(conv.trajectory_to_joint_trajectory(traj, settings.joint_names))
-            if settings.stream_rate > 0:
-                self._stream = (traj, time.monotonic())
-
-    def _visualize(self, path: Any, traj: Any, planner: Planner, config: Any) -> None:
+    def _visualize(self, outcome: Outcome, planner: Planner) -> None:
         if self._viz is None:
             return
         try:
-            self._viz.log_plan(planner.robot, path, traj.time_from_start, planner.atlas_summary(),
-                               config.constraint, traj.indices)
+            traj = outcome.trajectory
+            self._viz.log_plan(planner.robot, outcome.result.path, traj.time_from_start,
+                               planner.atlas_summary(), planner.constraint, traj.indices)
         except Exception:  # noqa: BLE001 - drawing must never break planning
             self.get_logger().warning('rerun logging failed:\n' + traceback.format_exc())
 
-    def _publish_status(self, outcome: Outcome, config: Any) -> None:
-        hardware = config.robot.name if config is not None else ''
+    def _publish_status(self, outcome: Outcome, configuration: NodeConfiguration) -> None:
         self._status_pub.publish(conv.status_array(
             self._status_name, outcome.status, outcome.message, outcome.values,
-            self.get_clock().now().to_msg(), hardware_id=hardware))
+            self.get_clock().now().to_msg(), hardware_id=configuration.config.robot.name))
         text = f'plan_path: {outcome.status}: {outcome.message}'
-        if outcome.status == 'found':
+        if outcome.trajectory is not None:
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
@@ -484,7 +384,8 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f"error: {NODE_NAME}: invalid parameters: {' '.join(str(exc).split())}", file=sys.stderr)
+        print(f"error: {names.NODE_NAME}: invalid parameters: {' '.join(str(exc).split())}",
+              file=sys.stderr)
         code = 2
     finally:
         if node is not None:

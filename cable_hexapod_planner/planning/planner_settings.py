@@ -1,0 +1,58 @@
+"""
+The planner's settings: the planner.* rows of :mod:`..settings`, as one validated dataclass.
+
+Names, defaults, ranges, units and descriptions are written in the rows; this class only gives
+them a type.  The Newton tolerance bounds the error of a projection's tangent coordinates; the
+points themselves are exactly on M (the conditioned manifold lifts lambda explicitly).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+
+from .. import settings
+from ..atlas.atlas import AtlasParameters
+
+ROWS = settings.section(settings.PLANNER, 'planner')
+#: the path costs of Sec. V ('' picks the paper's choice for the constraint)
+COST_NAMES = tuple(c for c in ROWS['cost'].choices if c)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings of one planner; every field is the row planner.<field> of :mod:`..settings`."""
+
+    strategy: str = ROWS['strategy'].default
+    cost: str = ROWS['cost'].default
+    chart_radius: float = ROWS['chart_radius'].default
+    epsilon: float = ROWS['epsilon'].default
+    max_tangent_angle: float = ROWS['max_tangent_angle'].default
+    newton_tolerance: float = ROWS['newton_tolerance'].default
+    newton_max_iterations: int = ROWS['newton_max_iterations'].default
+    max_charts: int = ROWS['max_charts'].default
+    timeout: float = ROWS['timeout'].default
+    slack_weight: float = ROWS['slack_weight'].default
+    margin_floor: float = ROWS['margin_floor'].default
+    max_rotation_step: float = ROWS['max_rotation_step'].default
+    max_translation_step: float = ROWS['max_translation_step'].default
+    smoothing: bool = ROWS['smoothing'].default
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            ROWS[f.name].check(getattr(self, f.name))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> PlannerSettings:
+        """Settings from a dict (the ``planner`` section of a config); unknown keys rejected."""
+        unknown = sorted(set(values) - {f.name for f in fields(cls)})
+        if unknown:
+            raise ValueError(f"unknown planner setting(s): {', '.join(unknown)}")
+        return replace(cls(), **dict(values))
+
+    def atlas_parameters(self) -> AtlasParameters:
+        """The continuation part of these settings."""
+        return AtlasParameters(radius=self.chart_radius, epsilon=self.epsilon,
+                               max_tangent_angle=self.max_tangent_angle,
+                               newton_tolerance=self.newton_tolerance,
+                               newton_max_iterations=self.newton_max_iterations)

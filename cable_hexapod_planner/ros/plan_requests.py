@@ -1,0 +1,103 @@
+"""
+One GetPlan request, from the message to a verified, timed answer (no node, no publishing).
+
+The request's checks (tolerance, frames, the empty start), the planner, the timing of the found
+path and the independent safety check of the timed trajectory; the node publishes what this
+returns only when the status is ``found``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Path
+from nav_msgs.srv import GetPlan
+
+from ..model.pose_parameters import Pose
+from ..planning.planner import Planner, PlanResult
+from ..planning.status import PlanStatus, ServiceStatus
+from ..planning.trajectory import TimedTrajectory, check_trajectory, time_cable_path
+from . import conversions as conv
+from .parameters import NodeSettings
+
+
+@dataclass
+class Outcome:
+    """What one request ends with: a status value, its message and values, the answer path,
+    and (found only) the verified timed trajectory and the planned path."""
+
+    status: str
+    message: str
+    values: dict
+    path: Path
+    trajectory: TimedTrajectory | None = None
+    result: PlanResult | None = None
+
+
+def refused(status: str, message: str, frame_id: str, **values: Any) -> Outcome:
+    """An outcome without a path."""
+    return Outcome(status, message, values, conv.empty_path(frame_id))
+
+
+def request_start(request: GetPlan.Request, frame_id: str,
+                  last_goal: Pose | None) -> Pose | Outcome:
+    """The start of a request: its pose, the end of the last plan for an empty start, or the
+    refusal (wrong frame, no previous goal, bad tolerance)."""
+    tolerance = float(request.tolerance)
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        return refused(PlanStatus.INVALID_REQUEST.value,
+                       f'tolerance must be finite and >= 0, got {tolerance}', frame_id)
+    if request.goal.header.frame_id != frame_id:
+        return refused(ServiceStatus.WRONG_FRAME.value,
+                       f'goal frame_id {request.goal.header.frame_id!r} is not {frame_id!r}',
+                       frame_id)
+    if conv.is_empty_pose_stamped(request.start):
+        if last_goal is None:
+            return refused(ServiceStatus.NO_PREVIOUS_GOAL.value,
+                           'empty start but no previous plan to start from', frame_id)
+        return last_goal
+    if request.start.header.frame_id != frame_id:
+        return refused(ServiceStatus.WRONG_FRAME.value,
+                       f'start frame_id {request.start.header.frame_id!r} is not {frame_id!r}',
+                       frame_id)
+    return Pose(*conv.pose_stamped_to_pose(request.start))
+
+
+def plan_request(request: GetPlan.Request, planner: Planner, settings: NodeSettings,
+                 last_goal: Pose | None, cancelled: Callable[[], bool],
+                 progress: Callable[[int, float], None], now: Callable[[], Time]) -> Outcome:
+    """Serve one request: plan, time, check; the outcome says what may be published."""
+    t_request = time.monotonic()
+    frame = settings.frame_id
+    start = request_start(request, frame, last_goal)
+    if isinstance(start, Outcome):
+        return start
+    goal = Pose(*conv.pose_stamped_to_pose(request.goal))
+    result = planner.plan(start, goal, cancelled=cancelled, progress=progress,
+                          goal_tolerance=float(request.tolerance))
+    stats = result.stats
+    values = {'planning_time': stats.get('wall_time', float('nan')),
+              'charts': stats.get('charts_created', 0),
+              'charts_expanded': stats.get('charts_expanded', 0),
+              'charts_total': stats.get('charts_total', 0), 'cost': result.cost,
+              'min_tension_margin': stats.get('min_tension_margin', float('nan')),
+              'strategy': stats.get('strategy', planner.settings.strategy)}
+    if not result.success:
+        return refused(result.status.value, result.message, frame, **values)
+    traj = time_cable_path(result.path, settings.limits)
+    check = check_trajectory(planner.robot, traj, settings.limits)
+    values.update(samples=len(result.path), trajectory_points=len(traj),
+                  trajectory_duration=traj.duration, peak_speed=check.peak_speed,
+                  peak_acceleration=check.peak_acceleration)
+    if not check.ok:
+        return refused(ServiceStatus.TRAJECTORY_REJECTED.value,
+                       f'the timed trajectory failed the safety check: {check.reason}; '
+                       f'nothing published', frame, **values)
+    values['request_time'] = time.monotonic() - t_request
+    path = conv.path_to_msg(traj.positions, traj.quaternions, frame, now())
+    return Outcome(PlanStatus.FOUND.value, result.message, values, path, traj, result)

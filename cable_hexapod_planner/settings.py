@@ -99,15 +99,18 @@ class Setting:
             return False
         return not (hi is not None and (value >= hi if self.high_open else value > hi))
 
-    def check(self, value: Any) -> None:
-        """Raise SettingError (one line: name, rule, the value) unless ``value`` fits the row."""
-        reason = self.problem(value)
+    def check(self, value: Any, name: str = '') -> None:
+        """Raise SettingError (one line: name, rule, the value) unless ``value`` fits the row.
+
+        ``name`` is the parameter's own name where one row stands for many (queries.*).
+        """
+        reason = self.problem(value, name)
         if reason:
             raise SettingError(reason)
 
-    def problem(self, value: Any) -> str:
+    def problem(self, value: Any, name: str = '') -> str:
         """Why ``value`` does not fit the row ('' when it does)."""
-        n = self.name
+        n = name or self.name
         if self.kind == 'bool':
             return '' if isinstance(value, bool) else f'{n} must be true or false, got {value!r}'
         if self.kind in ('int', 'float'):
@@ -134,10 +137,9 @@ class Setting:
             if len(set(names)) != len(names):
                 return f'{n} must be distinct, got {names}'
             return ''
-        return self._floats_problem(value)
+        return self._floats_problem(value, n)
 
-    def _floats_problem(self, value: Any) -> str:
-        n = self.name
+    def _floats_problem(self, value: Any, n: str) -> str:
         items = value if isinstance(value, (list, tuple)) else [value]
         if any(isinstance(x, (bool, str)) or not isinstance(x, (int, float)) for x in items) \
                 or not items and self.sizes:
@@ -277,21 +279,23 @@ def section(rows: dict[str, Setting], prefix: str) -> dict[str, Setting]:
 
 def check(name: str, value: Any) -> None:
     """Raise SettingError naming the parameter unless ``value`` fits its row."""
-    row(name).check(value)
+    row(name).check(value, name)
 
 
 def markdown_table(rows: Iterable[Setting]) -> str:
-    """The README table of some rows: name, type, default, range, unit, description."""
-    lines = ['| name | type | default | range | unit | what |', '| --- | --- | --- | --- | --- | --- |']
+    """A README table of some rows: name, type, default, range, unit, description."""
+    lines = ['| name | type | default | range | unit | what |',
+             '| --- | --- | --- | --- | --- | --- |']
     for r in rows:
-        default = '(config)' if r.default is None else _text(r.default)
+        default = '(config)' if r.default is None else default_text(r.default)
         flags = ' (read-only)' if r.read_only else ''
-        lines.append(f'| `{r.name}` | {r.kind} | {default} | {r.rule()} | {r.unit} | '
-                     f'{r.description}{flags} |')
+        cells = [f'`{r.name}`', r.kind, default, r.rule(), r.unit, r.description + flags]
+        lines.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
     return '\n'.join(lines)
 
 
-def _text(value: Any) -> str:
+def default_text(value: Any) -> str:
+    """A default as a parameter file would write it."""
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, (list, tuple)):

@@ -21,6 +21,8 @@ import tempfile
 
 import pytest
 
+from cable_hexapod_planner.ros.environment import local_environment
+
 _ROS_LOG_DIR = tempfile.mkdtemp(prefix='cable_hexapod_ros_log_')
 atexit.register(shutil.rmtree, _ROS_LOG_DIR, ignore_errors=True)
 
@@ -28,12 +30,7 @@ atexit.register(shutil.rmtree, _ROS_LOG_DIR, ignore_errors=True)
 _BASE_DOMAIN_ID = 1 + os.getpid() % 101
 _domain_counter = itertools.count()
 
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
-os.environ['ROS_STATIC_PEERS'] = ''
-os.environ.pop('ROS_LOCALHOST_ONLY', None)
-os.environ['ROS_LOG_DIR'] = _ROS_LOG_DIR
-os.environ['ROS_DOMAIN_ID'] = str(_BASE_DOMAIN_ID)
-os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+os.environ.update(local_environment('OFF', _BASE_DOMAIN_ID), ROS_LOG_DIR=_ROS_LOG_DIR)
 
 
 def ros_multiprocess_env(base=None):
@@ -45,15 +42,10 @@ def ros_multiprocess_env(base=None):
     PID, so concurrent test runs are unlikely to share it).  Give every
     process of one test the same dict.
     """
-    env = dict(os.environ if base is None else base)
     n = next(_domain_counter)
     domain_id = 1 + (_BASE_DOMAIN_ID + 37 * (n + 1)) % 101
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_STATIC_PEERS'] = ''
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env = local_environment('LOCALHOST', domain_id, base)
     env['ROS_LOG_DIR'] = _ROS_LOG_DIR
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     return env
 
 

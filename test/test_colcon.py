@@ -23,11 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'cable_hexapod_planner'
 BIN = Path(sys.executable).parent
 COLCON = BIN / 'colcon'
-# set in the environment of the nested colcon run so it never recurses
-GUARD = 'CABLE_HEXAPOD_PLANNER_IN_COLCON_TEST'
-
-pytestmark = pytest.mark.skipif(
-    bool(os.environ.get(GUARD)), reason='already inside test_colcon.py')
 
 COPY_IGNORE = shutil.ignore_patterns(
     '.git', '.venv', 'build', 'install', 'log', '*.egg-info', '__pycache__',
@@ -58,7 +53,6 @@ def test_colcon_build_and_test(tmp_path):
     for var in ('AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'PYTHONPATH',
                 'CMAKE_PREFIX_PATH', 'PYTEST_ADDOPTS'):
         env.pop(var, None)
-    env[GUARD] = '1'
     env['COLCON_HOME'] = str(tmp_path / 'colcon_home')  # no user defaults
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')

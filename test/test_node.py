@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-rclpy = pytest.importorskip('rclpy')
-
+import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from nav_msgs.srv import GetPlan  # noqa: E402

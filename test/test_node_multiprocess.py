@@ -27,8 +27,6 @@ CLIENT_SCRIPT = BIN / 'cable-hexapod-plan'
 ROBOT2 = shipped_config_path('robot2_sphere')
 MAX_SPEED, MAX_ACCELERATION = 0.5, 2.0
 
-pytestmark = pytest.mark.skipif(not (NODE_SCRIPT.exists() and CLIENT_SCRIPT.exists()),
-                                reason='console scripts not installed beside this Python')
 
 RECORDER = textwrap.dedent("""
     import json, sys, time

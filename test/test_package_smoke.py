@@ -35,9 +35,15 @@ def _colcon_prefix():
     return None
 
 
-def test_package_imports():
+def test_package_and_every_subpackage_import():
     import cable_hexapod_planner
-    assert Path(cable_hexapod_planner.__path__[0]).name == PACKAGE
+    root = Path(cable_hexapod_planner.__path__[0])
+    subpackages = sorted(p.parent.name for p in root.glob('*/__init__.py'))
+    assert {'model', 'manifold', 'atlas', 'planning', 'ros', 'cli', 'viz', 'files'} <= set(
+        subpackages)
+    for sub in subpackages:
+        module = importlib.import_module(f'{PACKAGE}.{sub}')
+        assert module.__doc__, f'{sub}/__init__.py says what lives there'
 
 
 def test_console_scripts_declared():
@@ -77,9 +83,10 @@ def test_config_reachable(name):
 
 @pytest.mark.parametrize('name', CONFIGS)
 def test_shipped_config_path(name):
-    from cable_hexapod_planner.files.params_file import shipped_config_path
+    from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
     path = Path(shipped_config_path(name))
     assert path.is_file() and path.name == name
+    assert load_config(path).queries, 'a shipped config names its query poses'
 
 
 def test_rclpy_context_and_node():

@@ -9,8 +9,8 @@ from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.trajectory import TrajectoryLimits, time_cable_path
 
-rr = pytest.importorskip('rerun')
-from rerun.chunk import RrdReader  # noqa: E402
+import rerun as rr
+from rerun.chunk import RrdReader
 
 from cable_hexapod_planner.viz.rerun_recording import Visualizer  # noqa: E402
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams

@@ -79,8 +79,7 @@ class Atlas:
         self.manifold = manifold
         self.params = params or AtlasParameters()
         self.charts: list[Chart] = []
-        dims = getattr(manifold, 'index_dims', np.arange(min(manifold.ambient_dim, 4)))
-        self.index = SpatialIndex(dims, manifold.periodic, 2.0 * self.params.radius)
+        self.index = SpatialIndex(manifold.index_dims, manifold.periodic, 2.0 * self.params.radius)
         self._centers = np.empty((64, manifold.ambient_dim))
         self.consistent = True
         self.newton_iterations = 0

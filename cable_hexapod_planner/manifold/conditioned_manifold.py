@@ -82,9 +82,13 @@ class ConditionedNavigationManifold(Manifold):
         self.lower[self.periodic] = -np.inf
         self.upper[self.periodic] = np.inf
         self.upper[self.blocks['slack']] = self.slack_weight * -np.log(self.margin_floor)
-        self.index_dims = np.arange(min(k, 4))
         self.ranges = margin_widths(robot)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    @property
+    def index_dims(self) -> np.ndarray:
+        """The spatial index hashes the parameters lambda (the first block, at most four)."""
+        return np.arange(min(self.dim, 4))
 
     # -- the graph X(lam) ---------------------------------------------------------------------
     def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

@@ -85,6 +85,8 @@ class Manifold(ABC):
       periodic     boolean mask (n,), variables identified modulo 2*pi
       lower, upper the box bounding the search (may hold +-inf); charts whose centre leaves it
                    are not expanded (e.g. theta in [0, pi] of Sec. V-A)
+      index_dims   the coordinates the atlas's spatial index hashes (default: the first four);
+                   distances on them never exceed the ambient distance
     """
 
     ambient_dim: int
@@ -92,6 +94,11 @@ class Manifold(ABC):
     periodic: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+
+    @property
+    def index_dims(self) -> np.ndarray:
+        """Coordinates hashed by the atlas's spatial index: the first four by default."""
+        return np.arange(min(self.ambient_dim, 4))
 
     @abstractmethod
     def F(self, x: np.ndarray) -> np.ndarray:

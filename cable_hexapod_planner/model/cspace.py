@@ -33,10 +33,9 @@ CHUNK = 4096
 
 def require_2d(constraint: ParametricConstraint) -> None:
     """ValueError unless the constraint has exactly two parameters."""
-    if getattr(constraint, 'dim', None) != 2:
-        names = ', '.join(getattr(constraint, 'param_names', ())) or 'none'
+    if constraint.dim != 2:
         raise ValueError(f'the map needs a 2-parameter constraint; {type(constraint).__name__} '
-                         f"has {len(getattr(constraint, 'param_names', ()))} ({names})")
+                         f"has {constraint.dim} ({', '.join(constraint.param_names)})")
 
 
 def param_ranges(constraint: ParametricConstraint) -> tuple[tuple[float, float], tuple[float, float]]:

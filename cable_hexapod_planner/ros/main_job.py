@@ -29,20 +29,10 @@ from pathlib import Path
 
 from ..cli.main import OneLineParser
 from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
+from .environment import local_environment
 from .interface import PLAN_SERVICE
 
 NODE_SCRIPT = 'cable-hexapod-planner-node'
-
-
-def ros_environment(base: dict | None = None) -> dict[str, str]:
-    """LOCALHOST discovery, no static peers, a domain id (kept if set, else from the PID)."""
-    env = dict(os.environ if base is None else base)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_STATIC_PEERS'] = ''
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 101))
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    return env
 
 
 def node_command(config: Path, rrd: Path) -> list[str]:
@@ -149,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import rclpy  # the ROS wheels may re-exec Python on import: do it before making anything
 
     log_dir = tempfile.mkdtemp(prefix='cable_hexapod_main_job_')
-    env = ros_environment()
+    env = local_environment('LOCALHOST')
     env['ROS_LOG_DIR'] = log_dir
     os.environ.update(env)
     node_log = Path(log_dir) / 'node.log'

@@ -101,7 +101,7 @@ def check_parameter(name: str, value: Any) -> str:
         r = settings.row(name)
     except KeyError:
         return ''
-    return r.problem(_plain(value))
+    return r.problem(_plain(value), name)
 
 
 def build_configuration(values: dict[str, Any]) -> NodeConfiguration:

@@ -38,6 +38,7 @@ import numpy as np
 import rerun as rr
 
 from ..planning.cable_path import CablePath
+from ..model.constraints import SphereConstraint
 from ..model.feasibility import margin_group
 from ..model.orientation import matrix_to_quaternion
 from ..model.robot import N_CABLES, HexapodRobot
@@ -141,10 +142,10 @@ class Visualizer:
             rec.log('constraint', rr.TextDocument(
                 f"{type(constraint).__name__}, parameters {', '.join(constraint.param_names)}"),
                 static=True)
-            radius, center = getattr(constraint, 'radius', None), getattr(constraint, 'center', None)
-            if radius is not None and center is not None:
+            if isinstance(constraint, SphereConstraint):
                 rec.log('world/constraint/sphere',
-                        rr.Ellipsoids3D(half_sizes=[[radius] * 3], centers=[center],
+                        rr.Ellipsoids3D(half_sizes=[[constraint.radius] * 3],
+                                        centers=[constraint.center],
                                         colors=(200, 200, 200, 60), line_radii=0.0003),
                         static=True)
         for name, color in (('min', (200, 0, 0)), ('max', (200, 0, 0))):

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import threading
 import time
-from pathlib import Path
 
 from cable_hexapod_planner.cli.plan import planner_for
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path

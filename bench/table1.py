@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import statistics
 import sys
 import time
-from pathlib import Path
 
 from cable_hexapod_planner.cli.plan import planner_for
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.planning.search import Strategy
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.search import Strategy
 
 # (config, start, goal, constraint variant, paper GBF [s], paper A* [s], RRTConnect median [s])
 ROWS = [

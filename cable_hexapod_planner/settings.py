@@ -10,9 +10,9 @@ FloatingPointRange / IntegerRange), the command-line overrides and the README ta
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+import math
 from typing import Any
 
 #: what kinds of value a row holds

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from cable_hexapod_planner.atlas.atlas import AtlasParameters
 from cable_hexapod_planner.manifold.manifold import Manifold
+import numpy as np
 
 
 def atlas_parameters(**overrides) -> AtlasParameters:

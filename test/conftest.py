@@ -19,9 +19,8 @@ import os
 import shutil
 import tempfile
 
-import pytest
-
 from cable_hexapod_planner.ros.environment import local_environment
+import pytest
 
 _ROS_LOG_DIR = tempfile.mkdtemp(prefix='cable_hexapod_ros_log_')
 atexit.register(shutil.rmtree, _ROS_LOG_DIR, ignore_errors=True)

@@ -13,20 +13,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import functools
 import zlib
-from dataclasses import dataclass
 
-import numpy as np
-import pytest
-
-from analytic_manifolds import (atlas_parameters, AngleCircle, Circle, Hyperboloid, ParallelPlanes, Plane, Sphere,
-                                Torus, WavyTorus, random_sphere_points)
+from analytic_manifolds import (AngleCircle, atlas_parameters, Circle, Hyperboloid, ParallelPlanes,
+                                Plane, random_sphere_points, Sphere, Torus, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
 from cable_hexapod_planner.atlas.chart import tangent_cosine
 from cable_hexapod_planner.planning.costs import EuclideanCost
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.search import SearchLimits, SearchStatus, Strategy, best_first_search
+from cable_hexapod_planner.planning.search import (best_first_search, SearchLimits, SearchStatus,
+                                                   Strategy)
+import numpy as np
+import pytest
 
 #: largest amount [fraction of r] by which a covered point may lie outside every covering
 #: chart's polytope: the bisector planes of two charts live in two different tangent spaces,

@@ -2,18 +2,16 @@
 
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.parameters import config_from_parameters, flatten
+from cable_hexapod_planner.model.robot import ModelError
 import numpy as np
 import pytest
 import yaml
-
-from cable_hexapod_planner.model.parameters import config_from_parameters, flatten
-
-from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.model.robot import ModelError
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT1 = shipped_config_path('robot1_slice')

@@ -10,14 +10,12 @@ quick smoke tests, never this file again) and ``colcon test-result
 --verbose``, which must report tests and no failures.
 """
 import os
+from pathlib import Path
 import re
 import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'cable_hexapod_planner'

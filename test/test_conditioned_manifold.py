@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-
-from cable_hexapod_planner.manifold.conditioned_manifold import ConditionedNavigationManifold
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
-from cable_hexapod_planner.model.feasibility import evaluate, margin_group
+from cable_hexapod_planner.manifold.conditioned_manifold import ConditionedNavigationManifold
 from cable_hexapod_planner.manifold.manifold import Manifold
 from cable_hexapod_planner.manifold.navigation_manifold import NavigationManifold
+from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
+from cable_hexapod_planner.model.feasibility import evaluate, margin_group
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.robot import ModelError
+import numpy as np
+import pytest
 
 
 def _configs():

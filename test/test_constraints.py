@@ -1,8 +1,5 @@
 """Pose constraints of Eqs. 14-16."""
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.model.constraints import (
     FixedCoordinates,
     FreeConstraint,
@@ -10,7 +7,10 @@ from cable_hexapod_planner.model.constraints import (
     SliceConstraint,
     SphereConstraint,
 )
-from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix, wrap_angle
+from cable_hexapod_planner.model.orientation import (so3_distance, tilt_torsion_to_matrix,
+                                                     wrap_angle)
+import numpy as np
+import pytest
 
 SIGMA = 17 * np.pi / 90
 SLICE = SliceConstraint([0.0, 0.0, 0.35], SIGMA)

@@ -2,22 +2,21 @@
 
 import warnings
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import (
-    MARGIN_GROUPS,
-    MARGIN_NAMES,
     binding_constraint,
     evaluate,
     evaluate_tilt_torsion,
     margin_group,
+    MARGIN_GROUPS,
+    MARGIN_NAMES,
     margins_with_jacobian,
     tension_margins,
 )
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.robot import HexapodRobot, ModelError, WrenchEllipsoid
+import numpy as np
+import pytest
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))

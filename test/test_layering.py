@@ -6,9 +6,9 @@ time (importing the core and the command line in a fresh interpreter pulls none 
 """
 import ast
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

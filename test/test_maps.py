@@ -6,23 +6,22 @@ parameter curves through CablePath (the same code that writes the planner's path
 import json
 from pathlib import Path
 
+from cable_hexapod_planner.cli import main as cli
+from cable_hexapod_planner.files import path_document
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model import cspace
+from cable_hexapod_planner.model.feasibility import evaluate, margin_group
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.cable_path import CablePath
+from cable_hexapod_planner.planning.planner import Planner, PlanResult
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.planning.status import PlanStatus
+from cable_hexapod_planner.viz import map_figure, polylines
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
 import yaml
-
-from cable_hexapod_planner.cli import main as cli
-from cable_hexapod_planner.files import path_document
-from cable_hexapod_planner.model import cspace
-from cable_hexapod_planner.viz import map_figure, polylines
-from cable_hexapod_planner.planning.cable_path import CablePath
-from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.model.feasibility import evaluate, margin_group
-from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
-from cable_hexapod_planner.planning.planner import Planner, PlanResult
-from cable_hexapod_planner.planning.status import PlanStatus
-from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 CONFIGS = ('robot1_slice', 'robot2_sphere')
 

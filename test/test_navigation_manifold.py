@@ -1,9 +1,8 @@
 """The navigation manifold of Eq. 13 with and without the pose constraints of Eqs. 14-16."""
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.manifold.manifold import Layout
+from cable_hexapod_planner.manifold.navigation_manifold import NavigationManifold, VARIABLE_BLOCKS
 from cable_hexapod_planner.model.constraints import (
     FixedCoordinates,
     FreeConstraint,
@@ -11,9 +10,9 @@ from cable_hexapod_planner.model.constraints import (
     SphereConstraint,
 )
 from cable_hexapod_planner.model.feasibility import evaluate_tilt_torsion
-from cable_hexapod_planner.manifold.manifold import Layout
-from cable_hexapod_planner.manifold.navigation_manifold import VARIABLE_BLOCKS, NavigationManifold
 from cable_hexapod_planner.model.robot import ModelError
+import numpy as np
+import pytest
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))

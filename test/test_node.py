@@ -3,39 +3,37 @@
 Each harness runs the node and a tester node in one MultiThreadedExecutor of a private
 context; the tester's service calls are polled, so the test thread never spins.
 """
+from contextlib import contextmanager
 import math
+from pathlib import Path
 import threading
 import time
-from contextlib import contextmanager
-from pathlib import Path
 
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.constraints import SliceConstraint, SphereConstraint
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix
+from cable_hexapod_planner.model.parameters import flatten
+from cable_hexapod_planner.planning.trajectory import TrajectoryCheck
+from cable_hexapod_planner.ros import conversions as conv
+from cable_hexapod_planner.ros import node as node_module
+from cable_hexapod_planner.ros import plan_requests
+from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path as PathMsg
+from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 import yaml
-
-import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from nav_msgs.srv import GetPlan  # noqa: E402
-from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
-
-from cable_hexapod_planner.ros import node as node_module  # noqa: E402
-from cable_hexapod_planner.ros import plan_requests  # noqa: E402
-from cable_hexapod_planner.ros import conversions as conv  # noqa: E402
-from cable_hexapod_planner.model.parameters import flatten  # noqa: E402
-from cable_hexapod_planner.files.params_file import load_config, shipped_config_path  # noqa: E402
-from cable_hexapod_planner.model.constraints import SliceConstraint, SphereConstraint  # noqa: E402
-from cable_hexapod_planner.model.feasibility import evaluate  # noqa: E402
-from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError  # noqa: E402
-from cable_hexapod_planner.model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix  # noqa: E402
-from cable_hexapod_planner.planning.trajectory import TrajectoryCheck  # noqa: E402
 
 ROBOT2 = shipped_config_path('robot2_sphere')
 ROBOT1 = shipped_config_path('robot1_slice')

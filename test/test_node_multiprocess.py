@@ -5,21 +5,18 @@ the winch topics (``python -c``), and the client script ``cable-hexapod-plan``. 
 is stopped in a ``finally`` block.
 """
 import json
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
-
-import numpy as np
-import pytest
-
-from conftest import ros_multiprocess_env
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import quaternion_to_matrix
+from conftest import ros_multiprocess_env
+import numpy as np
 
 BIN = Path(sys.executable).parent
 NODE_SCRIPT = BIN / 'cable-hexapod-planner-node'

@@ -1,8 +1,5 @@
 """Tilt-and-torsion angles, quaternions and the SO(3) metric."""
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.model.orientation import (
     canonical_tilt_torsion,
     check_unit_quaternion,
@@ -14,6 +11,8 @@ from cable_hexapod_planner.model.orientation import (
     tilt_torsion_to_matrix,
     wrap_angle,
 )
+import numpy as np
+import pytest
 
 RNG = np.random.default_rng(7)
 TAUS = np.column_stack([RNG.uniform(-4, 4, 50), RNG.uniform(-4, 4, 50), RNG.uniform(-4, 4, 50)])

@@ -5,11 +5,11 @@ Marked ``colcon_smoke``: test/test_colcon.py runs exactly these under
 """
 import importlib.metadata
 import os
+from pathlib import Path
 import subprocess
 import sys
 import sysconfig
 import textwrap
-from pathlib import Path
 
 import pytest
 import yaml

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
-
-import numpy as np
-import pytest
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import matrix_to_quaternion, quaternion_to_matrix, tilt_torsion_to_matrix
+from cable_hexapod_planner.model.orientation import (matrix_to_quaternion, quaternion_to_matrix,
+                                                     tilt_torsion_to_matrix)
+import numpy as np
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-import scipy.ndimage as ndi
-
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
-from cable_hexapod_planner.planning.planner import Planner
-from cable_hexapod_planner.planning.status import PlanStatus
-from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.verification import verify_path
+from cable_hexapod_planner.model.orientation import (matrix_to_quaternion, so3_distance,
+                                                     tilt_torsion_to_matrix)
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams, Pose, TiltTorsion
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.planning.status import PlanStatus
+from cable_hexapod_planner.planning.verification import verify_path
+import numpy as np
+import pytest
+import scipy.ndimage as ndi
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))

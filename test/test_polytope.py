@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import itertools
 
+from cable_hexapod_planner.atlas.polytope import Polytope
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
-
-from cable_hexapod_planner.atlas.polytope import Polytope
 
 DIMS = [1, 2, 3, 4, 5, 6]
 TOL = 1e-9

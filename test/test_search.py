@@ -11,15 +11,15 @@ from __future__ import annotations
 import heapq
 import time
 
-import numpy as np
-import pytest
-
-from analytic_manifolds import atlas_parameters, AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
+from analytic_manifolds import (AngleCircle, atlas_parameters, great_circle_angle, Hyperboloid,
+                                Sphere, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas
 from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
 from cable_hexapod_planner.planning.path import atlas_path, chart_curve, densify, flatten, shortcut
-from cable_hexapod_planner.planning.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
-                                          reaches_goal)
+from cable_hexapod_planner.planning.search import (best_first_search, reaches_goal, SearchLimits,
+                                                   SearchStatus, Strategy)
+import numpy as np
+import pytest
 
 NORTH = np.array([0.0, 0.0, 1.0])
 ALL = list(Strategy)

@@ -7,9 +7,6 @@ from dataclasses import fields
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner import settings
 from cable_hexapod_planner.atlas.atlas import AtlasParameters
 from cable_hexapod_planner.cli import main as cli
@@ -19,6 +16,8 @@ from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.search import Strategy
 from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
 from cable_hexapod_planner.ros.parameters import descriptor
+import numpy as np
+import pytest
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
 

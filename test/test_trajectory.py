@@ -1,17 +1,16 @@
 """Timing of cable-length paths and the independent trajectory check (pure numpy, no ROS)."""
 from dataclasses import replace
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.model.pose_parameters import ConstraintParams
-from cable_hexapod_planner.planning.trajectory import (TimedTrajectory, TrajectoryLimits,
-                                                       check_trajectory, hermite_extrema,
-                                                       time_cable_path, time_parameterize)
+from cable_hexapod_planner.planning.trajectory import (check_trajectory, hermite_extrema,
+                                                       time_cable_path, time_parameterize,
+                                                       TimedTrajectory, TrajectoryLimits)
+import numpy as np
+import pytest
 
 V_MAX, A_MAX = 0.05, 0.2
 LIMITS = TrajectoryLimits(V_MAX, A_MAX)

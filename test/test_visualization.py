@@ -1,19 +1,16 @@
 """Rerun output: a saved .rrd read back with rerun.chunk.RrdReader holds what the viewer needs."""
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.trajectory import TrajectoryLimits, time_cable_path
-
+from cable_hexapod_planner.planning.trajectory import time_cable_path, TrajectoryLimits
+from cable_hexapod_planner.viz.rerun_recording import Visualizer
+import numpy as np
+import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
-
-from cable_hexapod_planner.viz.rerun_recording import Visualizer  # noqa: E402
-from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'cable_hexapod_planner'
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chart import Chart, tangent_cosine
-from .. import settings
-from ..manifold.manifold import Manifold, Projection
 from .polytope import Polytope
 from .spatial_index import SpatialIndex
+from .. import settings
+from ..manifold.manifold import Manifold, Projection
 
 
 #: continuation parameters that are user settings, and their rows in :mod:`...settings`

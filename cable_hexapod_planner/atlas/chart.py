@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..manifold.manifold import Manifold, Projection
 from .polytope import Polytope
+from ..manifold.manifold import Manifold, Projection
 
 
 @dataclass

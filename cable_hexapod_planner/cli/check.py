@@ -7,15 +7,15 @@ import json
 
 import numpy as np
 
+from .pose_tokens import parse_waypoint
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
-from ..model.feasibility import (MARGIN_GROUPS, WrenchFeasibility, binding_constraint, evaluate,
-                                 margin_group)
+from ..model.feasibility import (binding_constraint, evaluate, margin_group, MARGIN_GROUPS,
+                                 WrenchFeasibility)
 from ..model.orientation import matrix_to_tilt_torsion
 from ..model.parameters import PlannerConfig
 from ..model.pose_parameters import waypoint_pose
-from ..model.robot import N_CABLES, ModelError
+from ..model.robot import ModelError, N_CABLES
 from ..planning.status import ExitCode
-from .pose_tokens import parse_waypoint
 
 _UNITS = {'tension_low': 'N', 'tension_high': 'N', 'length_low': 'm', 'length_high': 'm'}
 

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
+import time
 
 import numpy as np
 
+from .pose_tokens import parse_waypoint
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
 from ..files.path_document import load_path
 from ..model.cspace import compute_map, require_2d
 from ..model.pose_parameters import waypoint_params
 from ..planning.status import ExitCode
-from .pose_tokens import parse_waypoint
 
 FORMATS = ('png', 'pdf', 'svg')
 MAX_RESOLUTION = 8000

@@ -3,23 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 from typing import Any
 
 import numpy as np
 
+from .pose_tokens import HELP as POSE_HELP
+from .pose_tokens import parse_waypoint
 from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
 from ..files.path_document import plan_document, write_document
 from ..model.parameters import PlannerConfig
-from ..model.pose_parameters import (CONSTRAINT_CHOICES, ConstraintParams, constraint_variant,
+from ..model.pose_parameters import (CONSTRAINT_CHOICES, constraint_variant, ConstraintParams,
                                      convert_params, waypoint_params)
 from ..planning.planner import Planner, PlanResult
 from ..planning.planner_settings import PlannerSettings
 from ..planning.status import exit_code
-from .pose_tokens import HELP as POSE_HELP
-from .pose_tokens import parse_waypoint
 
 #: options that set one planner setting each (their type, choices and help come from its row)
 SETTING_OPTIONS = {'--strategy': 'planner.strategy', '--max-charts': 'planner.max_charts',

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from ..model.parameters import PlannerConfig, config_from_parameters, flatten
+from ..model.parameters import config_from_parameters, flatten, PlannerConfig
 from ..model.robot import ModelError
 
 PACKAGE = 'cable_hexapod_planner'

@@ -11,8 +11,8 @@ without ``format_version`` is read as version 1 (the same fields).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
+import json
 from pathlib import Path
 from typing import Any
 

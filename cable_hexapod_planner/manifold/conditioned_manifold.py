@@ -36,12 +36,13 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..model.constraints import ParametricConstraint
-from ..model.feasibility import N_MARGINS, WrenchFeasibility, evaluate, margin_widths, margins_with_jacobian, margins_with_jacobian_many
-from ..model.orientation import tilt_torsion_to_matrix
 from .manifold import Layout, Manifold, Projection, wrap_angles
-from ..settings import check
+from ..model.constraints import ParametricConstraint
+from ..model.feasibility import (evaluate, margin_widths, margins_with_jacobian,
+                                 margins_with_jacobian_many, N_MARGINS, WrenchFeasibility)
+from ..model.orientation import tilt_torsion_to_matrix
 from ..model.robot import HexapodRobot, ModelError
+from ..settings import check
 
 _ANGLE_PERIODIC = np.array([True, False, True])
 #: how many recent lifts are remembered (by their normalised lambda)

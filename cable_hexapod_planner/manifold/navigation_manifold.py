@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.constraints import ImplicitConstraint, ParametricConstraint, PoseConstraint, POSE_ANGULAR
-from ..model.feasibility import binding_constraint, evaluate_tilt_torsion, force_jacobian, margin_group
 from .manifold import Layout, Manifold
+from ..model.constraints import (ImplicitConstraint, ParametricConstraint, POSE_ANGULAR,
+                                 PoseConstraint)
+from ..model.feasibility import (binding_constraint, evaluate_tilt_torsion, force_jacobian,
+                                 margin_group)
 from ..model.orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix, wrap_angle
-from ..model.robot import N_CABLES, HexapodRobot, ModelError, cross, skew
+from ..model.robot import cross, HexapodRobot, ModelError, N_CABLES, skew
 
 _I = np.eye(N_CABLES)
 #: OTHERS[i] = the cables j != i (the rows of B^i in Eq. 6)

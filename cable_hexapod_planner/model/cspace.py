@@ -13,15 +13,15 @@ det J is kept per cell: its zero level set is the singularity locus, whatever th
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+import os
 from typing import Sequence
 
 import numpy as np
 
 from .constraints import ParametricConstraint
-from .feasibility import WrenchFeasibility, evaluate, margin_group
+from .feasibility import evaluate, margin_group, WrenchFeasibility
 from .orientation import tilt_torsion_to_matrix
 from .robot import HexapodRobot
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
-from .robot import N_CABLES, HexapodRobot, ModelError, skew
+from .robot import HexapodRobot, ModelError, N_CABLES, skew
 
 MARGIN_GROUPS: tuple[str, ...] = ('tension_low', 'tension_high', 'length_low', 'length_high')
 MARGIN_NAMES: tuple[str, ...] = tuple(f'{g}[{i + 1}]' for g in MARGIN_GROUPS for i in range(N_CABLES))

@@ -9,15 +9,15 @@ constraint.*, queries.*); planner.* values are kept as given for the planner's s
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
 from typing import Any, Mapping
 
 import numpy as np
 
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
-from .robot import LIMIT_NAMES, N_CABLES, HexapodRobot, ModelError, WrenchEllipsoid
+from .robot import HexapodRobot, LIMIT_NAMES, ModelError, N_CABLES, WrenchEllipsoid
 from .. import settings
 
 CONSTRAINT_TYPES = settings.row('constraint.type').choices

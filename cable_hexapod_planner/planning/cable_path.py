@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.feasibility import WrenchFeasibility, evaluate, tension_margins
-from ..model.orientation import matrix_to_quaternion, so3_distance, tilt_torsion_to_matrix
+from ..model.feasibility import tension_margins, WrenchFeasibility
+from ..model.orientation import matrix_to_quaternion, so3_distance
 from ..model.robot import HexapodRobot
 
 

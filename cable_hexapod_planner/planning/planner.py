@@ -8,28 +8,30 @@ cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+import time
 
 import numpy as np
 
-from ..atlas.atlas import Atlas
 from .cable_path import CablePath
-from ..manifold.conditioned_manifold import ConditionedNavigationManifold
-from ..model.constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
-from .costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost, SquaredEuclideanCost
-from ..model.feasibility import MARGIN_NAMES, binding_constraint, evaluate
-from ..manifold.manifold import wrap_angles
-from ..model.orientation import so3_distance, tilt_torsion_to_matrix
-from ..model.pose_parameters import (OffConstraintError, Pose, Waypoint, align_representation,
-                                     waypoint_params)
+from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
+                    SquaredEuclideanCost)
 from .path import atlas_path, densify, flatten, shortcut
-from ..model.robot import HexapodRobot, ModelError
 from .planner_settings import PlannerSettings
-from .search import SearchLimits, SearchStatus, Strategy, best_first_search
+from .search import best_first_search, SearchLimits, SearchStatus, Strategy
 from .status import PlanStatus
 from .verification import PathVerification, verify_path
+from ..atlas.atlas import Atlas
+from ..manifold.conditioned_manifold import ConditionedNavigationManifold
+from ..manifold.manifold import wrap_angles
+from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
+                                 SphereConstraint)
+from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
+from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
+                                     waypoint_params)
+from ..model.robot import HexapodRobot, ModelError
 
 
 @dataclass

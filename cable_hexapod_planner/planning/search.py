@@ -11,18 +11,18 @@ Cancellation and the deadline are checked inside the loop, between chart expansi
 
 from __future__ import annotations
 
-import heapq
-import itertools
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
+import heapq
+import itertools
+import time
 
 import numpy as np
 
+from .costs import Cost
 from ..atlas.atlas import Atlas, AtlasInterrupted
 from ..atlas.chart import Chart
-from .costs import Cost
 from ..settings import row
 
 GOAL = -1

@@ -33,11 +33,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..model.feasibility import MARGIN_NAMES, evaluate, tension_margins
-from ..model.orientation import matrix_to_quaternion, quaternion_to_matrix
-from ..model.robot import N_CABLES, HexapodRobot
-from ..settings import TRAJECTORY, section
 from .cable_path import CablePath
+from ..model.feasibility import evaluate, MARGIN_NAMES, tension_margins
+from ..model.orientation import matrix_to_quaternion, quaternion_to_matrix
+from ..model.robot import HexapodRobot, N_CABLES
+from ..settings import section, TRAJECTORY
 
 #: cable-length steps at or below this [m] count as repeated samples and are dropped
 DUPLICATE_TOLERANCE = 1e-12

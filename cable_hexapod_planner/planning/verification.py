@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.feasibility import MARGIN_NAMES, WrenchFeasibility, evaluate, tension_margins
+from ..model.feasibility import evaluate, MARGIN_NAMES, tension_margins, WrenchFeasibility
 from ..model.orientation import so3_distance
 from ..model.robot import HexapodRobot
 

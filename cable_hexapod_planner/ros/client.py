@@ -19,35 +19,34 @@ no service, 3 no answer within ``--timeout`` (the plan is then cancelled).
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 import math
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.srv import GetPlan
+import numpy as np
 from rcl_interfaces.srv import GetParameters, ListParameters
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
+from . import conversions as conv
+from .interface import PLAN_SERVICE
+from .parameters import GEOMETRY_PREFIXES
 from ..cli.main import OneLineParser
 from ..cli.pose_tokens import parse_waypoint
 from ..files.params_file import load_config
 from ..files.path_document import dumps, header, poses_field
 from ..model.orientation import matrix_to_quaternion
-from ..model.parameters import PlannerConfig, config_from_parameters
+from ..model.parameters import config_from_parameters, PlannerConfig
 from ..model.pose_parameters import Pose, waypoint_pose
-from ..planning.status import ExitCode, exit_code
-from . import conversions as conv
-from .interface import PLAN_SERVICE
-from .parameters import GEOMETRY_PREFIXES
+from ..planning.status import exit_code, ExitCode
 
 
 

@@ -10,8 +10,8 @@ import here: the environment must be set before rclpy loads.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
+import os
 
 DISCOVERY_RANGES = ('OFF', 'LOCALHOST')
 #: valid DDS domain ids on Linux whose ports stay below the ephemeral range

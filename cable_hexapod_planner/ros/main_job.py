@@ -16,21 +16,21 @@ cleanly, 1 otherwise, 2 on bad arguments.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
-from pathlib import Path
 
-from ..cli.main import OneLineParser
-from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
 from .environment import local_environment
 from .interface import PLAN_SERVICE
+from ..cli.main import OneLineParser
+from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
 
 NODE_SCRIPT = 'cable-hexapod-planner-node'
 

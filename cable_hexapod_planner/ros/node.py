@@ -76,11 +76,11 @@ import time
 import traceback
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 from rcl_interfaces.msg import SetParametersResult
+import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
@@ -92,14 +92,14 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from . import conversions as conv
+from . import interface as names
+from .parameters import (build_configuration, check_parameter, declared_defaults, descriptor,
+                         NodeConfiguration, ParameterError)
+from .plan_requests import Outcome, plan_request, refused
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner
 from ..planning.status import ServiceStatus
-from . import conversions as conv
-from . import interface as names
-from .parameters import (NodeConfiguration, ParameterError, build_configuration, check_parameter,
-                         declared_defaults, descriptor)
-from .plan_requests import Outcome, plan_request, refused
 
 EXECUTOR_THREADS = 8
 

@@ -18,7 +18,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, read_parameters, shipped_config_path
-from ..model.parameters import PlannerConfig, config_from_parameters
+from ..model.parameters import config_from_parameters, PlannerConfig
 from ..planning.planner_settings import PlannerSettings
 from ..planning.trajectory import TrajectoryLimits
 

@@ -8,22 +8,22 @@ returns only when the status is ``found``.
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
+import math
+import time
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 
+from . import conversions as conv
+from .parameters import NodeSettings
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner, PlanResult
 from ..planning.status import PlanStatus, ServiceStatus
-from ..planning.trajectory import TimedTrajectory, check_trajectory, time_cable_path
-from . import conversions as conv
-from .parameters import NodeSettings
+from ..planning.trajectory import check_trajectory, time_cable_path, TimedTrajectory
 
 
 @dataclass

@@ -9,12 +9,12 @@ from typing import Sequence
 
 import numpy as np
 
+from .polylines import periodic_polyline, polyline_pieces, straight_line, wrap_points
 from ..files.path_document import PathDoc
 from ..model.constraints import ParametricConstraint, SliceConstraint, SphereConstraint
-from ..model.cspace import CLASS_NAMES, FEASIBLE, CSpaceMap, classify_params
+from ..model.cspace import CLASS_NAMES, classify_params, CSpaceMap, FEASIBLE
 from ..model.orientation import wrap_angle
-from ..model.robot import N_CABLES, HexapodRobot
-from .polylines import periodic_polyline, polyline_pieces, straight_line, wrap_points
+from ..model.robot import HexapodRobot, N_CABLES
 
 #: RGB colours of the classes (Fig. 7: green, blue, orange), light enough for lines on top
 CLASS_COLOURS: tuple[str, ...] = ('#8fd18b', '#9cc3ec', '#f7b77a')

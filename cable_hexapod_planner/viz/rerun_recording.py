@@ -34,14 +34,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 import rerun as rr
 
-from ..planning.cable_path import CablePath
 from ..model.constraints import SphereConstraint
 from ..model.feasibility import margin_group
 from ..model.orientation import matrix_to_quaternion
-from ..model.robot import N_CABLES, HexapodRobot
+from ..model.robot import HexapodRobot, N_CABLES
+from ..planning.cable_path import CablePath
 
 APPLICATION_ID = 'cable_hexapod_planner'
 MODES = ('off', 'save', 'connect')

@@ -21,7 +21,8 @@ setup(
     name=package_name,
     version='0.1.0',
     # '.config': data only (the YAML files), see the docstring
-    packages=find_packages(include=[package_name, package_name + '.*']) + [package_name + '.config'],
+    packages=(find_packages(include=[package_name, package_name + '.*'])
+              + [package_name + '.config']),
     package_dir={package_name + '.config': 'config'},
     package_data={package_name + '.config': ['*.yaml']},
     data_files=[

@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         r = measure(row, args.after)
         runs.append(r)
         print(f"{r['robot']:14} {r['query']:10} {r['variant']:20} {r['dimension']:>2} "
-              f"{r['strategy']:8} {r['status']:10} {1e3 * r['latency_seconds']:12.1f} {r['charts']:>7}",
+              f"{r['strategy']:8} {r['status']:10} {1e3 * r['latency_seconds']:12.1f} "
+              f"{r['charts']:>7}",
               flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(runs, indent=1))

@@ -48,7 +48,8 @@ def run_row(row: tuple, strategy: str, timeout: float) -> dict:
     seconds = time.perf_counter() - t0
     stats = result.stats
     return {
-        'robot': name, 'query': f'{start} -> {goal}', 'variant': variant or 'constraint of the config',
+        'robot': name, 'query': f'{start} -> {goal}',
+        'variant': variant or 'constraint of the config',
         'dimension': len(constraint.param_names), 'strategy': strategy,
         'status': result.status.value, 'seconds': seconds,
         'search_seconds': stats.get('search_time'), 'charts': stats.get('charts_created'),
@@ -94,12 +95,13 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(best)
             query = best['query'] + ('' if row[3] is None else f' ({row[3]})')
             cost = '-' if best['cost'] is None else f"{best['cost']:.4f}"
-            margin = '-' if best['min_tension_margin'] is None else f"{best['min_tension_margin']:.4f}"
+            margin = ('-' if best['min_tension_margin'] is None
+                      else f"{best['min_tension_margin']:.4f}")
             paper_s = f"{'>' if six_d_astar else ''}{paper}"
             rrt = '-' if row[6] is None else f'{row[6]:.2f}'
-            print(f"{number:>2} {best['robot']:14} {query:22.22} {best['dimension']:>2} {strategy:5} "
-                  f"{best['status']:16} {seconds:8.2f} {paper_s:>8} {rrt:>7} {best['charts']:>7} "
-                  f'{cost:>8} {margin:>9}', flush=True)
+            print(f"{number:>2} {best['robot']:14} {query:22.22} {best['dimension']:>2} "
+                  f"{strategy:5} {best['status']:16} {seconds:8.2f} {paper_s:>8} {rrt:>7} "
+                  f"{best['charts']:>7} {cost:>8} {margin:>9}", flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(runs, indent=1))
     print(f'wrote {args.json}')

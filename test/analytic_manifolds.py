@@ -104,7 +104,8 @@ class Plane(Manifold):
     psi(u) = c + B u and phi(x) = B^T (x - c) hold exactly, and Newton converges in one step.
     """
 
-    def __init__(self, normal=(0.0, 0.0, 1.0), offset: float = 0.0, half_width: float = np.inf) -> None:
+    def __init__(self, normal=(0.0, 0.0, 1.0), offset: float = 0.0,
+                 half_width: float = np.inf) -> None:
         n = np.asarray(normal, float)
         self.normal = n / np.linalg.norm(n)
         self.offset = float(offset) / float(np.linalg.norm(n))

@@ -90,7 +90,7 @@ def _plane_samples(n, rng):
 # chart count: (lower bound, upper bound) or None)
 def _sphere2(r):
     def make():
-        return Sphere(2), [0.0, 0.0, 1.0], dict(radius=r, epsilon=r)
+        return Sphere(2), [0.0, 0.0, 1.0], {'radius': r, 'epsilon': r}
     return make
 
 
@@ -105,32 +105,40 @@ def _s3_count(r):
     return np.pi / (a - np.sin(a) * np.cos(a))
 
 
-ANGLE_CIRCLE_LENGTH = float(np.trapezoid(np.sqrt(1 + np.sin(np.linspace(-np.pi, np.pi, 20001)) ** 2),
-                                         np.linspace(-np.pi, np.pi, 20001)))
+ANGLE_CIRCLE_LENGTH = float(np.trapezoid(
+    np.sqrt(1 + np.sin(np.linspace(-np.pi, np.pi, 20001)) ** 2),
+    np.linspace(-np.pi, np.pi, 20001)))
 
 CASES = {
     'sphere_r0.3': (_sphere2(0.3), lambda m, n, rng: random_sphere_points(2, n, rng),
                     (_cap_count(0.3), 4.0 * 4 * np.pi / (np.pi * 0.09))),
     'sphere_r0.15': (_sphere2(0.15), lambda m, n, rng: random_sphere_points(2, n, rng),
                      (_cap_count(0.15), 4.0 * 4 * np.pi / (np.pi * 0.0225))),
-    'torus': (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0), dict(radius=0.2, epsilon=0.2)),
+    'torus': (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0),
+                       {'radius': 0.2, 'epsilon': 0.2}),
               _torus_samples,
-              (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04), 5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
-    's3': (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+              (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04),
+               5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
+    's3': (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], {'radius': 0.3, 'epsilon': 0.3}),
            lambda m, n, rng: random_sphere_points(3, n, rng),
            (_s3_count(0.3), 8.0 * _s3_count(0.3))),
-    'angle_circle': (lambda: (AngleCircle(), [0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+    'angle_circle': (lambda: (AngleCircle(), [0.0, 1.0], {'radius': 0.3, 'epsilon': 0.3}),
                      lambda m, n, rng: _angle_circle_samples(n, rng),
                      (ANGLE_CIRCLE_LENGTH / (2 * np.arcsin(0.3)), 3 * ANGLE_CIRCLE_LENGTH / 0.3)),
-    'circle': (lambda: (Circle(), [1.0, 0.0], dict(radius=0.3, epsilon=0.3)),
+    'circle': (lambda: (Circle(), [1.0, 0.0], {'radius': 0.3, 'epsilon': 0.3}),
                lambda m, n, rng: random_sphere_points(1, n, rng),
                (np.pi / np.arcsin(0.3), 3 * 2 * np.pi / 0.3)),
-    'wavy_torus': (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0), dict(radius=0.3, epsilon=0.3)),
-                   _wavy_samples, (4 * np.pi ** 2 / (2 * np.pi * 0.09), 4 * 4 * np.pi ** 2 / (np.pi * 0.09))),
-    'hyperboloid_sheet': (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1), dict(radius=0.3, epsilon=0.3)),
+    'wavy_torus': (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0),
+                            {'radius': 0.3, 'epsilon': 0.3}),
+                   _wavy_samples,
+                   (4 * np.pi ** 2 / (2 * np.pi * 0.09), 4 * 4 * np.pi ** 2 / (np.pi * 0.09))),
+    'hyperboloid_sheet': (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1),
+                                   {'radius': 0.3, 'epsilon': 0.3}),
                           _hyperboloid_samples, None),
-    'bounded_plane': (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0], dict(radius=0.3, epsilon=0.3)),
-                      lambda m, n, rng: _plane_samples(n, rng), (4.0 / (np.pi * 0.09), 4 * 4.0 / (np.pi * 0.09))),
+    'bounded_plane': (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0],
+                               {'radius': 0.3, 'epsilon': 0.3}),
+                      lambda m, n, rng: _plane_samples(n, rng),
+                      (4.0 / (np.pi * 0.09), 4 * 4.0 / (np.pi * 0.09))),
 }
 
 
@@ -149,7 +157,8 @@ def chart_arrays(atlas):
 def polytope_excess(chart, u):
     """How far u lies outside the chart's polytope (<= 0 inside)."""
     d = chart.domain
-    return float(max(np.max(np.abs(u)) - d.half_width, np.max(d.normals @ u - d.offsets, initial=-np.inf)))
+    return float(max(np.max(np.abs(u)) - d.half_width,
+                     np.max(d.normals @ u - d.offsets, initial=-np.inf)))
 
 
 def coverage(atlas, points):
@@ -161,7 +170,8 @@ def coverage(atlas, points):
         diff = m.difference(x[None, :], centers)
         u = np.einsum('cij,ci->cj', bases, diff)
         normal = diff - np.einsum('cij,cj->ci', bases, u)
-        ok = (np.linalg.norm(u, axis=1) <= p.radius) & (np.linalg.norm(normal, axis=1) <= p.epsilon)
+        ok = ((np.linalg.norm(u, axis=1) <= p.radius)
+              & (np.linalg.norm(normal, axis=1) <= p.epsilon))
         ids = np.flatnonzero(ok)
         covered.append(ids.size > 0)
         best = min((polytope_excess(atlas.charts[i], u[i]) for i in ids), default=np.inf)
@@ -180,10 +190,11 @@ def closed(chart) -> bool:
 def compatible(atlas, a, b) -> bool:
     m, eps = atlas.manifold, atlas.params.epsilon
     return (tangent_cosine(a.basis, b.basis) >= np.cos(atlas.params.max_tangent_angle)
-            and a.distance_to_tangent(m, b.center) <= eps and b.distance_to_tangent(m, a.center) <= eps)
+            and a.distance_to_tangent(m, b.center) <= eps
+            and b.distance_to_tangent(m, a.center) <= eps)
 
 
-# -- coverage of full atlases ----------------------------------------------------------------------
+# -- coverage of full atlases ---------------------------------------------------------------------
 
 @pytest.mark.parametrize('name', list(CASES))
 def test_breadth_first_exhaustion_reports_the_component_exhausted(name):
@@ -210,7 +221,8 @@ def test_every_chart_of_a_full_atlas_is_closed(name):
     atlas = exhausted(name).atlas
     assert all(c.expanded for c in atlas.charts)
     still_open = [c.index for c in atlas.charts if not closed(c)]
-    assert not still_open, f'charts marked expanded with vertices outside the ball: {still_open[:10]}'
+    assert not still_open, ('charts marked expanded with vertices outside the ball: '
+                            f'{still_open[:10]}')
 
 
 @pytest.mark.parametrize('name', list(CASES))
@@ -393,9 +405,11 @@ def test_tangent_cosine_is_the_cosine_of_the_largest_principal_angle():
 
 def test_difference_wraps_periodic_coordinates_only():
     m = WavyTorus()
-    d = m.difference(np.array([np.pi - 0.1, -np.pi + 0.1, 5.0]), np.array([-np.pi + 0.1, np.pi - 0.1, -5.0]))
+    d = m.difference(np.array([np.pi - 0.1, -np.pi + 0.1, 5.0]),
+                     np.array([-np.pi + 0.1, np.pi - 0.1, -5.0]))
     assert np.allclose(d, [-0.2, 0.2, 10.0])
-    assert np.allclose(m.normalize(np.array([3 * np.pi, -3 * np.pi - 0.5, 9.0])), [-np.pi, np.pi - 0.5, 9.0])
+    assert np.allclose(m.normalize(np.array([3 * np.pi, -3 * np.pi - 0.5, 9.0])),
+                       [-np.pi, np.pi - 0.5, 9.0])
 
 
 # -- parameters ----------------------------------------------------------------------------------
@@ -613,7 +627,8 @@ def _nearby_cases():
                            random_sphere_points(5, 200, rng)),
         'angle_circle_random': (_random_atlas(circ, np.c_[th, np.cos(th)], 0.1),
                                 np.array([[a, np.cos(a)] for a in
-                                          np.r_[rng.uniform(-np.pi, np.pi, 50), np.pi - rng.uniform(0, 0.2, 30),
+                                          np.r_[rng.uniform(-np.pi, np.pi, 50),
+                                                np.pi - rng.uniform(0, 0.2, 30),
                                                 -np.pi + rng.uniform(0, 0.2, 30)]])),
     }
 
@@ -623,7 +638,8 @@ def nearby_cases():
     return _nearby_cases()
 
 
-@pytest.mark.parametrize('case', ['sphere_full', 'wavy_torus_full', 'sphere5_random', 'angle_circle_random'])
+@pytest.mark.parametrize('case', ['sphere_full', 'wavy_torus_full', 'sphere5_random',
+                                  'angle_circle_random'])
 def test_nearby_equals_a_brute_force_scan(nearby_cases, case):
     atlas, queries = nearby_cases[case]
     r = atlas.params.radius

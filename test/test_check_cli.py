@@ -20,9 +20,10 @@ SIGMA = str(17 * np.pi / 90)
 
 
 def _run(*args, module='cable_hexapod_planner.cli.main'):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
-    return subprocess.run([sys.executable, '-m', module, *args], capture_output=True, text=True, env=env,
-                          cwd=REPO, timeout=120)
+    env = dict(os.environ,
+               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
+    return subprocess.run([sys.executable, '-m', module, *args], capture_output=True, text=True,
+                          env=env, cwd=REPO, timeout=120)
 
 
 def _variant(tmp_path, edit):
@@ -52,7 +53,8 @@ def test_json_report_of_a_feasible_pose():
     assert len(out['cables']) == 6
     for cable in out['cables']:
         assert set(cable) == {'length', 'f0', 'v', 'margins'}
-        assert set(cable['margins']) == {'tension_low', 'tension_high', 'length_low', 'length_high'}
+        assert set(cable['margins']) == {'tension_low', 'tension_high', 'length_low',
+                                         'length_high'}
         assert cable['margins']['tension_low'] == pytest.approx(cable['f0'] - cable['v'] - 0.05)
     lows = [c['margins'][k] for c in out['cables'] for k in ('tension_low', 'tension_high')]
     assert round(min(lows), 4) == 0.0558
@@ -61,16 +63,19 @@ def test_json_report_of_a_feasible_pose():
 def test_params_on_the_sphere_and_text_report():
     proc = _run('check', '--config', str(ROBOT2), '--params', '0.55', '0.75')
     assert proc.returncode == 0, proc.stderr
-    for fragment in ('feasible: yes', 'binding constraint:', 'det J:', 'tension_low', 'length_high'):
+    for fragment in ('feasible: yes', 'binding constraint:', 'det J:', 'tension_low',
+                     'length_high'):
         assert fragment in proc.stdout
     assert len(proc.stdout.strip().splitlines()) == 1 + 7 + 3
 
 
 def test_quaternion_pose_and_infeasible_exit_code():
     # q = identity at the slice position: feasible for Robot 2, tilted far: infeasible for Robot 1
-    assert _run('check', '--config', str(ROBOT2), '--pose', '0', '0', '0.35', '0', '0', '0', '1').returncode == 0
+    assert _run('check', '--config', str(ROBOT2),
+                '--pose', '0', '0', '0.35', '0', '0', '0', '1').returncode == 0
     s, c = np.sin(1.25), np.cos(1.25)  # 2.5 rad about x
-    proc = _run('check', '--config', str(ROBOT1), '--pose', '0', '0', '0.35', str(s), '0', '0', str(c), '--json')
+    proc = _run('check', '--config', str(ROBOT1),
+                '--pose', '0', '0', '0.35', str(s), '0', '0', str(c), '--json')
     assert proc.returncode == 1, proc.stderr
     assert json.loads(proc.stdout)['feasible'] is False
 
@@ -111,12 +116,16 @@ def _both(first, second):
         (_set('robot.base_anchors', [0.0] * 17), 'robot.base_anchors must have 18 numbers'),
         (_set('limits.tension_min', [0.05, 0.05, 0.6, 0.05, 0.05, 0.05]),
          'limits.tension_min must be < limits.tension_max for cable 3'),
-        (_set('limits.length_min', 0.6), 'limits.length_min must be < limits.length_max for cable 1'),
-        (_set('wrench.matrix_diagonal', [1e4, 1e4, -1e4, 1e10, 1e10, 1e10]), 'wrench.matrix_diagonal must be > 0'),
-        (_set('wrench.matrix', [1.0] * 36), 'give exactly one of wrench.matrix and wrench.matrix_diagonal'),
+        (_set('limits.length_min', 0.6),
+         'limits.length_min must be < limits.length_max for cable 1'),
+        (_set('wrench.matrix_diagonal', [1e4, 1e4, -1e4, 1e10, 1e10, 1e10]),
+         'wrench.matrix_diagonal must be > 0'),
+        (_set('wrench.matrix', [1.0] * 36),
+         'give exactly one of wrench.matrix and wrench.matrix_diagonal'),
         (_both(_drop('wrench.matrix_diagonal'), _set('wrench.matrix', [1.0] * 36)),
          'wrench.matrix is not positive definite'),
-        (_set('wrench.center', [0.0, 0.0, float('nan'), 0.0, 0.0, 0.0]), 'wrench.center must be finite'),
+        (_set('wrench.center', [0.0, 0.0, float('nan'), 0.0, 0.0, 0.0]),
+         'wrench.center must be finite'),
         (_drop('wrench.load_point'), 'missing parameter wrench.load_point'),
         (_set('constraint.type', 'torus'), 'constraint.type'),
         (_set('queries.q_s', [1.0, 2.0, 3.0]), 'queries.q_s must have 2 numbers'),
@@ -129,14 +138,15 @@ def test_bad_config_input(tmp_path, edit, fragment):
 
 
 def test_missing_file():
-    _assert_one_line_error(_run('check', '--config', '/nonexistent/robot.yaml', '--tt', '0', '0', '0'), 'missing file')
+    _assert_one_line_error(_run('check', '--config', '/nonexistent/robot.yaml',
+                                '--tt', '0', '0', '0'), 'missing file')
 
 
 def test_config_layout_and_parameters_api():
     cfg = load_config(ROBOT2)
     assert cfg.robot.name == 'robot2' and list(cfg.queries) == ['q1', 'q2', 'q3']
-    assert cfg.planner == {'strategy': 'astar', 'chart_radius': 0.25, 'epsilon': 0.25, 'max_charts': 20000,
-                           'timeout': 60.0}
+    assert cfg.planner == {'strategy': 'astar', 'chart_radius': 0.25, 'epsilon': 0.25,
+                           'max_charts': 20000, 'timeout': 60.0}
     np.testing.assert_allclose(cfg.robot.ellipsoid.center, [0, 0, 0.6 * 9.81, 0, 0, 0])
     params = flatten(yaml.safe_load(ROBOT2.read_text())['/**']['ros__parameters'])
     assert 'robot.base_anchors' in params and 'wrench.matrix_diagonal' in params

@@ -109,7 +109,8 @@ def test_same_poses_as_the_literal_manifold():
         assert np.allclose(1.0 / t, margin_group(margins, 'tension_high'), rtol=1e-9)
         g = literal.layout.get(xl, 'g')
         lengths = literal.layout.get(xl, 'd')
-        assert np.allclose(1.0 / g, margin_group(margins, 'length_low') * margin_group(margins, 'length_high'),
+        assert np.allclose(1.0 / g, (margin_group(margins, 'length_low')
+                                     * margin_group(margins, 'length_high')),
                            rtol=1e-9)
         assert np.allclose(lengths - robot.length_min, margin_group(margins, 'length_low'))
 
@@ -123,7 +124,8 @@ def test_tangent_spaces_project_to_the_same_pose_directions():
     p, tau = constraint.pose(lam)
     tc = cond.tangent_basis(cond.lift(lam))
     tl = literal.tangent_basis(literal.lift(p, tau, lam))
-    pose_c = np.vstack([tc[cond.layout.slice('position')] * cond.rho, tc[cond.layout.slice('angles')]])
+    pose_c = np.vstack([tc[cond.layout.slice('position')] * cond.rho,
+                        tc[cond.layout.slice('angles')]])
     pose_l = np.vstack([tl[literal.layout.slice('p')], tl[literal.layout.slice('tau')]])
     qc, _ = np.linalg.qr(pose_c)
     ql, _ = np.linalg.qr(pose_l)

@@ -50,7 +50,8 @@ def test_params_from_pose_round_trip(constraint, lam):
     p2, tau2 = constraint.pose(back)
     np.testing.assert_allclose(p2, p, atol=1e-12)
     assert so3_distance(tilt_torsion_to_matrix(tau2), tilt_torsion_to_matrix(tau)) < 1e-9
-    if 1e-6 < lam[1] < np.pi - 1e-6 or constraint is FREE:  # away from the representation singularities
+    # away from the representation singularities
+    if 1e-6 < lam[1] < np.pi - 1e-6 or constraint is FREE:
         _same_params(constraint, back, lam)
 
 
@@ -67,10 +68,12 @@ def test_slice_double_cover_and_other_representations():
     lam = np.array([-2.3, 1.6])
     p, (phi, theta, sigma) = SLICE.pose(lam)
     _same_params(SLICE, SLICE.params_from_pose(p, [phi + np.pi, -theta, sigma]), lam)
-    _same_params(SLICE, SLICE.params_from_pose(p, [phi + 2 * np.pi, theta, sigma - 2 * np.pi]), lam)
+    _same_params(SLICE, SLICE.params_from_pose(p, [phi + 2 * np.pi, theta, sigma - 2 * np.pi]),
+                 lam)
     # on theta = pi only 2 phi - sigma matters: (phi + d, pi, sigma + 2 d) is the same rotation
     back = SLICE.params_from_pose(p, [0.4 + 0.3, np.pi, SIGMA + 0.6])
-    assert so3_distance(tilt_torsion_to_matrix(SLICE.pose(back)[1]), tilt_torsion_to_matrix([0.4, np.pi, SIGMA])) < 1e-9
+    assert so3_distance(tilt_torsion_to_matrix(SLICE.pose(back)[1]),
+                        tilt_torsion_to_matrix([0.4, np.pi, SIGMA])) < 1e-9
     # on theta = 0 every azimuth is the same pose
     _same_params(SLICE, SLICE.params_from_pose(p, [2.0, 0.0, SIGMA]), np.array([2.0, 0.0]))
 
@@ -106,11 +109,13 @@ def test_fixed_coordinates_slice_written_implicitly():
     fixed = FixedCoordinates(['x', 'y', 'z', 'sigma'], [0.0, 0.0, 0.35, SIGMA])
     p, tau = SLICE.pose([0.3, 1.2])
     np.testing.assert_allclose(fixed.residual(p, tau), 0.0, atol=1e-15)
-    np.testing.assert_allclose(fixed.residual(p, tau + [0, 0, 2 * np.pi]), 0.0, atol=1e-14)  # wrapped
+    # wrapped
+    np.testing.assert_allclose(fixed.residual(p, tau + [0, 0, 2 * np.pi]), 0.0, atol=1e-14)
     x = np.r_[p, tau] + np.array([0.01, -0.02, 0.03, 0.4, 0.5, 0.06])
     h = 1e-6
     fd = np.column_stack([
-        (fixed.residual((x + e)[:3], (x + e)[3:]) - fixed.residual((x - e)[:3], (x - e)[3:])) / (2 * h)
+        (fixed.residual((x + e)[:3], (x + e)[3:])
+         - fixed.residual((x - e)[:3], (x - e)[3:])) / (2 * h)
         for e in h * np.eye(6)
     ])
     np.testing.assert_allclose(fixed.jacobian(x[:3], x[3:]), fd, atol=1e-9)
@@ -146,7 +151,8 @@ def test_pose_and_jacobian_are_vectorised(constraint):
     lam = np.random.default_rng(3).uniform(-1.0, 1.0, (4, 3, constraint.dim))
     p, tau = constraint.pose(lam)
     jac = constraint.pose_jacobian(lam)
-    assert p.shape == (4, 3, 3) and tau.shape == (4, 3, 3) and jac.shape == (4, 3, 6, constraint.dim)
+    assert (p.shape == (4, 3, 3) and tau.shape == (4, 3, 3)
+            and jac.shape == (4, 3, 6, constraint.dim))
     for idx in np.ndindex(4, 3):
         p1, tau1 = constraint.pose(lam[idx])
         assert np.allclose(p[idx], p1, atol=1e-15) and np.allclose(tau[idx], tau1, atol=1e-15)

@@ -52,9 +52,10 @@ def test_paper_query_margins(cfg, query, expected):
 def test_paper_E_read_in_si_makes_the_slice_infeasible():
     """E = 1e4 I with moments in N m leaves no feasible pose on the Sec. V-A slice."""
     r = ROBOT1.robot
-    literal = HexapodRobot(r.base_anchors, r.platform_anchors, r.length_min, r.length_max, r.tension_min,
-                           r.tension_max, WrenchEllipsoid(r.ellipsoid.center, 1e4 * np.eye(6),
-                                                          r.ellipsoid.load_point))
+    literal = HexapodRobot(r.base_anchors, r.platform_anchors, r.length_min, r.length_max,
+                           r.tension_min, r.tension_max,
+                           WrenchEllipsoid(r.ellipsoid.center, 1e4 * np.eye(6),
+                                           r.ellipsoid.load_point))
     phi, theta = np.meshgrid(np.linspace(-np.pi, np.pi, 120), np.linspace(0, np.pi, 60))
     tau = np.stack([phi, theta, np.full_like(phi, ROBOT1.constraint.torsion)], -1)
     feas = evaluate_tilt_torsion(literal, ROBOT1.constraint.position, tau)
@@ -99,7 +100,8 @@ def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     for i in range(6):
         w_i = w0 + feas.J @ feas.extreme_vectors[i]
         assert (w_i - w0) @ e_o @ (w_i - w0) == pytest.approx(1.0, rel=1e-8)
-        np.testing.assert_allclose(np.linalg.solve(feas.J, w_i)[i], feas.f0[i] + feas.v[i], rtol=1e-10)
+        np.testing.assert_allclose(np.linalg.solve(feas.J, w_i)[i], feas.f0[i] + feas.v[i],
+                                   rtol=1e-10)
 
 
 def test_margins_are_the_four_groups():
@@ -118,8 +120,10 @@ def test_margins_are_the_four_groups():
     assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == 'tension_high[1]'
     np.testing.assert_array_equal(feas.feasible, np.all(feas.margins > 0, axis=-1))
     name, value = binding_constraint(feas.margins[0], r)
-    relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2, [r.length_max - r.length_min] * 2].ravel()
-    assert name == MARGIN_NAMES[int(np.argmin(relative))] and value == feas.margins[0][np.argmin(relative)]
+    relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2,
+                                       [r.length_max - r.length_min] * 2].ravel()
+    assert (name == MARGIN_NAMES[int(np.argmin(relative))]
+            and value == feas.margins[0][np.argmin(relative)])
 
 
 def test_cable_geometry_and_jacobian_columns():
@@ -133,7 +137,8 @@ def test_cable_geometry_and_jacobian_columns():
         np.testing.assert_allclose(feas.cable_vectors[i], d, atol=1e-15)
         assert feas.lengths[i] == pytest.approx(np.linalg.norm(d))
         np.testing.assert_allclose(feas.J[:, i], np.r_[d, np.cross(a[i], d)] / np.linalg.norm(d))
-    np.testing.assert_allclose(feas.J @ feas.f0, cfg.robot.ellipsoid.in_base_frame(p, rot)[0], atol=1e-12)
+    np.testing.assert_allclose(feas.J @ feas.f0, cfg.robot.ellipsoid.in_base_frame(p, rot)[0],
+                               atol=1e-12)
     assert feas.det_J == pytest.approx(np.linalg.det(feas.J))
 
 
@@ -147,11 +152,12 @@ def test_frame_transform_of_K():
     w0, l_o = ell.in_base_frame(p, rot)
     np.testing.assert_allclose(w0, np.r_[force, np.cross(r, force)], atol=1e-15)
     e_o = ell.matrix_in_base_frame(p, rot)
-    np.testing.assert_allclose(np.linalg.inv(l_o @ l_o.T), e_o, rtol=1e-6, atol=1e-6 * np.abs(e_o).max())
+    np.testing.assert_allclose(np.linalg.inv(l_o @ l_o.T), e_o, rtol=1e-6,
+                               atol=1e-6 * np.abs(e_o).max())
     # a pure moment perturbation is unchanged by the transport, a force one gains r x df
     df, dm = np.array([0.01, 0, 0]), np.array([0, 1e-5, 0])
     t = np.block([[np.eye(3), np.zeros((3, 3))], [np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]],
-                                                              [-r[1], r[0], 0]]), np.eye(3)]])
+                                                            [-r[1], r[0], 0]]), np.eye(3)]])
     dw3 = np.r_[df, dm]
     assert dw3 @ ell.matrix @ dw3 == pytest.approx((t @ dw3) @ e_o @ (t @ dw3), rel=1e-9)
     # vectorised over poses
@@ -193,7 +199,8 @@ def test_margins_with_jacobian_matches_finite_differences(cfg):
     h = 1e-6
     for pi, ti in zip(p, tau):
         margins, jac = margins_with_jacobian(cfg.robot, pi, ti)
-        np.testing.assert_allclose(margins, evaluate_tilt_torsion(cfg.robot, pi, ti).margins, atol=1e-12)
+        np.testing.assert_allclose(margins, evaluate_tilt_torsion(cfg.robot, pi, ti).margins,
+                                   atol=1e-12)
         x = np.r_[pi, ti]
         fd = np.empty((24, 6))
         for k in range(6):

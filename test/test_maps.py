@@ -86,7 +86,8 @@ def seam_path(tmp_path):
     cfg = load_config(shipped_config_path('robot1_slice'))
     t = np.linspace(0.0, 1.0, 60)
     params = np.stack([np.pi - 0.4 + 0.8 * t, np.full_like(t, 0.3)], axis=-1)
-    params[:, 0] = (params[:, 0] + np.pi) % (2 * np.pi) - np.pi  # stored wrapped, as the planner does
+    # stored wrapped, as the planner does
+    params[:, 0] = (params[:, 0] + np.pi) % (2 * np.pi) - np.pi
     atlas = {'params': [[3.0, 0.3], [-3.0, 0.3], [3.0, 0.5]], 'edges': [[0, 1], [0, 2]],
              'expanded': [True, False, True], 'border': [False, False, True]}
     return _write(tmp_path / 'seam.json', _path_doc(cfg, params, atlas))
@@ -103,7 +104,8 @@ def _class_of_check(doc):
     """The map's class as read from `check --json`: feasible, else length, else tension."""
     if doc['feasible']:
         return cspace.FEASIBLE
-    if any(c['margins']['length_low'] <= 0 or c['margins']['length_high'] <= 0 for c in doc['cables']):
+    if any(c['margins']['length_low'] <= 0 or c['margins']['length_high'] <= 0
+           for c in doc['cables']):
         return cspace.LENGTH
     return cspace.TENSION
 
@@ -154,7 +156,8 @@ def test_coarse_map_counts_match_pose_by_pose_model(variant, tmp_path):
             ev = evaluate(cfg.robot, p, tilt_torsion_to_matrix(tau))
             lengths_ok = bool(np.all(margin_group(ev.margins, 'length_low') > 0)
                               and np.all(margin_group(ev.margins, 'length_high') > 0))
-            direct[r, c] = cspace.FEASIBLE if ev.feasible else (cspace.TENSION if lengths_ok else cspace.LENGTH)
+            direct[r, c] = (cspace.FEASIBLE if ev.feasible
+                            else (cspace.TENSION if lengths_ok else cspace.LENGTH))
             det[r, c] = ev.det_J
     expected = {name: int(np.sum(direct == k)) for k, name in enumerate(cspace.CLASS_NAMES)}
     assert cmap.counts() == expected
@@ -167,7 +170,8 @@ def test_map_has_singularity_curves_and_resolution_default():
     cfg = load_config(shipped_config_path('robot1_slice'))
     cmap = cspace.compute_map(cfg.robot, cfg.constraint, 60)
     assert cmap.shape == (30, 60)
-    assert np.nanmin(cmap.det_J) < 0.0 < np.nanmax(cmap.det_J)  # det J = 0 crosses the slice (Fig. 7)
+    # det J = 0 crosses the slice (Fig. 7)
+    assert np.nanmin(cmap.det_J) < 0.0 < np.nanmax(cmap.det_J)
     assert cmap.x_range == (-np.pi, np.pi) and cmap.y_range == (0.0, np.pi)
 
 
@@ -178,7 +182,8 @@ def _shape(path):
 
 def test_files_written_at_requested_size(tmp_path, seam_path, capsys):
     out = tmp_path / 'map.png'
-    code, text, err = _run(['map', '--config', shipped_config_path('robot1_slice'), '--resolution', 60,
+    code, text, err = _run(['map', '--config', shipped_config_path('robot1_slice'),
+                            '--resolution', 60,
                             '--path', seam_path, '--straight', '--atlas', '--out', out,
                             '--size', 640, 360], capsys)
     assert code == 0, err
@@ -213,7 +218,8 @@ def test_several_paths_are_legs_of_one_query(tmp_path, capsys):
     legs = map_figure.chain_names(docs, cfg.queries, [True, False])
     assert legs == [('q1', 'q2'), ('q2', 'q3')]
     assert map_figure.query_title(legs) == 'q1 \u2192 q2 \u2192 q3'
-    code, _, err = _run(['map', '--config', shipped_config_path('robot2_sphere'), '--resolution', 40,
+    code, _, err = _run(['map', '--config', shipped_config_path('robot2_sphere'),
+                         '--resolution', 40,
                          '--path', leg1, '--path', leg2, '--out', tmp_path / 'm.png'], capsys)
     assert code == 0, err
     assert _shape(tmp_path / 'm_envelope.png') == (760, 1200)
@@ -230,8 +236,8 @@ def test_periodic_polyline_breaks_at_the_seam():
         assert np.all(np.abs(np.diff(piece[:, 0])) < 0.5)
         assert np.all((piece[:, 0] >= -np.pi - 1e-12) & (piece[:, 0] <= np.pi + 1e-12))
     # a path that does not cross stays one piece
-    assert len(polylines.polyline_pieces(polylines.periodic_polyline(pts[:2], [True, False],
-                                                           [(-np.pi, np.pi), (0.0, np.pi)]))) == 1
+    assert len(polylines.polyline_pieces(polylines.periodic_polyline(
+        pts[:2], [True, False], [(-np.pi, np.pi), (0.0, np.pi)]))) == 1
 
 
 # -- bad input ---------------------------------------------------------------------------------
@@ -242,12 +248,15 @@ def _bad_inputs(tmp_path, seam_path):
     not_json = tmp_path / 'not.json'
     not_json.write_text('{not json')
     doc = json.loads(Path(seam_path).read_text())
-    no_params = _write(tmp_path / 'no_params.json', {k: v for k, v in doc.items() if k != 'params'})
+    no_params = _write(tmp_path / 'no_params.json',
+                       {k: v for k, v in doc.items() if k != 'params'})
     short = _write(tmp_path / 'short.json', {**doc, 'tension_min': doc['tension_min'][:-1]})
     empty = _write(tmp_path / 'empty.json', {'status': 'no_path', 'message': 'none', 'poses': []})
-    unnamed = _write(tmp_path / 'unnamed.json', {k: v for k, v in doc.items() if k != 'constraint'})
+    unnamed = _write(tmp_path / 'unnamed.json',
+                     {k: v for k, v in doc.items() if k != 'constraint'})
     no_atlas = _write(tmp_path / 'no_atlas.json', {k: v for k, v in doc.items() if k != 'atlas'})
-    bad_edges = _write(tmp_path / 'bad_edges.json', {**doc, 'atlas': {**doc['atlas'], 'edges': [[0, 9]]}})
+    bad_edges = _write(tmp_path / 'bad_edges.json',
+                       {**doc, 'atlas': {**doc['atlas'], 'edges': [[0, 9]]}})
 
     def free_torsion(params):
         params['constraint']['type'] = 'sphere_free_torsion'
@@ -256,13 +265,15 @@ def _bad_inputs(tmp_path, seam_path):
     free = _config_variant(tmp_path, 'robot2_sphere', free_torsion)
     return {
         'missing config': (['--config', tmp_path / 'nope.yaml', '--out', out], 'nope.yaml'),
-        'missing path': (['--config', r1, '--path', tmp_path / 'nope.json', '--out', out], 'nope.json'),
+        'missing path': (['--config', r1, '--path', tmp_path / 'nope.json', '--out', out],
+                         'nope.json'),
         'not json': (['--config', r1, '--path', not_json, '--out', out], 'not a path.json'),
         'no params': (['--config', r1, '--path', no_params, '--out', out], "'params'"),
         'short field': (['--config', r1, '--path', short, '--out', out], "'tension_min'"),
         'empty path': (['--config', r1, '--path', empty, '--out', out], 'no path'),
         'other config': (['--config', r2, '--path', seam_path, '--out', out], 'another config'),
-        'other config, unnamed': (['--config', r2, '--path', unnamed, '--out', out], 'another config'),
+        'other config, unnamed': (['--config', r2, '--path', unnamed, '--out', out],
+                                  'another config'),
         'no atlas': (['--config', r1, '--path', no_atlas, '--atlas', '--out', out], 'atlas'),
         'bad edges': (['--config', r1, '--path', bad_edges, '--out', out], 'edges'),
         '3 parameters': (['--config', free, '--out', out], '2-parameter constraint'),
@@ -271,14 +282,16 @@ def _bad_inputs(tmp_path, seam_path):
         'bad suffix': (['--config', r1, '--out', tmp_path / 'x.jpgg'], '.png'),
         'missing folder': (['--config', r1, '--out', tmp_path / 'no' / 'x.png'], 'missing folder'),
         'atlas without path': (['--config', r1, '--atlas', '--out', out], '--path'),
-        'unknown query': (['--config', r1, '--query', 'q_s', 'nope', '--out', out], 'unknown query'),
+        'unknown query': (['--config', r1, '--query', 'q_s', 'nope', '--out', out],
+                          'unknown query'),
         'no --out': (['--config', r1], '--out'),
     }
 
 
 CASES = ['missing config', 'missing path', 'not json', 'no params', 'short field', 'empty path',
-         'other config', 'other config, unnamed', 'no atlas', 'bad edges', '3 parameters', 'bad resolution', 'bad size',
-         'bad suffix', 'missing folder', 'atlas without path', 'unknown query', 'no --out']
+         'other config', 'other config, unnamed', 'no atlas', 'bad edges', '3 parameters',
+         'bad resolution', 'bad size', 'bad suffix', 'missing folder', 'atlas without path',
+         'unknown query', 'no --out']
 
 
 @pytest.mark.parametrize('case', CASES)

@@ -16,8 +16,10 @@ import pytest
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
-SPHERE_FREE = SphereConstraint(ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True)
-SLICE_FIXED = FixedCoordinates(['x', 'y', 'z', 'sigma'], [*ROBOT1.constraint.position, ROBOT1.constraint.torsion])
+SPHERE_FREE = SphereConstraint(ROBOT2.constraint.center, ROBOT2.constraint.radius,
+                               free_torsion=True)
+SLICE_FIXED = FixedCoordinates(['x', 'y', 'z', 'sigma'],
+                               [*ROBOT1.constraint.position, ROBOT1.constraint.torsion])
 #: a tilted plane z = 0.35 + 0.1 x (a generic Eq. 15 constraint)
 PLANE = ImplicitConstraint(lambda p, tau: [p[2] - 0.35 - 0.1 * p[0]],
                            lambda p, tau: [[-0.1, 0.0, 1.0, 0.0, 0.0, 0.0]], size=1)

@@ -48,7 +48,8 @@ SEPARATED_START = np.array([1.571, -0.541])
 SEPARATED_GOAL = np.array([-0.524, -0.541])
 #: wall-clock budget [s] of the long plan of the cancel test: a broken cancel ends as timeout
 LONG_PLAN_TIMEOUT = 20.0
-BAD_PARAMETER_ERRORS = (ParameterError, InvalidParameterValueException, InvalidParameterTypeException)
+BAD_PARAMETER_ERRORS = (ParameterError, InvalidParameterValueException,
+                        InvalidParameterTypeException)
 
 
 def pose_of(params, frame='base'):
@@ -174,7 +175,8 @@ def test_parameters_come_from_the_yaml_file():
         for name in ('robot.base_anchors', 'robot.platform_anchors', 'wrench.center',
                      'wrench.matrix_diagonal', 'constraint.sphere_center', 'queries.q1',
                      'queries.q3', 'limits.tension_max', 'planner.max_charts', 'planner.strategy'):
-            np.testing.assert_array_equal(np.asarray(h.node.get_parameter(name).value), flat[name], name)
+            np.testing.assert_array_equal(np.asarray(h.node.get_parameter(name).value), flat[name],
+                                          name)
         assert h.node.get_parameter('frame_id').value == 'base'
         assert len(h.node.get_parameter('trajectory.joint_names').value) == 6
         described = h.node.describe_parameters(['robot.base_anchors', 'trajectory.max_speed',
@@ -186,7 +188,8 @@ def test_parameters_come_from_the_yaml_file():
         # the parameter services answer other nodes
         client = h.tester.create_client(GetParameters, f'{NODE}/get_parameters')
         assert h.wait(client.service_is_ready, 5.0)
-        got = h.call(client, GetParameters.Request(names=['constraint.sphere_radius', 'wrench.matrix']))
+        got = h.call(client, GetParameters.Request(names=['constraint.sphere_radius',
+                                                          'wrench.matrix']))
         assert conv.parameter_value_to_python(got.values[0]) == pytest.approx(0.13)
         assert conv.parameter_value_to_python(got.values[1]) is None  # not given: unset
 
@@ -223,7 +226,8 @@ BAD_PARAMETERS = [
     ('limits.length_min', 0.7, 'limits.length_min must be < limits.length_max'),
     ('limits.tension_min', -1.0, 'limits.tension_min must be >= 0'),
     ('limits.tension_max', [1.0, 2.0], 'limits.tension_max must have 1 or 6 numbers'),
-    ('wrench.matrix_diagonal', [1.0, 1.0, 1.0, 1.0, 1.0, -1.0], 'wrench.matrix_diagonal must be > 0'),
+    ('wrench.matrix_diagonal', [1.0, 1.0, 1.0, 1.0, 1.0, -1.0],
+     'wrench.matrix_diagonal must be > 0'),
     ('wrench.matrix', [1.0] * 36, 'give exactly one of wrench.matrix and wrench.matrix_diagonal'),
     ('wrench.center', [0.0, 0.0, 1.0], 'wrench.center must have 6 numbers'),
     ('wrench.load_point', 'oops', 'wrench.load_point must be numeric'),
@@ -233,7 +237,8 @@ BAD_PARAMETERS = [
     ('planner.strategy', 'dfs', "planner.strategy must be one of 'astar', 'gbf', 'bfs'"),
     ('planner.max_charts', 0, 'max_charts'),
     ('planner.stratgy', 'astar', 'unknown parameter(s): planner.stratgy'),
-    ('trajectory.joint_names', ['a', 'b'], 'trajectory.joint_names must be 6 distinct non-empty names'),
+    ('trajectory.joint_names', ['a', 'b'],
+     'trajectory.joint_names must be 6 distinct non-empty names'),
     ('trajectory.joint_names', ['a', 'a', 'b', 'c', 'd', 'e'], 'must be distinct'),
     ('trajectory.max_speed', -0.1, 'trajectory.max_speed must be in'),
     ('trajectory.max_acceleration', 0.0, 'trajectory.max_acceleration must be in'),
@@ -294,8 +299,8 @@ def test_namespace_remapping():
 
 
 def test_node_main_prints_the_reason_and_exits_2(capsys):
-    code = node_module.main(['cable-hexapod-planner-node', '--ros-args', '--params-file', str(ROBOT2),
-                             '-p', 'planner.strategy:=dfs'])
+    code = node_module.main(['cable-hexapod-planner-node', '--ros-args',
+                             '--params-file', str(ROBOT2), '-p', 'planner.strategy:=dfs'])
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith('error: cable_hexapod_planner: invalid parameters:') and 'dfs' in err
@@ -312,7 +317,8 @@ def test_runtime_parameter_changes():
         # rejected, each with its reason; nothing changes
         for param, reason in (
                 (Parameter('planner.max_charts', value=0), 'max_charts'),
-                (Parameter('limits.length_min', value=0.7), 'limits.length_min must be < limits.length_max'),
+                (Parameter('limits.length_min', value=0.7),
+                 'limits.length_min must be < limits.length_max'),
                 (Parameter('queries.q1', value=[1.0, 2.0, 3.0]), 'queries.q1 must have 2 numbers'),
                 (Parameter('trajectory.joint_names', value=['a'] * 6), 'read-only'),
                 (Parameter('rerun.mode', value='save'), 'read-only')):
@@ -327,7 +333,8 @@ def test_runtime_parameter_changes():
         assert h.wait(setter.service_is_ready, 5.0)
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=-1.0).to_parameter_msg()]))
-        assert not answer.results[0].successful and 'trajectory.max_speed' in answer.results[0].reason
+        assert (not answer.results[0].successful
+                and 'trajectory.max_speed' in answer.results[0].reason)
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=0.05).to_parameter_msg()]))
         assert answer.results[0].successful and node._settings.limits.max_speed == 0.05
@@ -348,7 +355,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
         assert status == 'found' and level == conv.OK, message
         assert path.header.frame_id == 'base' and len(path.poses) > 10
         assert all(p.header.frame_id == 'base' for p in path.poses)
-        for key in ('planning_time', 'charts', 'cost', 'min_tension_margin', 'trajectory_duration'):
+        for key in ('planning_time', 'charts', 'cost', 'min_tension_margin',
+                    'trajectory_duration'):
             assert math.isfinite(float(values[key])), key
         assert float(values['min_tension_margin']) > 0 and int(values['charts']) > 0
         positions, quats = conv.path_msg_to_arrays(path)
@@ -359,7 +367,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
         # the trajectory: controller rules and the inverse kinematics of the path's poses
         assert h.wait(lambda: h.trajectories, 5.0)
         traj = conv.joint_trajectory_to_arrays(h.trajectories[-1])
-        assert traj['joint_names'] == [f'winch_{i}' for i in range(1, 7)] and traj['stamp'] == (0, 0)
+        assert (traj['joint_names'] == [f'winch_{i}' for i in range(1, 7)]
+                and traj['stamp'] == (0, 0))
         assert traj['times'][0] > 0 and np.all(np.diff(traj['times']) > 0)
         assert np.all(traj['velocities'][-1] == 0)
         from cable_hexapod_planner.model.orientation import quaternion_to_matrix
@@ -374,7 +383,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
         assert h.wait(lambda: late, 5.0) and len(late[0].poses) == len(path.poses)
         # streaming: six lengths at a time, ending at the goal's lengths
         duration = traj['times'][-1]
-        assert h.wait(lambda: h.commands and np.allclose(h.commands[-1].data, traj['positions'][-1]),
+        assert h.wait(lambda: h.commands and np.allclose(h.commands[-1].data,
+                                                         traj['positions'][-1]),
                       duration + 5.0)
         assert all(len(m.data) == 6 for m in h.commands) and len(h.commands) >= 2
         # an empty start continues from the end of the last plan
@@ -385,7 +395,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
 
 def test_publishing_can_be_switched_off():
     with harness('trajectory.publish:=false') as h:
-        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']),
+                                                 pose_of(CFG.queries['q2'])))
         assert status == 'found' and path.poses
         time.sleep(0.3)
         assert not h.trajectories and not h.commands
@@ -408,7 +419,8 @@ def test_rerun_recording_of_the_node(tmp_path):
     from rerun.chunk import RrdReader
     rrd = tmp_path / 'node.rrd'
     with harness('rerun.mode:=save', f'rerun.path:={rrd}') as h:
-        _, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        _, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']),
+                                              pose_of(CFG.queries['q2'])))
         assert status == 'found'
     entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
     assert {'/world/base/anchors', '/world/platform', '/world/cables', '/world/atlas/centres',
@@ -438,7 +450,8 @@ def test_cancel_and_busy_during_a_long_plan(tmp_path):
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])), timeout=5.0)
         assert status == 'busy' and not path.poses and level == conv.WARN, message
         # parameters stay served; a change is applied when the plan ends
-        change = [Parameter('planner.max_charts', value=5000), Parameter('planner.strategy', value='gbf')]
+        change = [Parameter('planner.max_charts', value=5000),
+                  Parameter('planner.strategy', value='gbf')]
         assert h.node.set_parameters_atomically(change).successful
         assert h.node._planner.settings.strategy == 'bfs'
         assert not long_plan.done()
@@ -474,7 +487,8 @@ def test_burst_of_concurrent_requests_from_several_clients():
             assert bool(path.poses) == (status == 'found')
         assert len({f.stamp for f in futures}) == len(futures)
         assert not h.node._plan_lock.locked()
-        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q3']), pose_of(CFG.queries['q1'])))
+        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q3']),
+                                                 pose_of(CFG.queries['q1'])))
         assert status == 'found' and path.poses
 
 
@@ -493,12 +507,15 @@ BAD_REQUESTS = {
                             'invalid_request', 'quaternion'),
     'zero_quaternion_goal': (GOOD_START, raw_pose([0.0, 0.0, 0.3], [0, 0, 0, 0]), 0.0,
                              'invalid_request', 'quaternion'),
-    'wrong_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], 'world'), 0.0, 'wrong_frame', "'world'"),
-    'wrong_start_frame': (pose_of(CFG.queries['q1'], 'map'), GOOD_GOAL, 0.0, 'wrong_frame', "'map'"),
+    'wrong_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], 'world'), 0.0, 'wrong_frame',
+                         "'world'"),
+    'wrong_start_frame': (pose_of(CFG.queries['q1'], 'map'), GOOD_GOAL, 0.0, 'wrong_frame',
+                          "'map'"),
     'empty_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], ''), 0.0, 'wrong_frame', "''"),
     'infeasible_goal': (GOOD_START, pose_of(INFEASIBLE), 0.0, 'goal_infeasible', 'infeasible'),
     'infeasible_start': (pose_of(INFEASIBLE), GOOD_GOAL, 0.0, 'start_infeasible', 'infeasible'),
-    'start_equals_goal': (GOOD_GOAL, pose_of(CFG.queries['q2']), 0.0, 'invalid_request', 'same pose'),
+    'start_equals_goal': (GOOD_GOAL, pose_of(CFG.queries['q2']), 0.0, 'invalid_request',
+                          'same pose'),
     'goal_off_the_sphere': (GOOD_START, raw_pose([0.0, 0.0, 0.3], [0, 0, 0, 1]), 0.0,
                             'goal_off_constraint', 'off the constraint'),
     'start_off_the_sphere': (raw_pose([0.01, 0.02, 0.35], [0, 0, 0, 1]), GOOD_GOAL, 0.0,
@@ -528,7 +545,8 @@ def test_unreachable_goal(shared):
     node = shared.node
     assert node.set_parameters([Parameter('planner.max_charts', value=40)])[0].successful
     try:
-        path, (status, message, values, level) = shared.plan(request(GOOD_START, pose_of(OTHER_COMPONENT)))
+        path, (status, message, values, level) = shared.plan(request(GOOD_START,
+                                                                     pose_of(OTHER_COMPONENT)))
     finally:
         assert node.set_parameters([Parameter('planner.max_charts', value=20000)])[0].successful
     assert status == 'budget_exceeded' and not path.poses and level == conv.WARN, message

@@ -46,7 +46,8 @@ RECORDER = textwrap.dedent("""
         got['paths'].append(conv.path_msg_to_arrays(msg)[0].tolist())
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(JointTrajectory, '/winch_controller/joint_trajectory', on_trajectory, 10)
+    node.create_subscription(JointTrajectory, '/winch_controller/joint_trajectory',
+                             on_trajectory, 10)
     node.create_subscription(Path, '/cable_hexapod_planner/path', on_path, latched)
     node.create_subscription(Float64MultiArray, '/winch_controller/commands',
                              lambda m: got['commands'].append(list(m.data)), 1000)
@@ -170,7 +171,8 @@ def test_node_client_and_winch_subscriber(tmp_path):
         np.testing.assert_allclose(answers[1]['poses'][0]['position'],
                                    answers[0]['poses'][-1]['position'], atol=1e-12)
         # the latched path is the last plan; streamed commands are six lengths
-        np.testing.assert_allclose(got['paths'][-1], [pose['position'] for pose in answers[1]['poses']])
+        np.testing.assert_allclose(got['paths'][-1],
+                                   [pose['position'] for pose in answers[1]['poses']])
         assert got['commands'] and all(len(c) == 6 for c in got['commands'])
         np.testing.assert_allclose(got['commands'][-1], got['trajectories'][-1]['positions'][-1],
                                    atol=1e-12)
@@ -195,7 +197,8 @@ def test_node_client_and_winch_subscriber(tmp_path):
         late = run_client(env, '--start', 'q3', '--goal', 'q1', '--timeout', '0', '--wait', '30')
         assert late.returncode == 3 and 'cancelled' in late.stderr, late.stderr
         again = run_client(env, '--start', 'q1', '--goal', 'q3', '--wait', '30')
-        assert again.returncode == 0 and 'status: found' in again.stdout, again.stdout + again.stderr
+        assert again.returncode == 0 and 'status: found' in again.stdout, (again.stdout
+                                                                           + again.stderr)
     finally:
         for proc in clients:
             if proc.poll() is None:
@@ -213,9 +216,10 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     from rerun.chunk import RrdReader
 
     rrd = tmp_path / 'main.rrd'
-    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.ros.main_job', '--rrd', str(rrd)],
-                           env=ros_multiprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.ros.main_job',
+                            '--rrd', str(rrd)],
+                           env=ros_multiprocess_env(), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
     try:
         out, err = job.communicate(timeout=180)
     finally:
@@ -232,7 +236,8 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     for word in ('status', 'seconds', 'charts', 'cost', 'min tension margin'):
         assert word in lines[header]
     rows = lines[header + 1:header + 3]
-    assert [r.split()[:4] for r in rows] == [['q1', '->', 'q2', 'found'], ['q2', '->', 'q3', 'found']]
+    assert [r.split()[:4] for r in rows] == [['q1', '->', 'q2', 'found'],
+                                             ['q2', '->', 'q3', 'found']]
     entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
     assert {'/world/platform', '/world/cables', '/world/atlas/centres', '/world/wrench/ellipsoid',
             '/plots/tension/cable_1/min', '/plots/cable_length/cable_6'} <= entities

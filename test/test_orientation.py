@@ -32,7 +32,8 @@ def test_definition_and_orthonormality():
     np.testing.assert_allclose(tilt_torsion_to_matrix([phi, theta, sigma]), expected, atol=1e-15)
     r = tilt_torsion_to_matrix(TAUS)
     assert r.shape == (50, 3, 3)
-    np.testing.assert_allclose(r @ np.swapaxes(r, -1, -2), np.broadcast_to(np.eye(3), r.shape), atol=1e-14)
+    np.testing.assert_allclose(r @ np.swapaxes(r, -1, -2), np.broadcast_to(np.eye(3), r.shape),
+                               atol=1e-14)
     np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-14)
 
 
@@ -50,7 +51,8 @@ def test_derivatives_match_finite_differences():
 def test_matrix_round_trip_and_range():
     tau = matrix_to_tilt_torsion(tilt_torsion_to_matrix(TAUS))
     assert np.all((tau[:, 1] >= 0) & (tau[:, 1] <= np.pi))
-    np.testing.assert_allclose(tilt_torsion_to_matrix(tau), tilt_torsion_to_matrix(TAUS), atol=1e-12)
+    np.testing.assert_allclose(tilt_torsion_to_matrix(tau), tilt_torsion_to_matrix(TAUS),
+                               atol=1e-12)
 
 
 @pytest.mark.parametrize('theta', [0.0, 1e-14, np.pi, np.pi - 1e-14])
@@ -63,10 +65,12 @@ def test_matrix_round_trip_at_the_poles(theta):
 def test_double_cover_and_canonical_form():
     flipped = TAUS + np.array([np.pi, 0, 0])
     flipped[:, 1] *= -1
-    np.testing.assert_allclose(tilt_torsion_to_matrix(flipped), tilt_torsion_to_matrix(TAUS), atol=1e-13)
+    np.testing.assert_allclose(tilt_torsion_to_matrix(flipped), tilt_torsion_to_matrix(TAUS),
+                               atol=1e-13)
     canon = canonical_tilt_torsion(TAUS)
     assert np.all((canon[:, 1] >= 0) & (canon[:, 1] <= np.pi))
-    np.testing.assert_allclose(tilt_torsion_to_matrix(canon), tilt_torsion_to_matrix(TAUS), atol=1e-13)
+    np.testing.assert_allclose(tilt_torsion_to_matrix(canon), tilt_torsion_to_matrix(TAUS),
+                               atol=1e-13)
     # theta = 0 is a representation singularity: only sigma matters
     np.testing.assert_allclose(tilt_torsion_to_matrix([1.3, 0, 0.4]), _rz(0.4), atol=1e-15)
 
@@ -88,8 +92,8 @@ def test_quaternion_round_trips():
 
 @pytest.mark.parametrize(
     'q, message',
-    [([0, 0, 0, 1.01], 'not unit'), ([np.nan, 0, 0, 1], 'non-finite'), ([0, 0, np.inf, 1], 'non-finite'),
-     ([0, 0, 1], '4 components')],
+    [([0, 0, 0, 1.01], 'not unit'), ([np.nan, 0, 0, 1], 'non-finite'),
+     ([0, 0, np.inf, 1], 'non-finite'), ([0, 0, 1], '4 components')],
 )
 def test_check_unit_quaternion_rejects(q, message):
     with pytest.raises(ValueError, match=message):
@@ -101,7 +105,8 @@ def test_check_unit_quaternion_accepts_small_errors():
 
 
 def test_wrap_angle():
-    np.testing.assert_allclose(wrap_angle([np.pi, -np.pi, 3 * np.pi + 0.1, 0.2]), [-np.pi, -np.pi, -np.pi + 0.1, 0.2])
+    np.testing.assert_allclose(wrap_angle([np.pi, -np.pi, 3 * np.pi + 0.1, 0.2]),
+                               [-np.pi, -np.pi, -np.pi + 0.1, 0.2])
 
 
 def test_so3_distance():

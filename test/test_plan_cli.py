@@ -20,7 +20,8 @@ ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 
 
 def plan(*args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
+    env = dict(os.environ,
+               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
     return subprocess.run([sys.executable, '-m', 'cable_hexapod_planner.cli.main', 'plan', *args],
                           capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
 

@@ -27,7 +27,8 @@ SLICE_ISLAND = np.array([2.33, 2.323])
 
 def planner(config, constraint=None, **settings) -> Planner:
     merged = {**config.planner, **settings}
-    return Planner(config.robot, constraint or config.constraint, PlannerSettings.from_mapping(merged))
+    return Planner(config.robot, constraint or config.constraint,
+                   PlannerSettings.from_mapping(merged))
 
 
 def assert_verified(result, p: Planner, start, goal) -> None:
@@ -35,14 +36,17 @@ def assert_verified(result, p: Planner, start, goal) -> None:
     assert result.status is PlanStatus.FOUND, result.message
     path = result.path
     s = p.settings
-    check = verify_path(p.robot, path.positions, path.rotations, s.max_rotation_step, s.max_translation_step)
+    check = verify_path(p.robot, path.positions, path.rotations, s.max_rotation_step,
+                        s.max_translation_step)
     assert check.ok, check.reason
     ev = evaluate(p.robot, path.positions, path.rotations)
     assert np.all(ev.margins > 0.0)
     assert np.unique(np.sign(ev.det_J)).size == 1
     assert np.allclose(path.cable_lengths, ev.lengths)
-    assert np.allclose(path.tension_min, ev.f0 - ev.v) and np.allclose(path.tension_max, ev.f0 + ev.v)
-    assert np.all(path.tension_min > p.robot.tension_min) and np.all(path.tension_max < p.robot.tension_max)
+    assert (np.allclose(path.tension_min, ev.f0 - ev.v)
+            and np.allclose(path.tension_max, ev.f0 + ev.v))
+    assert (np.all(path.tension_min > p.robot.tension_min)
+            and np.all(path.tension_max < p.robot.tension_max))
     for lam, end in ((start, path.positions[0]), (goal, path.positions[-1])):
         assert np.allclose(p.constraint.pose(lam)[0], end, atol=1e-9)
     r_start = tilt_torsion_to_matrix(p.constraint.pose(start)[1])
@@ -55,7 +59,8 @@ def assert_verified(result, p: Planner, start, goal) -> None:
 @pytest.fixture(scope='module')
 def robot1_astar():
     p = planner(ROBOT1, strategy='astar')
-    return p, p.plan(ConstraintParams(ROBOT1.queries['q_s']), ConstraintParams(ROBOT1.queries['q_g']))
+    return p, p.plan(ConstraintParams(ROBOT1.queries['q_s']),
+                     ConstraintParams(ROBOT1.queries['q_g']))
 
 
 def test_sec_va_straight_interpolation_is_infeasible():
@@ -80,7 +85,8 @@ def test_sec_va_astar_path_is_feasible_and_not_shorter_than_the_geodesic(robot1_
 def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
     p, first = robot1_astar
     charts = len(p.atlas)
-    again = p.plan(ConstraintParams(ROBOT1.queries['q_s']), ConstraintParams(ROBOT1.queries['q_g']))
+    again = p.plan(ConstraintParams(ROBOT1.queries['q_s']),
+                   ConstraintParams(ROBOT1.queries['q_g']))
     assert again.status is PlanStatus.FOUND and again.stats['kept_atlas']
     assert again.stats['charts_created'] == 0 and len(p.atlas) == charts
     # another pair of poses inside the atlas: two chart centres on the first path
@@ -103,6 +109,7 @@ def _component_labels(config, n1: int = 240, n2: int = 120):
         left, right = labels[0, j], labels[-1, j]
         if left and right and left != right:
             labels[labels == right] = left
+
     def label_of(lam_q):
         i = int(np.argmin(np.abs((a - lam_q[0] + np.pi) % (2 * np.pi) - np.pi)))
         return labels[i, int(np.argmin(np.abs(b - lam_q[1])))]
@@ -118,7 +125,8 @@ def test_no_path_between_components_after_exhausting_the_start_component():
     assert 'exhausted' in result.message
     assert all(c.expanded for c in p.atlas.charts)
     # A* on the same pair also proves it (the component is finite)
-    assert planner(ROBOT2, strategy='astar').plan(ConstraintParams(ISLAND_A), ConstraintParams(ISLAND_B)).status is PlanStatus.NO_PATH
+    assert planner(ROBOT2, strategy='astar').plan(
+        ConstraintParams(ISLAND_A), ConstraintParams(ISLAND_B)).status is PlanStatus.NO_PATH
 
 
 def test_no_path_between_components_of_the_slice():
@@ -173,7 +181,8 @@ def test_smoothing_keeps_verification_and_clearance_and_lowers_cost():
 
 def test_goal_tolerance_ends_at_a_chart_near_the_goal():
     p = planner(ROBOT2, strategy='gbf')
-    result = p.plan(ConstraintParams(ROBOT2.queries['q2']), ConstraintParams(ROBOT2.queries['q3']), goal_tolerance=0.02)
+    result = p.plan(ConstraintParams(ROBOT2.queries['q2']), ConstraintParams(ROBOT2.queries['q3']),
+                    goal_tolerance=0.02)
     assert result.status is PlanStatus.FOUND
     end = p.manifold.lift(result.path.params[-1])
     goal = p.manifold.lift(ROBOT2.queries['q3'])
@@ -181,7 +190,8 @@ def test_goal_tolerance_ends_at_a_chart_near_the_goal():
 
 
 def _status(p, start, goal, **kwargs):
-    return p.plan(ConstraintParams(np.asarray(start, float)), ConstraintParams(np.asarray(goal, float)), **kwargs)
+    return p.plan(ConstraintParams(np.asarray(start, float)),
+                  ConstraintParams(np.asarray(goal, float)), **kwargs)
 
 
 def test_typed_failures():
@@ -203,7 +213,8 @@ def test_typed_failures():
     assert _status(p, q1, q2, cancelled=lambda: True).status is PlanStatus.CANCELLED
     assert _status(p, q1, q2, timeout=1e-9).status is PlanStatus.TIMEOUT
     tight = planner(ROBOT2, max_charts=3)
-    assert _status(tight, ROBOT2.queries['q2'], ROBOT2.queries['q3']).status is PlanStatus.BUDGET_EXCEEDED
+    assert (_status(tight, ROBOT2.queries['q2'], ROBOT2.queries['q3']).status
+            is PlanStatus.BUDGET_EXCEEDED)
     assert _status(p, q1, q2, strategy='dijkstra').status is PlanStatus.INVALID_REQUEST
 
 
@@ -217,12 +228,15 @@ def test_poses_map_off_constraint_and_bad_quaternions():
     assert ok.status is PlanStatus.FOUND
     off = p.plan(Pose(pos + np.array([0.0, 0.0, 0.01]), quat), goal)
     assert off.status is PlanStatus.START_OFF_CONSTRAINT
-    off_goal = p.plan(Pose(pos, quat), Pose(goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(tau + 0.1))))
+    off_goal = p.plan(Pose(pos, quat),
+                      Pose(goal_p, matrix_to_quaternion(tilt_torsion_to_matrix(tau + 0.1))))
     assert off_goal.status is PlanStatus.GOAL_OFF_CONSTRAINT
     assert p.plan(Pose(pos, 1.01 * quat), goal).status is PlanStatus.INVALID_REQUEST
-    assert p.plan(Pose(pos, np.array([np.nan, 0, 0, 1.0])), goal).status is PlanStatus.INVALID_REQUEST
+    assert (p.plan(Pose(pos, np.array([np.nan, 0, 0, 1.0])), goal).status
+            is PlanStatus.INVALID_REQUEST)
     # angles and parameters take the same doorway
-    assert p.plan(TiltTorsion(tau), ConstraintParams(ROBOT2.queries['q1'])).status is PlanStatus.FOUND
+    assert (p.plan(TiltTorsion(tau), ConstraintParams(ROBOT2.queries['q1'])).status
+            is PlanStatus.FOUND)
     bad = p.plan(ConstraintParams(ROBOT2.queries['q1'][:1]), goal)
     assert bad.status is PlanStatus.INVALID_REQUEST and 'start' in bad.message
 

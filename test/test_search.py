@@ -40,7 +40,8 @@ GREAT_CIRCLE = GreatCircleCost(lambda x: x, np.zeros(3), 1.0)
 
 def on_sphere(angle, azimuth=0.9273):
     """The point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
-    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth), np.cos(angle)])
+    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
+                     np.cos(angle)])
 
 
 def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
@@ -53,7 +54,8 @@ def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
 
 
 def waypoints(atlas, out, start, goal):
-    return [np.asarray(start, float)] + [atlas.charts[i].center for i in out.charts] + [np.asarray(goal, float)]
+    return ([np.asarray(start, float)] + [atlas.charts[i].center for i in out.charts]
+            + [np.asarray(goal, float)])
 
 
 def chain_cost(atlas, out, start, goal, cost):
@@ -130,7 +132,8 @@ def astar_runs():
     runs = {}
     for r, angle in GEODESIC_CASES:
         goal = on_sphere(angle)
-        runs[(r, angle)] = (search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR, r=r), goal)
+        runs[(r, angle)] = (search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR, r=r),
+                            goal)
     return runs
 
 
@@ -164,7 +167,8 @@ def test_astar_path_length_is_close_to_the_geodesic(astar_runs, r, angle):
 
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
-def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r, angle):
+def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r,
+                                                                               angle):
     (atlas, _, out), goal = astar_runs[(r, angle)]
     delta = 0.02
     spacing = sphere_spacing(delta)
@@ -172,8 +176,8 @@ def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(a
     assert legs is not None
     dense = flatten(legs)
     # the dense path runs through the centres along great circles: same length as the chain
-    assert polyline_arc_length(dense) == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
-                                                       rel=1e-6)
+    assert polyline_arc_length(dense) == pytest.approx(
+        chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-6)
     smooth = shortcut(legs, verified_sphere_connect(atlas, spacing), GREAT_CIRCLE)
     points = flatten(smooth)
     assert np.allclose(points[0], NORTH) and np.allclose(points[-1], goal, atol=1e-9)
@@ -203,7 +207,8 @@ def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
         atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy, r=r)
         assert_valid_chain(atlas, out, NORTH, goal)
         assert out.reached_goal
-        assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
+        assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
+                                         rel=1e-12)
         assert a_out.cost <= out.cost * 1.01
         if strategy is Strategy.GBF:
             assert len(atlas) < len(a_atlas), 'GBF charts less than A*'
@@ -258,11 +263,13 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
     target = atlas.charts[first.charts[-1]].center
     start = atlas.charts[first.charts[1]]
     for strategy in ALL:
-        out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(), grow=False)
+        out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(),
+                                grow=False)
         assert out.status is SearchStatus.FOUND
         assert len(atlas) == n
     # a goal outside the kept atlas is "not connected", still without growth
-    out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(), grow=False)
+    out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(),
+                            grow=False)
     assert out.status is SearchStatus.NO_PATH and 'kept atlas' in out.message
     assert len(atlas) == n
 
@@ -348,7 +355,8 @@ def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
     atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(start)
     cancelled, state = _cancel_after(4, [atlas])
-    out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR, SearchLimits(cancelled=cancelled))
+    out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR,
+                            SearchLimits(cancelled=cancelled))
     assert out.status is SearchStatus.CANCELLED
     assert len(atlas) <= state['charts_at_cancel'] + 1
     assert len(atlas) < 10
@@ -371,7 +379,8 @@ def test_no_path_between_the_two_sheets_of_a_hyperboloid(strategy):
 def test_progress_is_reported_with_charts_and_a_decreasing_best_distance():
     reports = []
     _, _, out = search(Sphere(2), NORTH, on_sphere(2.5), GREAT_CIRCLE, Strategy.ASTAR,
-                       limits=SearchLimits(progress=lambda n, h: reports.append((n, h)), progress_period=0.0))
+                       limits=SearchLimits(progress=lambda n, h: reports.append((n, h)),
+                                           progress_period=0.0))
     assert out.status is SearchStatus.FOUND and reports
     counts, dists = zip(*reports)
     assert all(a <= b for a, b in zip(counts[:-1], counts[1:]))

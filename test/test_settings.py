@@ -101,7 +101,7 @@ def test_command_line_options_come_from_the_rows(capsys):
         cli.main(['plan', '--help'])
     text = ' '.join(capsys.readouterr().out.split())
     assert settings.row('planner.max_charts').description in text
-    assert "{astar,gbf,bfs}" in text
+    assert '{astar,gbf,bfs}' in text
     code = cli.main(['plan', '--start', 'q1', '--goal', 'q2', '-p', 'planner.margin_floor:=0.9'])
     assert code == 2
     assert 'planner.margin_floor must be in [1e-09, 0.5], got 0.9' in capsys.readouterr().err

@@ -112,10 +112,10 @@ def test_a_single_sample_is_a_hold():
 
 
 @pytest.mark.parametrize('limits, match', [
-    (dict(max_speed=-1.0), 'trajectory.max_speed'),
-    (dict(max_acceleration=0.0), 'trajectory.max_acceleration'),
-    (dict(max_speed=float('nan')), 'trajectory.max_speed'),
-    (dict(start_time=0.0), 'trajectory.start_time'),
+    ({'max_speed': -1.0}, 'trajectory.max_speed'),
+    ({'max_acceleration': 0.0}, 'trajectory.max_acceleration'),
+    ({'max_speed': float('nan')}, 'trajectory.max_speed'),
+    ({'start_time': 0.0}, 'trajectory.start_time'),
 ])
 def test_bad_limits_are_rejected_naming_the_parameter(limits, match):
     with pytest.raises(ValueError, match=match):
@@ -164,14 +164,16 @@ def test_check_catches_each_violation(planned):
     cases = {
         'faster than allowed': (robot, traj, V_MAX / 2, A_MAX, 'speed'),
         'accelerating too hard': (robot, traj, V_MAX, A_MAX / 4, 'acceleration'),
-        'first point at 0': (robot, _modified(traj, time_from_start=t - t[0]), V_MAX, A_MAX, '> 0'),
+        'first point at 0': (robot, _modified(traj, time_from_start=t - t[0]), V_MAX, A_MAX,
+                             '> 0'),
         'time not increasing': (robot, _modified(traj, time_from_start=bad_time), V_MAX, A_MAX,
                                 'strictly increasing'),
         'lengths not the IK': (robot, _modified(traj, lengths=bad_lengths), V_MAX, A_MAX,
                                'inverse kinematics'),
-        'moving at the end': (robot, _modified(traj, velocities=bad_vel), V_MAX, A_MAX, 'last point'),
-        'tension infeasible': (replace(robot, tension_min=robot.tension_min + 1.0), traj, V_MAX, A_MAX,
-                               'wrench-feasible'),
+        'moving at the end': (robot, _modified(traj, velocities=bad_vel), V_MAX, A_MAX,
+                              'last point'),
+        'tension infeasible': (replace(robot, tension_min=robot.tension_min + 1.0), traj, V_MAX,
+                               A_MAX, 'wrench-feasible'),
         'length limit': (replace(robot, length_max=np.full(6, traj.lengths.max() - 1e-3)),
                          traj, V_MAX, A_MAX, 'length'),
         'NaN': (robot, _modified(traj, velocities=np.full_like(bad_vel, np.nan)), V_MAX, A_MAX,

@@ -22,7 +22,9 @@ def two_legs():
     first = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))
     assert first.success, first.message
     atlas_first = planner.atlas_summary()
-    second = planner.plan(ConstraintParams(first.path.params[-1]), ConstraintParams(cfg.queries['q1']))  # back again: kept atlas
+    # back again: kept atlas
+    second = planner.plan(ConstraintParams(first.path.params[-1]),
+                          ConstraintParams(cfg.queries['q1']))
     assert second.success, second.message
     return cfg, planner, [(first.path, atlas_first), (second.path, planner.atlas_summary())]
 
@@ -64,7 +66,8 @@ def recording(two_legs, tmp_path_factory):
     trajectories = []
     for cable_path, atlas in legs:
         traj = time_cable_path(cable_path, TrajectoryLimits())
-        viz.log_plan(cfg.robot, cable_path, traj.time_from_start, atlas, cfg.constraint, traj.indices)
+        viz.log_plan(cfg.robot, cable_path, traj.time_from_start, atlas, cfg.constraint,
+                     traj.indices)
         trajectories.append(traj)
     viz.close()
     return path, read_rrd(path), trajectories
@@ -112,7 +115,8 @@ def test_series_are_the_fig7_inset(recording, two_legs):
         assert length['rows'] == sum(len(t) for t in trajectories)
         for name in ('f0', 'min', 'max'):
             assert 'Scalars:scalars' in ents[f'/plots/tension/cable_{i}/{name}']['components']
-    values = np.array([v[0] for v in column(ents['/plots/cable_length/cable_1'], 'Scalars:scalars')])
+    values = np.array([v[0] for v in column(ents['/plots/cable_length/cable_1'],
+                                            'Scalars:scalars')])
     first = legs[0][0].cable_lengths[trajectories[0].indices, 0]
     np.testing.assert_allclose(np.sort(values[:len(first)]), np.sort(first))
     lows = np.array([v[0] for v in column(ents['/plots/tension/cable_1/min'], 'Scalars:scalars')])

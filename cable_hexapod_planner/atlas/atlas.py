@@ -221,7 +221,8 @@ class Atlas:
         p = self.params
         step = chart.radius
         for _ in range(p.step_halvings + 1):
-            proj = chart.psi(self.manifold, step * direction, p.newton_tolerance, p.newton_max_iterations)
+            proj = chart.psi(self.manifold, step * direction, p.newton_tolerance,
+                             p.newton_max_iterations)
             self.newton_iterations += proj.iterations
             new = self._accept(chart, proj, should_stop)
             if new is not None:

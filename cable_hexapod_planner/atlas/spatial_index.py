@@ -20,7 +20,8 @@ class SpatialIndex:
     def __init__(self, dims: np.ndarray, periodic: np.ndarray, cell: float) -> None:
         self.dims = np.asarray(dims, dtype=int)
         self.periodic = np.asarray(periodic, dtype=bool)[self.dims]
-        self.counts = np.where(self.periodic, np.maximum(1, np.floor(TWO_PI / cell)), 0).astype(int)
+        self.counts = np.where(self.periodic, np.maximum(1, np.floor(TWO_PI / cell)),
+                               0).astype(int)
         self.widths = np.where(self.periodic, TWO_PI / np.maximum(self.counts, 1), cell)
         self.cells: dict[tuple[int, ...], list[int]] = {}
         self._offsets: dict[int, np.ndarray] = {}
@@ -39,7 +40,8 @@ class SpatialIndex:
         """Cell offsets that reach every point within ``distance``."""
         n = max(1, int(np.ceil(distance / np.min(self.widths))))
         if n not in self._offsets:
-            self._offsets[n] = np.array(list(itertools.product(range(-n, n + 1), repeat=len(self.dims))))
+            self._offsets[n] = np.array(list(itertools.product(range(-n, n + 1),
+                                                               repeat=len(self.dims))))
         return self._offsets[n]
 
     def candidates(self, x: np.ndarray, distance: float) -> list[int]:

@@ -40,7 +40,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def _pose(args: argparse.Namespace, cfg: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
     """(p, R) of whichever of --pose, --tt, --params was given (the pose-token forms)."""
     form, values = next((f, v) for f, v in (('pose', args.pose), ('tt', args.tt),
-                                             ('params', args.params)) if v is not None)
+                                            ('params', args.params)) if v is not None)
     waypoint = parse_waypoint([form, *values], cfg.queries)
     return waypoint_pose(cfg.constraint, waypoint)
 
@@ -60,9 +60,11 @@ def _as_json(feas: WrenchFeasibility) -> dict:
 
 def _as_text(cfg: PlannerConfig, p: np.ndarray, rot: np.ndarray, feas: WrenchFeasibility) -> str:
     tau = matrix_to_tilt_torsion(rot)
-    head = ['cable', 'length [m]', 'f0 [N]', 'v [N]'] + [f'{g} [{_UNITS[g]}]' for g in MARGIN_GROUPS]
+    head = (['cable', 'length [m]', 'f0 [N]', 'v [N]']
+            + [f'{g} [{_UNITS[g]}]' for g in MARGIN_GROUPS])
     rows = [[str(i + 1), f'{feas.lengths[i]:.4f}', f'{feas.f0[i]:.4f}', f'{feas.v[i]:.4f}']
-            + [f'{margin_group(feas.margins, g)[i]:.4f}' for g in MARGIN_GROUPS] for i in range(N_CABLES)]
+            + [f'{margin_group(feas.margins, g)[i]:.4f}' for g in MARGIN_GROUPS]
+            for i in range(N_CABLES)]
     widths = [max(len(r[k]) for r in [head] + rows) for k in range(len(head))]
     name, value = binding_constraint(feas.margins, cfg.robot)
     lines = [
@@ -81,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
     p, rot = _pose(args, cfg)
     feas = evaluate(cfg.robot, p, rot)
     if not feas.nonsingular:
-        raise ModelError(f'the force Jacobian J is singular at this pose (det J = {float(feas.det_J):.3g})')
+        raise ModelError('the force Jacobian J is singular at this pose '
+                         f'(det J = {float(feas.det_J):.3g})')
     print(json.dumps(_as_json(feas)) if args.json else _as_text(cfg, p, rot, feas))
     return ExitCode.SUCCESS if feas.feasible else ExitCode.FAILURE

@@ -23,28 +23,33 @@ MAX_PIXELS = 10000
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'map', help='C-space map of a 2-parameter constraint, with paths and tension envelopes',
-        description='Draw the wrench-feasible C-space of a 2-parameter constraint (phi x theta on a slice, '
-                    'alpha1 x alpha2 on the sphere) as in Figs. 7 and 8: feasible green, some tension out of '
-                    'range blue, some cable length out of range orange, det J = 0 red.  With --path, also '
-                    'the tension envelope and cable lengths along the path(s).  Exit 0 on success, 2 on '
-                    'bad input.')
+        description='Draw the wrench-feasible C-space of a 2-parameter constraint (phi x theta on '
+                    'a slice, alpha1 x alpha2 on the sphere) as in Figs. 7 and 8: feasible green, '
+                    'some tension out of range blue, some cable length out of range orange, '
+                    'det J = 0 red.  With --path, also the tension envelope and cable lengths '
+                    'along the path(s).  Exit 0 on success, 2 on bad input.')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--resolution', type=int, default=600, metavar='N',
                         help='grid columns (default 600); rows N/2 unless --rows')
     parser.add_argument('--rows', type=int, metavar='M', help='grid rows (default N/2)')
     parser.add_argument('--path', action='append', default=[], metavar='PATH_JSON',
-                        help='path.json of `plan` to draw (repeatable, e.g. the legs q1->q2 and q2->q3)')
+                        help='path.json of `plan` to draw (repeatable, e.g. the legs q1->q2 and '
+                             'q2->q3)')
     parser.add_argument('--query', nargs=2, metavar=('START', 'GOAL'),
-                        help="names of the config's queries to mark as start and goal when no --path "
-                             'is given (default: its first two queries)')
+                        help="names of the config's queries to mark as start and goal when no "
+                             '--path is given (default: its first two queries)')
     parser.add_argument('--straight', action='store_true',
                         help='draw the straight interpolation start -> goal in parameter space')
     parser.add_argument('--atlas', action='store_true',
-                        help='draw the explored atlas (chart centres and edges) of the --path files')
-    parser.add_argument('--out', required=True, metavar='MAP_PNG', help='map file (.png, .pdf or .svg)')
+                        help='draw the explored atlas (chart centres and edges) of the --path '
+                             'files')
+    parser.add_argument('--out', required=True, metavar='MAP_PNG',
+                        help='map file (.png, .pdf or .svg)')
     parser.add_argument('--envelope', metavar='ENVELOPE_PNG',
-                        help='tension envelope file (default with --path: <out stem>_envelope<suffix>)')
-    parser.add_argument('--size', nargs=2, type=int, default=[1200, 760], metavar=('WIDTH', 'HEIGHT'),
+                        help='tension envelope file (default with --path: '
+                             '<out stem>_envelope<suffix>)')
+    parser.add_argument('--size', nargs=2, type=int, default=[1200, 760],
+                        metavar=('WIDTH', 'HEIGHT'),
                         help='pixel size of each figure at 100 dpi (default 1200 760)')
     parser.set_defaults(run=run)
 
@@ -52,7 +57,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def _output(name: str, option: str) -> Path:
     out = Path(name)
     if out.suffix.lstrip('.').lower() not in FORMATS:
-        raise ValueError(f'{option} {name}: the file name must end in ' + ', '.join('.' + f for f in FORMATS))
+        raise ValueError(f'{option} {name}: the file name must end in '
+                         + ', '.join('.' + f for f in FORMATS))
     if not out.parent.is_dir():
         raise ValueError(f'{option} {name}: missing folder {out.parent}')
     return out
@@ -62,10 +68,12 @@ def _check_args(args: argparse.Namespace) -> tuple[int, int, tuple[int, int], Pa
     columns = args.resolution
     rows = columns // 2 if args.rows is None else args.rows
     if not (2 <= columns <= MAX_RESOLUTION and 2 <= rows <= MAX_RESOLUTION):
-        raise ValueError(f'the grid must be 2 to {MAX_RESOLUTION} cells a side, got {columns} x {rows}')
+        raise ValueError(f'the grid must be 2 to {MAX_RESOLUTION} cells a side, '
+                         f'got {columns} x {rows}')
     width, height = args.size
     if not (200 <= width <= MAX_PIXELS and 150 <= height <= MAX_PIXELS):
-        raise ValueError(f'--size must be 200..{MAX_PIXELS} x 150..{MAX_PIXELS} pixels, got {width} x {height}')
+        raise ValueError(f'--size must be 200..{MAX_PIXELS} x 150..{MAX_PIXELS} pixels, '
+                         f'got {width} x {height}')
     if args.atlas and not args.path:
         raise ValueError('--atlas draws the atlas of --path files: give at least one --path')
     if args.envelope and not args.path:
@@ -91,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
     if args.atlas:
         missing = [str(doc.source) for doc in paths if doc.atlas is None]
         if missing:
-            raise ValueError(f"{missing[0]} has no 'atlas' (plan it with --atlas) but --atlas was given")
+            raise ValueError(f"{missing[0]} has no 'atlas' (plan it with --atlas) "
+                             'but --atlas was given')
     periodic = [bool(b) for b in cfg.constraint.param_periodic]
     if paths:
         legs = map_figure.chain_names(paths, cfg.queries, periodic)
@@ -108,18 +117,22 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     cmap = compute_map(cfg.robot, cfg.constraint, columns, rows)
     t_grid = time.perf_counter() - t0
-    map_figure.draw_map(cmap, out, title=title, robot=cfg.robot, constraint=cfg.constraint, queries=cfg.queries,
-                  start=start, goal=goal, paths=paths, leg_names=legs, straight=args.straight,
-                  atlas=args.atlas, size=size)
+    map_figure.draw_map(cmap, out, title=title, robot=cfg.robot, constraint=cfg.constraint,
+                        queries=cfg.queries, start=start, goal=goal, paths=paths, leg_names=legs,
+                        straight=args.straight, atlas=args.atlas, size=size)
     t_total = time.perf_counter() - t0
     counts = cmap.counts()
     total = sum(counts.values())
     shares = ', '.join(f'{name} {100.0 * n / total:.1f} %' for name, n in counts.items())
-    print(f'{out}: {columns} x {rows} grid classified in {t_grid:.2f} s, drawn in {t_total:.2f} s ({shares})')
+    print(f'{out}: {columns} x {rows} grid classified in {t_grid:.2f} s, '
+          f'drawn in {t_total:.2f} s ({shares})')
     if envelope is not None:
-        map_figure.draw_envelope(paths, envelope, title=f'{config_path.name}: tension envelope and cable lengths '
-                           f'along {query}', robot=cfg.robot, leg_names=legs, size=size)
+        map_figure.draw_envelope(paths, envelope,
+                                 title=f'{config_path.name}: tension envelope and cable lengths '
+                                       f'along {query}',
+                                 robot=cfg.robot, leg_names=legs, size=size)
         lo = min(float(np.min(d.tension_min)) for d in paths)
         hi = max(float(np.max(d.tension_max)) for d in paths)
-        print(f'{envelope}: tensions in [{lo:.4g}, {hi:.4g}] N along {sum(len(d.s) for d in paths)} samples')
+        print(f'{envelope}: tensions in [{lo:.4g}, {hi:.4g}] N '
+              f'along {sum(len(d.s) for d in paths)} samples')
     return ExitCode.SUCCESS

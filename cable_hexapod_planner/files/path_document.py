@@ -92,7 +92,8 @@ class PathDoc:
     atlas: dict | None          # params (C, 2), edges (E, 2), expanded (C,), border (C,)
 
 
-def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str, rows: int | None = None) -> np.ndarray:
+def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str,
+           rows: int | None = None) -> np.ndarray:
     if key not in doc:
         raise ValueError(f'{name}: missing {key!r}')
     try:
@@ -101,7 +102,8 @@ def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str, rows: in
         raise ValueError(f'{name}: {key!r} must be numbers') from None
     if rows == 1 and arr.shape == shape_tail:
         arr = arr[None]  # a single vector
-    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail or (rows is not None and len(arr) != rows):
+    if (arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail
+            or (rows is not None and len(arr) != rows)):
         want = 'x'.join(['N' if rows is None else str(rows)] + [str(s) for s in shape_tail])
         raise ValueError(f'{name}: {key!r} must be {want} numbers, got shape {arr.shape}')
     if not np.all(np.isfinite(arr)):
@@ -131,8 +133,9 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
     if names is not None and not isinstance(names, list):
         raise ValueError(f"{name}: 'constraint' must be the list of parameter names")
     if names is not None and names != list(constraint.param_names):
-        raise ValueError(f"{name} was planned on parameters ({', '.join(map(str, names))}), not on this "
-                         f"config's ({', '.join(constraint.param_names)}): planned with another config?")
+        raise ValueError(f"{name} was planned on parameters ({', '.join(map(str, names))}), "
+                         f"not on this config's ({', '.join(constraint.param_names)}): "
+                         'planned with another config?')
     poses = doc.get('poses')
     if not isinstance(poses, list):
         raise ValueError(f"{name}: missing 'poses'")
@@ -150,15 +153,19 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
         pos = np.array([q['position'] for q in poses], dtype=float)
         quat = np.array([q['orientation'] for q in poses], dtype=float)
     except (TypeError, KeyError, ValueError):
-        raise ValueError(f"{name}: every pose needs 'position' [x, y, z] and 'orientation' [qx, qy, qz, qw]") from None
-    if pos.shape != (n, 3) or quat.shape != (n, 4) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
-        raise ValueError(f"{name}: every pose needs 'position' [x, y, z] and 'orientation' [qx, qy, qz, qw]")
+        raise ValueError(f"{name}: every pose needs 'position' [x, y, z] "
+                         "and 'orientation' [qx, qy, qz, qw]") from None
+    if (pos.shape != (n, 3) or quat.shape != (n, 4)
+            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)))):
+        raise ValueError(f"{name}: every pose needs 'position' [x, y, z] "
+                         "and 'orientation' [qx, qy, qz, qw]")
     # the poses must be those of this config's constraint at the stored parameters
     p_c, tau_c = constraint.pose(params)
     dp = float(np.max(np.linalg.norm(pos - p_c, axis=-1)))
     dr = float(np.max(so3_distance(quaternion_to_matrix(quat), tilt_torsion_to_matrix(tau_c))))
     if dp > ON_CONSTRAINT_TOL or dr > ON_CONSTRAINT_TOL:
-        raise ValueError(f"{name}: its poses are not this config's {type(constraint).__name__} at its 'params' "
+        raise ValueError(f"{name}: its poses are not this config's {type(constraint).__name__} "
+                         "at its 'params' "
                          f'(errors {dp:.3g} m, {dr:.3g} rad): planned with another config?')
     start = _field(doc, 'start', (k,), name, 1)[0] if 'start' in doc else params[0]
     goal = _field(doc, 'goal', (k,), name, 1)[0] if 'goal' in doc else params[-1]

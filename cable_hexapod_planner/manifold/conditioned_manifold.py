@@ -104,7 +104,8 @@ class ConditionedNavigationManifold(Manifold):
         xs, dxs, ok = self.lift_many_with_jacobian(lam[None])
         return (xs[0], dxs[0]) if ok[0] else None
 
-    def lift_many_with_jacobian(self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def lift_many_with_jacobian(
+            self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
         p, tau = self.constraint.pose(lams)
         margins, dmargins, regular = margins_with_jacobian_many(self.robot, p, tau)
@@ -130,7 +131,8 @@ class ConditionedNavigationManifold(Manifold):
         """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
         out = self.lift_with_jacobian(np.asarray(lam, float))
         if out is None:
-            raise ModelError('pose is not wrench-feasible: it has no point on the navigation manifold')
+            raise ModelError('pose is not wrench-feasible: '
+                             'it has no point on the navigation manifold')
         return out[0]
 
     def params(self, x: np.ndarray) -> np.ndarray:
@@ -150,7 +152,8 @@ class ConditionedNavigationManifold(Manifold):
         lam = self.params(x)
         p_c, tau_c = self.constraint.pose(lam)
         p, tau = self.pose(x)
-        res_pose = np.concatenate([(p - p_c) / self.rho, wrap_angles(tau - tau_c, _ANGLE_PERIODIC)])
+        res_pose = np.concatenate([(p - p_c) / self.rho,
+                                   wrap_angles(tau - tau_c, _ANGLE_PERIODIC)])
         margins, _ = margins_with_jacobian(self.robot, p, tau)
         res_slack = margins / self.ranges - np.exp(-x[self.blocks['slack']] / self.slack_weight)
         return np.concatenate([res_pose, res_slack])
@@ -184,10 +187,12 @@ class ConditionedNavigationManifold(Manifold):
     def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
                 max_iter: int = 30, max_step: float = np.inf) -> Projection:
         """psi(u) by Newton on the k equations basis^T (X(lam) - center) = u; see project_many."""
-        return self.project_many(center, basis, np.asarray(u, float)[None], tol, max_iter, max_step)[0]
+        return self.project_many(center, basis, np.asarray(u, float)[None], tol, max_iter,
+                                 max_step)[0]
 
-    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray, tol: float = 1e-10,
-                     max_iter: int = 30, max_step: float = np.inf) -> list[Projection]:
+    def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray,
+                     tol: float = 1e-10, max_iter: int = 30,
+                     max_step: float = np.inf) -> list[Projection]:
         """psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
 
         Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
@@ -241,7 +246,8 @@ class ConditionedNavigationManifold(Manifold):
         points = self.interpolate_many(xa, xb, np.array([t]))
         return None if points is None else points[0]
 
-    def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray,
+                  y: np.ndarray) -> np.ndarray:
         """Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0."""
         b = self.blocks
         x = np.empty((len(lams), self.ambient_dim))
@@ -261,7 +267,8 @@ class ConditionedNavigationManifold(Manifold):
         p, tau = self.constraint.pose(lams)
         return lams, p, tau, evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
 
-    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray,
+                         ts: np.ndarray) -> np.ndarray | None:
         """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
         lams, p, tau, ev = self._segment(xa, xb, ts)
         y = ev.margins / self.ranges
@@ -277,9 +284,11 @@ class ConditionedNavigationManifold(Manifold):
         thinner than a chart; this check keeps such hops out of the atlas.
         """
         gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
-        ev = self._segment(xa, xb, np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
+        ev = self._segment(xa, xb,
+                           np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
         return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""
-        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks['slack']], axis=1) / self.slack_weight)
+        return np.exp(-np.max(np.atleast_2d(xs)[:, self.blocks['slack']], axis=1)
+                      / self.slack_weight)

@@ -178,15 +178,16 @@ class Manifold(ABC):
         basis = self.tangent_basis(xa)
         u = basis.T @ self.difference(xb, xa)
         end = self.project(xa, basis, u)
-        if not end.converged or np.linalg.norm(self.difference(end.x, xb)) > 1e-6 * (1 + np.linalg.norm(u)):
+        if (not end.converged
+                or np.linalg.norm(self.difference(end.x, xb)) > 1e-6 * (1 + np.linalg.norm(u))):
             return None  # xb is not over the chart at xa (e.g. the far side of a sphere)
         proj = end if t == 1.0 else self.project(xa, basis, t * u)
         return proj.x if proj.converged else None
 
-    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray | None:
+    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray,
+                         ts: np.ndarray) -> np.ndarray | None:
         """interpolate() at every t of ``ts`` as rows of one array; None if any point fails."""
         points = [self.interpolate(xa, xb, float(t)) for t in ts]
         if any(p is None for p in points):
             return None
         return np.array(points)
-

@@ -28,15 +28,16 @@ _I = np.eye(N_CABLES)
 OTHERS = np.array([[j for j in range(N_CABLES) if j != i] for i in range(N_CABLES)])
 
 
-#: Eq. 13's variables: pose, cable vectors and lengths (Eqs. 1-2), f0 (Eq. 4), v_i as rows (Eqs. 5-6),
-#: and the slack inverses g, s, t (Eqs. 10-12)
+#: Eq. 13's variables: pose, cable vectors and lengths (Eqs. 1-2), f0 (Eq. 4), v_i as rows
+#: (Eqs. 5-6), and the slack inverses g, s, t (Eqs. 10-12)
 VARIABLE_BLOCKS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ('p', (3,)), ('tau', (3,)), ('dvec', (N_CABLES, 3)), ('d', (N_CABLES,)), ('f0', (N_CABLES,)),
     ('v', (N_CABLES, N_CABLES)), ('g', (N_CABLES,)), ('s', (N_CABLES,)), ('t', (N_CABLES,)),
 )
 EQUATION_BLOCKS: tuple[tuple[str, tuple[int, ...]], ...] = (
     ('eq1', (N_CABLES, 3)), ('eq2', (N_CABLES,)), ('eq4', (N_CABLES,)), ('eq5', (N_CABLES,)),
-    ('eq6', (N_CABLES, N_CABLES - 1)), ('eq10', (N_CABLES,)), ('eq11', (N_CABLES,)), ('eq12', (N_CABLES,)),
+    ('eq6', (N_CABLES, N_CABLES - 1)), ('eq10', (N_CABLES,)), ('eq11', (N_CABLES,)),
+    ('eq12', (N_CABLES,)),
 )
 
 
@@ -49,7 +50,8 @@ class NavigationManifold(Manifold):
 
     def __init__(self, robot: HexapodRobot, constraint: PoseConstraint | None = None,
                  restrict_tilt: bool = False) -> None:
-        if constraint is not None and not isinstance(constraint, (ParametricConstraint, ImplicitConstraint)):
+        if constraint is not None and not isinstance(constraint, (ParametricConstraint,
+                                                                  ImplicitConstraint)):
             raise TypeError('constraint must be a ParametricConstraint or an ImplicitConstraint')
         self.robot = robot
         self.constraint = constraint
@@ -103,7 +105,8 @@ class NavigationManifold(Manifold):
         extra = {}
         try:
             if self.parametric:
-                lam = self.constraint.params_from_pose(p, tau) if lam is None else np.asarray(lam, float)
+                lam = (self.constraint.params_from_pose(p, tau) if lam is None
+                       else np.asarray(lam, float))
                 p, tau = self.constraint.pose(lam)
                 extra['lam'] = lam
             elif self.constraint is not None:
@@ -119,8 +122,10 @@ class NavigationManifold(Manifold):
             name, value = binding_constraint(feas.margins, self.robot)
             raise ModelError(f'pose is not wrench-feasible: margin {name} = {value:.4g}')
         return self.layout.pack(
-            p=p, tau=tau, dvec=feas.cable_vectors, d=feas.lengths, f0=feas.f0, v=feas.extreme_vectors,
-            g=1.0 / (margin_group(feas.margins, 'length_low') * margin_group(feas.margins, 'length_high')),
+            p=p, tau=tau, dvec=feas.cable_vectors, d=feas.lengths, f0=feas.f0,
+            v=feas.extreme_vectors,
+            g=1.0 / (margin_group(feas.margins, 'length_low')
+                     * margin_group(feas.margins, 'length_high')),
             s=1.0 / margin_group(feas.margins, 'tension_low'),
             t=1.0 / margin_group(feas.margins, 'tension_high'),
             **extra,
@@ -153,7 +158,8 @@ class NavigationManifold(Manifold):
         w0, _ = rb.ellipsoid.in_base_frame(st['p'], st['R'])
         out = np.empty(self.equations.size)
         eq = self.equations.slice
-        out[eq('eq1')] = (st['dvec'] - (st['p'] + rb.platform_anchors @ st['R'].T - rb.base_anchors)).ravel()
+        out[eq('eq1')] = (st['dvec']
+                          - (st['p'] + rb.platform_anchors @ st['R'].T - rb.base_anchors)).ravel()
         out[eq('eq2')] = d**2 - np.einsum('ij,ij->i', st['dvec'], st['dvec'])
         out[eq('eq4')] = st['J'] @ f0 - w0
         out[eq('eq5')] = st['q'] - 1.0
@@ -180,9 +186,11 @@ class NavigationManifold(Manifold):
         q_mat = jac.T @ e_o                                   # J^T E_O
         b_mat = q_mat @ jac                                   # B
         # A_k = [I; skew(a_k)] maps d(dvec_k)/d_k to d(J column k)
-        a_blocks = np.concatenate([np.broadcast_to(np.eye(3), (N_CABLES, 3, 3)), skew(rb.base_anchors)], axis=1)
+        a_blocks = np.concatenate([np.broadcast_to(np.eye(3), (N_CABLES, 3, 3)),
+                                   skew(rb.base_anchors)], axis=1)
         q_a = np.einsum('jm,kmn->kjn', q_mat, a_blocks)       # Q A_k, (k, j, 3)
-        a_t_c = c[:, :3][:, None, :] - cross(rb.base_anchors[None, :, :], c[:, None, 3:])  # A_k^T c_i
+        # A_k^T c_i
+        a_t_c = c[:, :3][:, None, :] - cross(rb.base_anchors[None, :, :], c[:, None, 3:])
 
         out = np.zeros((eqs.size, lay.size))
         col = lay.index
@@ -190,7 +198,8 @@ class NavigationManifold(Manifold):
         v_cols, diag_cols = col('v'), np.diagonal(col('v'))
 
         def put(rows: np.ndarray, cols: np.ndarray, block: np.ndarray) -> None:
-            out[np.ix_(np.ravel(rows), np.ravel(cols))] = block.reshape(np.size(rows), np.size(cols))
+            out[np.ix_(np.ravel(rows), np.ravel(cols))] = block.reshape(np.size(rows),
+                                                                        np.size(cols))
 
         def put_pose(rows: np.ndarray, d_dr: np.ndarray) -> None:
             """Rows depending on the pose through r = p + R p_m only."""
@@ -215,8 +224,9 @@ class NavigationManifold(Manifold):
         d4_dr[3:] = skew(ell.center[:3])
         put_pose(rows4, d4_dr)
         # Eq. 6: (B v_i)_j, j != i;  h_i = J^T E_O J v_i
-        dh_ddvec = (_I[None, :, :, None] * a_t_c[:, None, :, :]
-                    + vmat[:, None, :, None] * np.transpose(q_a, (1, 0, 2))[None]) / d[None, None, :, None]
+        dh_ddvec = ((_I[None, :, :, None] * a_t_c[:, None, :, :]
+                     + vmat[:, None, :, None] * np.transpose(q_a, (1, 0, 2))[None])
+                    / d[None, None, :, None])
         dh_dd = -(_I[None] * h[:, None, :] + vmat[:, None, :] * b_mat[None]) / d
         dh_dr = (-np.einsum('mj,imn->ijn', jac[:3], skew(c[:, 3:]))
                  + np.einsum('jm,imn->ijn', q_mat[:, 3:], skew(y[:, :3])))
@@ -249,5 +259,6 @@ class NavigationManifold(Manifold):
             put(rows_c, np.r_[p_cols, tau_cols], np.eye(6))
             put(rows_c, col('lam'), -self.constraint.pose_jacobian(st['lam']))
         elif self.constraint is not None:
-            put(eqs.index('constraint'), np.r_[p_cols, tau_cols], self.constraint.jacobian(st['p'], st['tau']))
+            put(eqs.index('constraint'), np.r_[p_cols, tau_cols],
+                self.constraint.jacobian(st['p'], st['tau']))
         return out

@@ -70,7 +70,8 @@ class ParametricConstraint(PoseConstraint):
     def _checked(self, lam: np.ndarray) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         if lam.shape[-1:] != (self.dim,):
-            raise ValueError(f'constraint parameters must have {self.dim} components, got shape {lam.shape}')
+            raise ValueError(f'constraint parameters must have {self.dim} components, '
+                             f'got shape {lam.shape}')
         if not np.all(np.isfinite(lam)):
             raise ValueError('constraint parameters must be finite')
         return lam
@@ -177,12 +178,14 @@ class SphereConstraint(ParametricConstraint):
         a2 = np.arctan2(-n[2], horizontal)
         phi_tau = canonical_tilt_torsion(tau)[0]
         # at the poles of the sphere alpha1 is fixed by the azimuth only
-        a1 = np.arctan2(n[1], n[0]) if horizontal > ON_CONSTRAINT_TOL * 1e-3 else wrap_angle(phi_tau + np.pi)
+        a1 = (np.arctan2(n[1], n[0]) if horizontal > ON_CONSTRAINT_TOL * 1e-3
+              else wrap_angle(phi_tau + np.pi))
         if not self.free_torsion:
             return np.array([a1, a2])
         phi, theta = a1 - np.pi, 0.5 * np.pi - a2
         # R = Rz(phi) Ry(theta) Rz(sigma - phi): recover the last factor
-        rest = (tilt_torsion_to_matrix(np.array([phi, theta, phi]))).T @ tilt_torsion_to_matrix(tau)
+        rest = ((tilt_torsion_to_matrix(np.array([phi, theta, phi]))).T
+                @ tilt_torsion_to_matrix(tau))
         return np.array([a1, a2, wrap_angle(phi + np.arctan2(rest[1, 0], rest[0, 0]))])
 
 
@@ -230,9 +233,11 @@ class FixedCoordinates(ImplicitConstraint):
     """Some pose coordinates held constant, e.g. a slice (x, y, z, sigma) = const written implicitly."""
 
     def __init__(self, indices: Sequence[int | str], values: Sequence[float]) -> None:
-        idx = np.array([POSE_NAMES.index(i) if isinstance(i, str) else int(i) for i in indices], dtype=int)
+        idx = np.array([POSE_NAMES.index(i) if isinstance(i, str) else int(i) for i in indices],
+                       dtype=int)
         if len(set(idx.tolist())) != idx.size or np.any((idx < 0) | (idx > 5)):
-            raise ValueError(f'fixed coordinates must be distinct pose indices 0..5 or names {POSE_NAMES}')
+            raise ValueError('fixed coordinates must be distinct pose indices 0..5 '
+                             f'or names {POSE_NAMES}')
         self.indices = idx
         self.values = _vector(values, idx.size, 'fixed coordinate values')
         selector = np.eye(6)[idx]

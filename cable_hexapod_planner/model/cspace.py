@@ -38,7 +38,8 @@ def require_2d(constraint: ParametricConstraint) -> None:
                          f"has {constraint.dim} ({', '.join(constraint.param_names)})")
 
 
-def param_ranges(constraint: ParametricConstraint) -> tuple[tuple[float, float], tuple[float, float]]:
+def param_ranges(
+        constraint: ParametricConstraint) -> tuple[tuple[float, float], tuple[float, float]]:
     """Drawn range of each parameter: its bounds, or [-pi, pi) for an unbounded periodic one."""
     require_2d(constraint)
     out = []
@@ -52,7 +53,8 @@ def param_ranges(constraint: ParametricConstraint) -> tuple[tuple[float, float],
     return out[0], out[1]
 
 
-def grid_axes(constraint: ParametricConstraint, columns: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+def grid_axes(constraint: ParametricConstraint, columns: int,
+              rows: int) -> tuple[np.ndarray, np.ndarray]:
     """Cell centres: columns values of the first parameter, rows of the second."""
     (x0, x1), (y0, y1) = param_ranges(constraint)
     x = x0 + (np.arange(columns) + 0.5) * (x1 - x0) / columns
@@ -87,7 +89,8 @@ def classify_params(robot: HexapodRobot, constraint: ParametricConstraint, lam: 
     workers = workers or min(4, os.cpu_count() or 1)
     if workers > 1 and len(flat) > CHUNK:
         with ThreadPoolExecutor(workers) as pool:  # numpy's linalg releases the GIL
-            parts = list(pool.map(lambda s: _evaluate_chunk(robot, constraint, flat[s:s + CHUNK]), starts))
+            parts = list(pool.map(lambda s: _evaluate_chunk(robot, constraint, flat[s:s + CHUNK]),
+                                  starts))
     else:
         parts = [_evaluate_chunk(robot, constraint, flat[s:s + CHUNK]) for s in starts]
     classes = np.concatenate([c for c, _ in parts]) if parts else np.zeros(0, np.int8)
@@ -147,5 +150,6 @@ def compute_map(robot: HexapodRobot, constraint: ParametricConstraint, columns: 
     lam = np.stack(np.meshgrid(x, y), axis=-1)
     classes, det = classify_params(robot, constraint, lam, workers)
     xr, yr = param_ranges(constraint)
-    return CSpaceMap(tuple(constraint.param_names), tuple(bool(b) for b in constraint.param_periodic),
+    return CSpaceMap(tuple(constraint.param_names),
+                     tuple(bool(b) for b in constraint.param_periodic),
                      xr, yr, x, y, classes, det)

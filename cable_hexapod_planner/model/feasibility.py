@@ -21,7 +21,8 @@ from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
 from .robot import HexapodRobot, ModelError, N_CABLES, skew
 
 MARGIN_GROUPS: tuple[str, ...] = ('tension_low', 'tension_high', 'length_low', 'length_high')
-MARGIN_NAMES: tuple[str, ...] = tuple(f'{g}[{i + 1}]' for g in MARGIN_GROUPS for i in range(N_CABLES))
+MARGIN_NAMES: tuple[str, ...] = tuple(f'{g}[{i + 1}]' for g in MARGIN_GROUPS
+                                      for i in range(N_CABLES))
 N_MARGINS = len(MARGIN_NAMES)
 _TENSION = slice(0, 2 * N_CABLES)
 #: |det J| / prod |J columns| (in [0, 1] by Hadamard's inequality) below which J counts as singular
@@ -82,7 +83,8 @@ class WrenchFeasibility:
         return (m @ np.swapaxes(m, -1, -2)) / self.v[..., :, None]
 
 
-def _cables(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _cables(robot: HexapodRobot, p: np.ndarray,
+            rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eqs. 1-2: d_i (..., 6, 3), lengths (..., 6), unit vectors u_i (..., 6, 3)."""
     d = p[..., None, :] + robot.platform_anchors @ np.swapaxes(rot, -1, -2) - robot.base_anchors
     length = np.linalg.norm(d, axis=-1)
@@ -131,12 +133,14 @@ def evaluate(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> WrenchFeasi
     return WrenchFeasibility(d, length, u, jac, det, ok, f0, v, m, margins, feasible)
 
 
-def evaluate_tilt_torsion(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -> WrenchFeasibility:
+def evaluate_tilt_torsion(robot: HexapodRobot, p: np.ndarray,
+                          tau: np.ndarray) -> WrenchFeasibility:
     """evaluate() at poses given by tilt-and-torsion angles tau (..., 3)."""
     return evaluate(robot, p, tilt_torsion_to_matrix(tau))
 
 
-def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray,
+                          tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The 24 margins of one pose and their analytic derivative (24, 6) w.r.t. (p, tau).
 
     Raises ModelError if J is singular.  See :func:`margins_with_jacobian_many`.

@@ -154,4 +154,5 @@ def canonical_tilt_torsion(tau: np.ndarray) -> np.ndarray:
     tau = np.asarray(tau, dtype=float)
     phi, theta, sigma = tau[..., 0], wrap_angle(tau[..., 1]), tau[..., 2]
     flip = theta < 0.0
-    return np.stack([wrap_angle(np.where(flip, phi + np.pi, phi)), np.abs(theta), wrap_angle(sigma)], -1)
+    return np.stack([wrap_angle(np.where(flip, phi + np.pi, phi)), np.abs(theta),
+                     wrap_angle(sigma)], -1)

@@ -120,8 +120,8 @@ def _constraint(params: Mapping[str, Any]) -> ParametricConstraint:
 def _query(params: Mapping[str, Any], key: str, constraint: ParametricConstraint) -> np.ndarray:
     lam = _numbers(params, key)
     if lam.size != constraint.dim:
-        raise ModelError(f"{key} must have {constraint.dim} number{'s' if constraint.dim > 1 else ''}"
-                         f', got {lam.size}')
+        raise ModelError(f'{key} must have {constraint.dim} '
+                         f"number{'s' if constraint.dim > 1 else ''}, got {lam.size}")
     return lam
 
 

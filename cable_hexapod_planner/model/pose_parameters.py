@@ -63,7 +63,8 @@ def constraint_variant(constraint: ParametricConstraint, kind: str) -> Parametri
     Table I plans q2 -> q3 on the sphere, with sigma free (3-D) and free-flying (6-D).
     """
     if kind not in CONSTRAINT_CHOICES:
-        raise ValueError(f"unknown constraint {kind!r}; choose one of {', '.join(CONSTRAINT_CHOICES)}")
+        raise ValueError(f'unknown constraint {kind!r}; '
+                         f"choose one of {', '.join(CONSTRAINT_CHOICES)}")
     if kind == 'free':
         return FreeConstraint()
     if kind == 'slice':
@@ -106,7 +107,8 @@ def align_representation(constraint: ParametricConstraint, lam: np.ndarray,
         trial = lam.copy()
         trial[j] = reference[j]
         p1, tau1 = constraint.pose(trial)
-        if np.linalg.norm(p1 - p0) < 1e-9 and so3_distance(r0, tilt_torsion_to_matrix(tau1)) < 1e-9:
+        if (np.linalg.norm(p1 - p0) < 1e-9
+                and so3_distance(r0, tilt_torsion_to_matrix(tau1)) < 1e-9):
             lam = trial
     return lam
 

@@ -43,7 +43,8 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _array(value: object, name: str, shape: tuple[int, ...], broadcast: bool = False) -> np.ndarray:
+def _array(value: object, name: str, shape: tuple[int, ...],
+           broadcast: bool = False) -> np.ndarray:
     """Validated finite float array of the given shape (scalars broadcast when allowed)."""
     try:
         arr = np.asarray(value, dtype=float)

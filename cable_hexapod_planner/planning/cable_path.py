@@ -46,9 +46,9 @@ class CablePath:
         if len(positions) > 1:
             steps[1:] = (so3_distance(rotations[:-1], rotations[1:])
                          + np.linalg.norm(np.diff(positions, axis=0), axis=1) / rho)
-        return cls(np.asarray(params, float), positions, rotations, matrix_to_quaternion(rotations),
-                   ev.lengths, ev.f0, ev.f0 - ev.v, ev.f0 + ev.v, ev.margins, ev.det_J,
-                   np.cumsum(steps))
+        return cls(np.asarray(params, float), positions, rotations,
+                   matrix_to_quaternion(rotations), ev.lengths, ev.f0, ev.f0 - ev.v,
+                   ev.f0 + ev.v, ev.margins, ev.det_J, np.cumsum(steps))
 
     def __len__(self) -> int:
         return len(self.positions)

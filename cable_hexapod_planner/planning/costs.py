@@ -68,7 +68,8 @@ class GreatCircleCost(Cost):
 
     name = 'great_circle'
 
-    def __init__(self, position: Callable[[Vector], Vector], center: Vector, radius: float) -> None:
+    def __init__(self, position: Callable[[Vector], Vector], center: Vector,
+                 radius: float) -> None:
         self.position = position
         self.center = np.asarray(center, float)
         self.radius = float(radius)
@@ -96,4 +97,3 @@ class CheckedCost(Cost):
 
     def heuristic(self, x: Vector, goal: Vector) -> float:
         return self.base.heuristic(x, goal)
-

@@ -114,7 +114,8 @@ def shortcut(legs: Sequence[list[Point]],
     keep their clearance).  O(log n) attempts per kept waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
-    prefix = np.concatenate([[0.0], np.cumsum([cost(a, b) for a, b in zip(waypoints[:-1], waypoints[1:])])])
+    prefix = np.concatenate([[0.0], np.cumsum([cost(a, b) for a, b in zip(waypoints[:-1],
+                                                                          waypoints[1:])])])
     out: list[list[Point]] = []
     i, n = 0, len(waypoints)
     while i < n - 1:

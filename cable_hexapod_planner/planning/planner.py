@@ -68,7 +68,8 @@ class Planner:
 
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
                  settings: PlannerSettings | None = None,
-                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> None:
+                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None
+                 ) -> None:
         self.robot = robot
         self.constraint = constraint
         self.settings = settings or PlannerSettings()
@@ -151,7 +152,8 @@ class Planner:
                                   ('goal', goal, PlanStatus.GOAL_INFEASIBLE)):
             x, why = self._lift(lam)
             if x is None:
-                return PlanResult(status, f'{name} is infeasible: {why}', stats=self._stats(t0, 0, 0, 0))
+                return PlanResult(status, f'{name} is infeasible: {why}',
+                                  stats=self._stats(t0, 0, 0, 0))
             lifted[name] = x
         xs, xg = lifted['start'], lifted['goal']
         if self._same_pose(xs, xg):
@@ -177,8 +179,8 @@ class Planner:
                             self.atlas.newton_iterations - newton_before)
         if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
             self.reset_atlas()
-            return PlanResult(PlanStatus.CANCELLED, 'planning cancelled (the kept atlas was dropped)',
-                              stats=stats)
+            return PlanResult(PlanStatus.CANCELLED,
+                              'planning cancelled (the kept atlas was dropped)', stats=stats)
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
                      search_time=time.monotonic() - t0)
         if outcome.status is not SearchStatus.FOUND:
@@ -229,7 +231,8 @@ class Planner:
             if check.ok:
                 total = sum(cost(a, b) for a, b in zip(points[:-1], points[1:]))
                 stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
-                             min_margin=check.min_margin, min_tension_margin=check.min_tension_margin)
+                             min_margin=check.min_margin,
+                             min_tension_margin=check.min_tension_margin)
                 return PlanResult(PlanStatus.FOUND, f'path found through {len(chain)} charts',
                                   path, float(total), stats)
             failure = check.reason
@@ -296,7 +299,8 @@ class Planner:
             if np.any(lam < lo) or np.any(lam > hi):
                 return None, "parameters outside the constraint's range"
             k = int(np.argmin(m.margins(x) / m.ranges))
-            return None, (f'{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} is below the margin floor '
+            return None, (f'{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} '
+                          'is below the margin floor '
                           f'({self.settings.margin_floor:g} of its range)')
         return x, ''
 
@@ -306,7 +310,8 @@ class Planner:
         charts = self.atlas.charts
         return {
             'params': [(c.center[m.blocks['lam']] / m.lam_scale).tolist() for c in charts],
-            'edges': sorted({(min(c.index, j), max(c.index, j)) for c in charts for j in c.neighbours}),
+            'edges': sorted({(min(c.index, j), max(c.index, j))
+                             for c in charts for j in c.neighbours}),
             'expanded': [c.expanded for c in charts],
             'border': [c.border for c in charts],
         }

@@ -38,7 +38,8 @@ class _StrategyKind(str, Enum):
             return cls(name)
         except ValueError:
             choices = ', '.join(s.value for s in cls)
-            raise ValueError(f'unknown search strategy {name!r}; choose one of {choices}') from None
+            raise ValueError(f'unknown search strategy {name!r}; '
+                             f'choose one of {choices}') from None
 
 
 #: expansion order of the atlas: ASTAR, GBF, BFS
@@ -184,13 +185,14 @@ def best_first_search(
             closed.add(i)
         for j in chart.neighbours:
             if j not in closed:
-                _relax(g, hops, parent, heap, tie, priority, i, j, cost(chart.center, atlas.charts[j].center))
+                _relax(g, hops, parent, heap, tie, priority, i, j,
+                       cost(chart.center, atlas.charts[j].center))
     if grow:
         holes = sum(atlas.charts[i].incomplete for i in closed)
         if holes:
             return outcome(SearchStatus.BUDGET_EXCEEDED,
-                           f'the component of the start is charted except for {holes} charts whose '
-                           f'expansion was given up: that proves nothing')
+                           f'the component of the start is charted except for {holes} charts '
+                           f'whose expansion was given up: that proves nothing')
         return outcome(SearchStatus.NO_PATH,
                        f'no path: the connected component of the start is exhausted '
                        f'({len(atlas)} charts)')

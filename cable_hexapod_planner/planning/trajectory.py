@@ -133,7 +133,8 @@ class SplineExtrema:
     max_length: np.ndarray      # (6,) largest length of each cable [m]
 
 
-def hermite_extrema(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarray) -> SplineExtrema:
+def hermite_extrema(times: np.ndarray, lengths: np.ndarray,
+                    velocities: np.ndarray) -> SplineExtrema:
     """Peak speed and acceleration and the length range of the spline through the knots."""
     times = np.asarray(times, float)
     lengths = np.asarray(lengths, float)
@@ -224,12 +225,15 @@ def time_parameterize(lengths: np.ndarray, limits: TrajectoryLimits,
     max_speed, max_acceleration = limits.max_speed, limits.max_acceleration
     lengths = np.asarray(lengths, float)
     if lengths.ndim != 2 or lengths.shape[1] != N_CABLES or len(lengths) < 1:
-        raise ValueError(f'lengths must have shape (N, {N_CABLES}) with N >= 1, got {lengths.shape}')
+        raise ValueError(f'lengths must have shape (N, {N_CABLES}) with N >= 1, '
+                         f'got {lengths.shape}')
     if not np.all(np.isfinite(lengths)):
         raise ValueError('lengths must be finite')
     n_in = len(lengths)
-    positions = np.full((n_in, 3), np.nan) if positions is None else np.asarray(positions, float)
-    rotations = np.full((n_in, 3, 3), np.nan) if rotations is None else np.asarray(rotations, float)
+    positions = (np.full((n_in, 3), np.nan) if positions is None
+                 else np.asarray(positions, float))
+    rotations = (np.full((n_in, 3, 3), np.nan) if rotations is None
+                 else np.asarray(rotations, float))
     if positions.shape != (n_in, 3) or rotations.shape != (n_in, 3, 3):
         raise ValueError('positions and rotations must have one pose per length sample')
     keep = [0]
@@ -253,7 +257,8 @@ def time_parameterize(lengths: np.ndarray, limits: TrajectoryLimits,
         tau = np.r_[0.0, np.cumsum(dt)]
         velocities = _knot_velocities(tau, lengths)
         ext = hermite_extrema(tau, lengths, velocities)
-        scale = max(1.0, ext.peak_speed / max_speed, np.sqrt(ext.peak_acceleration / max_acceleration))
+        scale = max(1.0, ext.peak_speed / max_speed,
+                    np.sqrt(ext.peak_acceleration / max_acceleration))
         if scale > 1.0:
             scale *= 1.0 + 1e-6
             tau = tau * scale
@@ -349,12 +354,12 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
     tension = float(min(tension_margins(e.margins).min() for e in poses))
     length_margin = float(min((ext.min_length - robot.length_min).min(),
                               (robot.length_max - ext.max_length).min()))
-    info = dict(peak_speed=ext.peak_speed, peak_acceleration=ext.peak_acceleration,
-                min_tension_margin=tension, min_length_margin=length_margin,
-                poses_checked=sum(len(e.det_J) for e in poses))
+    info = {'peak_speed': ext.peak_speed, 'peak_acceleration': ext.peak_acceleration,
+            'min_tension_margin': tension, 'min_length_margin': length_margin,
+            'poses_checked': sum(len(e.det_J) for e in poses)}
     if length_margin <= 0:
-        return fail(f'a cable length leaves its limits between points (margin {length_margin:.4g} m)',
-                    **info)
+        return fail('a cable length leaves its limits between points '
+                    f'(margin {length_margin:.4g} m)', **info)
     if ext.peak_speed > max_speed * (1 + LIMIT_RTOL):
         return fail(f'peak cable speed {ext.peak_speed:.6g} m/s exceeds {max_speed:g} m/s', **info)
     if ext.peak_acceleration > max_acceleration * (1 + LIMIT_RTOL):

@@ -48,9 +48,9 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
                  else np.zeros(1))
     min_margin = float(ev.margins.min())
     min_tension = float(tension_margins(ev.margins).min())
-    result = dict(min_margin=min_margin, min_tension_margin=min_tension,
-                  max_rotation_step=float(rot_steps.max()),
-                  max_translation_step=float(pos_steps.max()))
+    result = {'min_margin': min_margin, 'min_tension_margin': min_tension,
+              'max_rotation_step': float(rot_steps.max()),
+              'max_translation_step': float(pos_steps.max())}
     if not np.all(ev.feasible):
         i = int(np.argmin(np.where(ev.feasible, np.inf, ev.margins.min(axis=1))))
         k = int(np.argmin(ev.margins[i]))

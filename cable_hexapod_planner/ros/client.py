@@ -49,7 +49,6 @@ from ..model.pose_parameters import Pose, waypoint_pose
 from ..planning.status import exit_code, ExitCode
 
 
-
 @dataclass
 class ClientResult:
     """What the node answered: the path and (when it arrived) the matching final status."""
@@ -150,7 +149,8 @@ class PlanClient:
         lister = self.node.create_client(ListParameters, f'{self.node_path}/list_parameters')
         getter = self.node.create_client(GetParameters, f'{self.node_path}/get_parameters')
         try:
-            if not self._spin_until(lambda: lister.service_is_ready() and getter.service_is_ready(),
+            if not self._spin_until(lambda: (lister.service_is_ready()
+                                             and getter.service_is_ready()),
                                     timeout):
                 return None
             listed = self._call(lister, ListParameters.Request(), timeout)
@@ -171,7 +171,8 @@ class PlanClient:
         values = self.parameters(timeout)
         if values is None:
             return None
-        model = {k: v for k, v in values.items() if k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
+        model = {k: v for k, v in values.items()
+                 if k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
         return config_from_parameters(model), str(values.get('frame_id', 'base'))
 
     def cancel(self, timeout: float = 5.0) -> bool:
@@ -181,7 +182,8 @@ class PlanClient:
         response = self._call(self._cancel, Trigger.Request(), timeout)
         return bool(response and response.success)
 
-    def plan(self, goal: tuple[np.ndarray, np.ndarray], start: tuple[np.ndarray, np.ndarray] | None,
+    def plan(self, goal: tuple[np.ndarray, np.ndarray],
+             start: tuple[np.ndarray, np.ndarray] | None,
              frame_id: str = 'base', tolerance: float = 0.0, timeout: float = 120.0,
              status_wait: float = 3.0) -> ClientResult | None:
         """Call the service; None on timeout (the caller may cancel).  ``start`` None: empty start."""
@@ -218,7 +220,7 @@ def pose_from_tokens(tokens: Sequence[str],
     if isinstance(waypoint, Pose):
         return waypoint.position, waypoint.quaternion
     if config is None:
-        raise ValueError('this pose form needs the robot\'s config (node parameters or --config)')
+        raise ValueError("this pose form needs the robot's config (node parameters or --config)")
     position, rotation = waypoint_pose(config.constraint, waypoint)
     return np.asarray(position, float), matrix_to_quaternion(rotation)
 
@@ -229,10 +231,13 @@ def format_result(result: ClientResult) -> str:
         return format(value, fmt) if math.isfinite(value) else '-'
 
     lines = [f'status: {result.status} ({result.message})',
-             f"planning time: {num('planning_time', '.3f')} s, charts: {result.values.get('charts', '-')}, "
-             f"cost: {num('cost', '.4f')}, min tension margin: {num('min_tension_margin', '.4f')} N"]
+             f"planning time: {num('planning_time', '.3f')} s, "
+             f"charts: {result.values.get('charts', '-')}, "
+             f"cost: {num('cost', '.4f')}, "
+             f"min tension margin: {num('min_tension_margin', '.4f')} N"]
     if result.found:
-        lines.append(f"path: {len(result.positions)} poses, trajectory {num('trajectory_duration', '.2f')} s "
+        lines.append(f'path: {len(result.positions)} poses, '
+                     f"trajectory {num('trajectory_duration', '.2f')} s "
                      f'(answer after {result.seconds:.2f} s)')
     return '\n'.join(lines)
 
@@ -240,14 +245,17 @@ def format_result(result: ClientResult) -> str:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog='cable-hexapod-plan', description=__doc__.splitlines()[0])
     parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN',
-                        help='goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... | QUERY')
+                        help='goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... '
+                             '| QUERY')
     parser.add_argument('--start', nargs='+', metavar='TOKEN',
                         help='start pose (same forms); default: empty, the end of the last plan')
     parser.add_argument('--service', default=PLAN_SERVICE,
                         help=f'plan service (default {PLAN_SERVICE})')
-    parser.add_argument('--timeout', type=float, default=120.0, help='seconds to wait for the answer')
+    parser.add_argument('--timeout', type=float, default=120.0,
+                        help='seconds to wait for the answer')
     parser.add_argument('--wait', type=float, default=10.0, help='seconds to wait for the service')
-    parser.add_argument('--tolerance', type=float, default=0.0, help='goal tolerance (planner cost units)')
+    parser.add_argument('--tolerance', type=float, default=0.0,
+                        help='goal tolerance (planner cost units)')
     parser.add_argument('--config', help='config YAML for query names and angle forms '
                         "(default: the node's own parameters)")
     parser.add_argument('--frame-id', help="frame of the poses (default: the node's frame_id)")
@@ -280,8 +288,8 @@ def run(args: argparse.Namespace) -> int:
         result = client.plan(goal, start, frame, args.tolerance, args.timeout)
         if result is None:
             client.cancel()
-            print(f'error: no answer from {args.service} within {args.timeout:g} s (plan cancelled)',
-                  file=sys.stderr)
+            print(f'error: no answer from {args.service} within {args.timeout:g} s '
+                  '(plan cancelled)', file=sys.stderr)
             return ExitCode.NO_ANSWER
         print(dumps(result.to_json()) if args.json else format_result(result))
         return ExitCode.SUCCESS if result.found else exit_code(result.status)

@@ -87,7 +87,8 @@ def path_to_msg(positions: np.ndarray, quaternions: np.ndarray, frame_id: str,
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
-    msg.poses = [pose_to_pose_stamped(p, q, frame_id, stamp) for p, q in zip(positions, quaternions)]
+    msg.poses = [pose_to_pose_stamped(p, q, frame_id, stamp)
+                 for p, q in zip(positions, quaternions)]
     return msg
 
 

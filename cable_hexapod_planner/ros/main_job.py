@@ -64,8 +64,9 @@ def format_table(rows: list[dict]) -> str:
     def num(value: float, fmt: str) -> str:
         return format(value, fmt) if isinstance(value, float) and math.isfinite(value) else '-'
 
-    body = [[r['leg'], r['status'], num(r['seconds'], '.3f'), str(r['charts']), num(r['cost'], '.4f'),
-             num(r['margin'], '.4f'), num(r['duration'], '.2f'), num(r['round_trip'], '.2f')]
+    body = [[r['leg'], r['status'], num(r['seconds'], '.3f'), str(r['charts']),
+             num(r['cost'], '.4f'), num(r['margin'], '.4f'), num(r['duration'], '.2f'),
+             num(r['round_trip'], '.2f')]
             for r in rows]
     widths = [max(len(line[k]) for line in [head] + body) for k in range(len(head))]
     return '\n'.join('  '.join(c.ljust(w) for c, w in zip(line, widths)).rstrip()
@@ -95,17 +96,19 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
             result = client.plan(pose_from_tokens([b], config), start, frame, 0.0, timeout)
             if result is None:
                 client.cancel()
-                rows.append(dict(leg=f'{a} -> {b}', status='client_timeout', seconds=float('nan'),
-                                 charts='-', cost=float('nan'), margin=float('nan'),
-                                 duration=float('nan'), round_trip=timeout))
+                rows.append({'leg': f'{a} -> {b}', 'status': 'client_timeout',
+                             'seconds': float('nan'), 'charts': '-', 'cost': float('nan'),
+                             'margin': float('nan'), 'duration': float('nan'),
+                             'round_trip': timeout})
                 previous_found = False
                 continue
-            rows.append(dict(leg=f'{a} -> {b}', status=result.status,
-                             seconds=result.number('planning_time'),
-                             charts=result.values.get('charts', '-'), cost=result.number('cost'),
-                             margin=result.number('min_tension_margin'),
-                             duration=result.number('trajectory_duration'),
-                             round_trip=result.seconds, message=result.message))
+            rows.append({'leg': f'{a} -> {b}', 'status': result.status,
+                         'seconds': result.number('planning_time'),
+                         'charts': result.values.get('charts', '-'),
+                         'cost': result.number('cost'),
+                         'margin': result.number('min_tension_margin'),
+                         'duration': result.number('trajectory_duration'),
+                         'round_trip': result.seconds, 'message': result.message})
             previous_found = result.found
         return rows, ''
     finally:
@@ -118,7 +121,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--config', help=f'params YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--rrd', default='main_job.rrd',
                         help='rerun recording to write (default main_job.rrd)')
-    parser.add_argument('--legs', default='q1,q2,q3', help='query names, comma-separated (default q1,q2,q3)')
+    parser.add_argument('--legs', default='q1,q2,q3',
+                        help='query names, comma-separated (default q1,q2,q3)')
     parser.add_argument('--timeout', type=float, default=300.0, help='client timeout per leg [s]')
     parser.add_argument('--keep-log', action='store_true', help="print the node's log at the end")
     args = parser.parse_args(argv)

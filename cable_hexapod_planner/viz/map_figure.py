@@ -22,7 +22,8 @@ SINGULAR_COLOUR = '#d62728'
 #: colours of the planned paths (--path files that are not legs of one chain of queries)
 PATH_COLOURS: tuple[str, ...] = ('#b2001e', '#5b2a86', '#1f1f1f', '#8c510a', '#01665e')
 STRAIGHT_COLOUR = '#1746a2'
-GREEK = {'phi': '\u03c6', 'theta': '\u03b8', 'sigma': '\u03c3', 'alpha1': '\u03b11', 'alpha2': '\u03b12'}
+GREEK = {'phi': '\u03c6', 'theta': '\u03b8', 'sigma': '\u03c3', 'alpha1': '\u03b11',
+         'alpha2': '\u03b12'}
 
 
 def require_matplotlib() -> None:
@@ -33,7 +34,8 @@ def require_matplotlib() -> None:
         raise ValueError('the map subcommand needs matplotlib: pip install matplotlib') from None
 
 
-def chain_names(paths: Sequence[PathDoc], queries: dict[str, np.ndarray], periodic: Sequence[bool]) -> list[str]:
+def chain_names(paths: Sequence[PathDoc], queries: dict[str, np.ndarray],
+                periodic: Sequence[bool]) -> list[str]:
     """Labels of the start and goal of each path: a config query's name when they match one."""
     def label(lam: np.ndarray) -> str:
         for qname, q in queries.items():
@@ -99,7 +101,8 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
              constraint: ParametricConstraint, queries: dict[str, np.ndarray] | None = None,
              start: np.ndarray | None = None, goal: np.ndarray | None = None,
              paths: Sequence[PathDoc] = (), leg_names: Sequence[tuple[str, str]] = (),
-             straight: bool = False, atlas: bool = False, size: tuple[int, int] = (1200, 760)) -> Path:
+             straight: bool = False, atlas: bool = False,
+             size: tuple[int, int] = (1200, 760)) -> Path:
     """Draw the map (Fig. 7 conventions) with queries, paths, straight lines and atlases; save to out."""
     from matplotlib.collections import LineCollection
     from matplotlib.colors import ListedColormap
@@ -137,7 +140,8 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
             segments = []
             for i, j in doc.atlas['edges']:
                 segments += polyline_pieces(periodic_polyline(c[[i, j]], cmap.periodic, ranges))
-            ax.add_collection(LineCollection(segments, colors='#2d6a2d', linewidths=0.4, alpha=0.6, zorder=3))
+            ax.add_collection(LineCollection(segments, colors='#2d6a2d', linewidths=0.4, alpha=0.6,
+                                             zorder=3))
             exp, border = doc.atlas['expanded'], doc.atlas['border']
             ax.scatter(*c[exp & ~border].T, s=7, color='#1b7a1b', zorder=4, lw=0)
             ax.scatter(*c[~exp & ~border].T, s=7, color='#1f4fbf', zorder=4, lw=0)
@@ -145,8 +149,8 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
             shown = True
         if shown:
             handles += [
-                Line2D([], [], color='#2d6a2d', lw=0.6, marker='o', ms=3, mfc='#1b7a1b', mec='none',
-                       label='atlas: expanded chart'),
+                Line2D([], [], color='#2d6a2d', lw=0.6, marker='o', ms=3, mfc='#1b7a1b',
+                       mec='none', label='atlas: expanded chart'),
                 Line2D([], [], ls='none', marker='o', ms=3, mfc='#1f4fbf', mec='none',
                        label='atlas: chart not expanded'),
                 Line2D([], [], ls='none', marker='o', ms=4, mfc='none', mec='#222222',
@@ -160,23 +164,27 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
             line = straight_line(a, b)
             cls, _ = classify_params(robot, constraint, line, workers=1)
             poly = periodic_polyline(line, cmap.periodic, ranges)
-            ax.plot(poly[:, 0], poly[:, 1], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)), zorder=5)
+            ax.plot(poly[:, 0], poly[:, 1], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)),
+                    zorder=5)
             bad = cls != FEASIBLE
             bad[np.arange(len(bad)) % 8 != 0] = False  # a marker every 8th sample outside C
             if bad.any():
-                ax.scatter(*wrap_points(line[bad], cmap.periodic, ranges).T, s=14, color=STRAIGHT_COLOUR,
-                           marker='x', lw=0.9, zorder=5)
-        handles.append(Line2D([], [], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)), marker='x', ms=4,
-                              label='straight interpolation (x: outside C)'))
+                ax.scatter(*wrap_points(line[bad], cmap.periodic, ranges).T, s=14,
+                           color=STRAIGHT_COLOUR, marker='x', lw=0.9, zorder=5)
+        handles.append(Line2D([], [], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)), marker='x',
+                              ms=4, label='straight interpolation (x: outside C)'))
 
-    chained = len(paths) > 1 and all(leg_names[i][1] == leg_names[i + 1][0] for i in range(len(paths) - 1))
+    chained = len(paths) > 1 and all(leg_names[i][1] == leg_names[i + 1][0]
+                                     for i in range(len(paths) - 1))
     for i, doc in enumerate(paths):
         colour = PATH_COLOURS[0 if chained else i % len(PATH_COLOURS)]
         poly = periodic_polyline(doc.params, cmap.periodic, ranges)
-        ax.plot(poly[:, 0], poly[:, 1], color='white', lw=4.0, alpha=0.8, zorder=6, solid_capstyle='round')
+        ax.plot(poly[:, 0], poly[:, 1], color='white', lw=4.0, alpha=0.8, zorder=6,
+                solid_capstyle='round')
         ax.plot(poly[:, 0], poly[:, 1], color=colour, lw=2.2, zorder=7, solid_capstyle='round')
         if not chained or i == 0:
-            label = 'planned path' if chained else f'planned {leg_names[i][0]} \u2192 {leg_names[i][1]}'
+            label = ('planned path' if chained
+                     else f'planned {leg_names[i][0]} \u2192 {leg_names[i][1]}')
             handles.append(Line2D([], [], color=colour, lw=2.2, label=label))
 
     # queries: every named one small, start and goal large
@@ -188,21 +196,26 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
     for qname, q in (queries or {}).items():
         qx, qy = wrap_points(np.asarray(q, float)[None], cmap.periodic, ranges)[0]
         ax.plot(qx, qy, 'o', ms=6, mfc='white', mec='black', mew=1.2, zorder=8, clip_on=False)
-        ax.annotate(_query_label(qname), (qx, qy), xytext=(6, 5), textcoords='offset points', fontsize=11,
-                    zorder=9, annotation_clip=False,
-                    bbox=dict(boxstyle='round,pad=0.15', fc='white', ec='none', alpha=0.7))
+        ax.annotate(_query_label(qname), (qx, qy), xytext=(6, 5), textcoords='offset points',
+                    fontsize=11, zorder=9, annotation_clip=False,
+                    bbox={'boxstyle': 'round,pad=0.15', 'fc': 'white', 'ec': 'none',
+                          'alpha': 0.7})
     for kind, q in marks:
         qx, qy = wrap_points(np.asarray(q, float)[None], cmap.periodic, ranges)[0]
-        style = dict(marker='o', ms=9, mfc='black') if kind == 'start' else dict(marker='*', ms=15, mfc='gold')
+        style = ({'marker': 'o', 'ms': 9, 'mfc': 'black'} if kind == 'start'
+                 else {'marker': '*', 'ms': 15, 'mfc': 'gold'})
         ax.plot(qx, qy, ls='none', mec='black', mew=1.0, zorder=8, clip_on=False, **style)
     if start is not None:
-        handles.append(Line2D([], [], ls='none', marker='o', ms=8, mfc='black', mec='black', label='start'))
+        handles.append(Line2D([], [], ls='none', marker='o', ms=8, mfc='black', mec='black',
+                              label='start'))
     if goal is not None:
-        handles.append(Line2D([], [], ls='none', marker='*', ms=12, mfc='gold', mec='black', label='goal'))
+        handles.append(Line2D([], [], ls='none', marker='*', ms=12, mfc='gold', mec='black',
+                              label='goal'))
 
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
-    ax.set_xlabel(f'{_label(cmap.param_names[0])} [rad]' + (' (periodic)' if cmap.periodic[0] else ''))
+    ax.set_xlabel(f'{_label(cmap.param_names[0])} [rad]'
+                  + (' (periodic)' if cmap.periodic[0] else ''))
     ax.set_ylabel(f'{_label(cmap.param_names[1])} [rad]')
     _pi_ticks(ax, cmap.x_range, cmap.y_range)
     ax.set_title(title, fontsize=11)
@@ -225,8 +238,9 @@ def _query_label(name: str) -> str:
 
 def _pi_ticks(ax, xr: tuple[float, float], yr: tuple[float, float]) -> None:
     def ticks(lo: float, hi: float) -> tuple[list[float], list[str]]:
-        names = {-1.0: '\u2212\u03c0', -0.75: '\u22123\u03c0/4', -0.5: '\u2212\u03c0/2', -0.25: '\u2212\u03c0/4',
-                 0.0: '0', 0.25: '\u03c0/4', 0.5: '\u03c0/2', 0.75: '3\u03c0/4', 1.0: '\u03c0'}
+        names = {-1.0: '\u2212\u03c0', -0.75: '\u22123\u03c0/4', -0.5: '\u2212\u03c0/2',
+                 -0.25: '\u2212\u03c0/4', 0.0: '0', 0.25: '\u03c0/4', 0.5: '\u03c0/2',
+                 0.75: '3\u03c0/4', 1.0: '\u03c0'}
         vals = [k for k in names if lo - 1e-9 <= k * np.pi <= hi + 1e-9]
         return [v * np.pi for v in vals], [names[v] for v in vals]
 
@@ -235,7 +249,8 @@ def _pi_ticks(ax, xr: tuple[float, float], yr: tuple[float, float]) -> None:
 
 
 def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robot: HexapodRobot,
-                  leg_names: Sequence[tuple[str, str]] = (), size: tuple[int, int] = (1200, 760)) -> Path:
+                  leg_names: Sequence[tuple[str, str]] = (),
+                  size: tuple[int, int] = (1200, 760)) -> Path:
     """Tension envelope (f0 -/+ v per cable, inset of Fig. 7) and cable lengths along the paths, with limits."""
     import matplotlib as mpl
     from matplotlib.lines import Line2D
@@ -250,30 +265,34 @@ def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robo
         for i in range(N_CABLES):
             c = colours[i]
             label = f'cable {i + 1}' if n == 0 else None
-            ax_t.fill_between(s, doc.tension_min[:, i], doc.tension_max[:, i], color=c, alpha=0.18, lw=0)
+            ax_t.fill_between(s, doc.tension_min[:, i], doc.tension_max[:, i], color=c, alpha=0.18,
+                              lw=0)
             ax_t.plot(s, doc.tension_min[:, i], color=c, lw=1.1, label=label)
             ax_t.plot(s, doc.tension_max[:, i], color=c, lw=1.1, ls='--')
             ax_l.plot(s, doc.cable_lengths[:, i], color=c, lw=1.3, label=label)
         if n:
             joints.append((offset, leg_names[n][0] if n < len(leg_names) else ''))
         offset = s[-1]
-    for ax, lo, hi in ((ax_t, robot.tension_min, robot.tension_max), (ax_l, robot.length_min, robot.length_max)):
+    for ax, lo, hi in ((ax_t, robot.tension_min, robot.tension_max),
+                       (ax_l, robot.length_min, robot.length_max)):
         unit = 'N' if ax is ax_t else 'm'
         for limits, what in ((lo, 'min'), (hi, 'max')):
             for v in np.unique(limits):
                 ax.axhline(v, color='black', lw=1.2, ls='-', zorder=1)
                 ax.annotate(f'{what} {v:g} {unit}', (0.0, v), xycoords=('axes fraction', 'data'),
-                            xytext=(4, 3 if what == 'min' else -11), textcoords='offset points', fontsize=8)
+                            xytext=(4, 3 if what == 'min' else -11), textcoords='offset points',
+                            fontsize=8)
         for x, name in joints:
             ax.axvline(x, color='grey', lw=0.8, ls=':')
-            ax.annotate(_query_label(name), (x, 0.5), xycoords=('data', 'axes fraction'), xytext=(3, 0),
-                        textcoords='offset points', fontsize=10, color='dimgrey')
+            ax.annotate(_query_label(name), (x, 0.5), xycoords=('data', 'axes fraction'),
+                        xytext=(3, 0), textcoords='offset points', fontsize=10, color='dimgrey')
         ax.grid(alpha=0.3)
         ax.margins(x=0)
     t_lo, t_hi = float(robot.tension_min.min()), float(robot.tension_max.max())
     data_t = np.concatenate([np.r_[d.tension_min.ravel(), d.tension_max.ravel()] for d in paths])
     span = max(t_hi, float(data_t.max())) - min(t_lo, float(data_t.min()))
-    ax_t.set_ylim(min(t_lo, float(data_t.min())) - 0.05 * span, max(t_hi, float(data_t.max())) + 0.05 * span)
+    ax_t.set_ylim(min(t_lo, float(data_t.min())) - 0.05 * span,
+                  max(t_hi, float(data_t.max())) + 0.05 * span)
     ax_t.set_ylabel('tension [N]\nf0 \u2212 v (solid), f0 + v (dashed)')
     ax_l.set_ylabel('cable length [m]')
     ax_l.set_xlabel('path parameter s (rotation [rad] + translation / \u03c1)')
@@ -285,7 +304,8 @@ def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robo
     return _save(fig, out, size)
 
 
-def map_title(config_name: str, robot: HexapodRobot, constraint: ParametricConstraint, query: str) -> str:
+def map_title(config_name: str, robot: HexapodRobot, constraint: ParametricConstraint,
+              query: str) -> str:
     """'<config>: <robot>, <constraint caption> — query <q>'."""
     text = f'{config_name}: {robot.name}, {_constraint_caption(constraint)}'
     return f'{text}\nquery {query}' if query else text

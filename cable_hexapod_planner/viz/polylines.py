@@ -32,7 +32,8 @@ def periodic_polyline(points: np.ndarray, periodic: Sequence[bool],
             period = hi - lo
             steps = np.diff(pts[:, k])
             steps = (steps + 0.5 * period) % period - 0.5 * period
-            unwrapped[:, k] = (lo + (pts[0, k] - lo) % period) + np.concatenate([[0.0], np.cumsum(steps)])
+            unwrapped[:, k] = ((lo + (pts[0, k] - lo) % period)
+                               + np.concatenate([[0.0], np.cumsum(steps)]))
     out = [unwrapped[0]]
     for a, b in zip(unwrapped[:-1], unwrapped[1:]):
         cuts = []  # (t, axis, edge value) where a -> b crosses k * period boundaries
@@ -75,7 +76,8 @@ def polyline_pieces(line: np.ndarray) -> list[np.ndarray]:
     return [p for p in pieces if len(p) >= 2]
 
 
-def wrap_points(points: np.ndarray, periodic: Sequence[bool], ranges: Sequence[tuple[float, float]]) -> np.ndarray:
+def wrap_points(points: np.ndarray, periodic: Sequence[bool],
+                ranges: Sequence[tuple[float, float]]) -> np.ndarray:
     """Points (N, 2) with periodic coordinates wrapped into their drawn range."""
     pts = np.array(points, dtype=float, copy=True)
     for k in range(2):

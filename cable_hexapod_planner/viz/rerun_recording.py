@@ -76,7 +76,8 @@ class Visualizer:
     # -- construction ------------------------------------------------------------------------
     @classmethod
     def create(cls, mode: str, path: str = '', url: str = '',
-               application_id: str = APPLICATION_ID, recording_id: str | None = None) -> 'Visualizer | None':
+               application_id: str = APPLICATION_ID,
+               recording_id: str | None = None) -> 'Visualizer | None':
         """None for mode "off"; a recording saved to ``path`` ("save") or sent to ``url``."""
         if mode not in MODES:
             raise ValueError(f"rerun mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -183,10 +184,12 @@ class Visualizer:
             self._log_atlas(atlas, constraint)
 
         # the motion: platform pose, cables, load point
-        frames = np.unique(np.linspace(0, len(indices) - 1, min(len(indices), MAX_FRAMES)).astype(int))
+        frames = np.unique(np.linspace(0, len(indices) - 1,
+                                       min(len(indices), MAX_FRAMES)).astype(int))
         tension = np.minimum(margin_group(path.margins, 'tension_low'),
                              margin_group(path.margins, 'tension_high'))[indices]
-        colors = _margin_colors(tension, 0.25 * float(np.min(robot.tension_max - robot.tension_min)))
+        colors = _margin_colors(tension,
+                                0.25 * float(np.min(robot.tension_max - robot.tension_min)))
         tips = pos[:, None, :] + np.einsum('nij,kj->nki', rot, robot.platform_anchors)
         load = pos + rot @ np.asarray(robot.ellipsoid.load_point)
         w0 = np.asarray(robot.ellipsoid.center[:3]) * self.force_scale
@@ -206,15 +209,18 @@ class Visualizer:
         for i in range(N_CABLES):
             rec.send_columns(f'plots/cable_length/cable_{i + 1}', indexes=index,
                              columns=rr.Scalars.columns(scalars=path.cable_lengths[indices, i]))
-            for name, arr in (('f0', path.f0), ('min', path.tension_min), ('max', path.tension_max)):
+            for name, arr in (('f0', path.f0), ('min', path.tension_min),
+                              ('max', path.tension_max)):
                 rec.send_columns(f'plots/tension/cable_{i + 1}/{name}', indexes=index,
                                  columns=rr.Scalars.columns(scalars=arr[indices, i]))
         ends = [rr.TimeColumn('time', duration=times[[0, -1]]),
                 rr.TimeColumn('sample', sequence=samples[[0, -1]])]
         rec.send_columns('plots/tension/limits/min', indexes=ends,
-                         columns=rr.Scalars.columns(scalars=[float(np.min(robot.tension_min))] * 2))
+                         columns=rr.Scalars.columns(
+                             scalars=[float(np.min(robot.tension_min))] * 2))
         rec.send_columns('plots/tension/limits/max', indexes=ends,
-                         columns=rr.Scalars.columns(scalars=[float(np.max(robot.tension_max))] * 2))
+                         columns=rr.Scalars.columns(
+                             scalars=[float(np.max(robot.tension_max))] * 2))
         self.time_offset = float(times[-1])
         self.sample_offset = int(samples[-1]) + 1
         self.plans += 1
@@ -235,7 +241,8 @@ class Visualizer:
             if len(edges):
                 rec.log('world/atlas/edges', rr.LineStrips3D(positions[edges], radii=0.0005,
                                                              colors=(120, 120, 200)))
-        plane = params[:, :2] if params.shape[1] >= 2 else np.c_[params[:, :1], np.zeros(len(params))]
+        plane = (params[:, :2] if params.shape[1] >= 2
+                 else np.c_[params[:, :1], np.zeros(len(params))])
         rec.log('atlas/params/centres', rr.Points2D(plane, colors=colors, radii=0.01))
         if len(edges):
             seg = plane[edges]

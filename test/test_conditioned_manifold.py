@@ -124,9 +124,10 @@ def test_tangent_spaces_project_to_the_same_pose_directions():
     p, tau = constraint.pose(lam)
     tc = cond.tangent_basis(cond.lift(lam))
     tl = literal.tangent_basis(literal.lift(p, tau, lam))
-    pose_c = np.vstack([tc[cond.layout.slice('position')] * cond.rho,
-                        tc[cond.layout.slice('angles')]])
-    pose_l = np.vstack([tl[literal.layout.slice('p')], tl[literal.layout.slice('tau')]])
+    pose_c = np.vstack([tc[cond.layout.block_slice('position')] * cond.rho,
+                        tc[cond.layout.block_slice('angles')]])
+    pose_l = np.vstack([tl[literal.layout.block_slice('p')],
+                        tl[literal.layout.block_slice('tau')]])
     qc, _ = np.linalg.qr(pose_c)
     ql, _ = np.linalg.qr(pose_l)
     assert np.allclose(np.linalg.svd(qc.T @ ql, compute_uv=False), 1.0, atol=1e-8)

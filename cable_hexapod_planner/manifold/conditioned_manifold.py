@@ -69,7 +69,7 @@ class ConditionedNavigationManifold(Manifold):
         self.dim = k
         self.layout = Layout([('lam', (k,)), ('position', (3,)), ('angles', (3,)),
                               ('slack', (N_MARGINS,))])
-        self.blocks = {name: self.layout.slice(name) for name in self.layout.names}
+        self.blocks = {name: self.layout.block_slice(name) for name in self.layout.names}
         start = self.ambient_dim = self.layout.size
         is_length = np.isin(constraint.param_names, ('x', 'y', 'z'))
         self.lam_scale = np.where(is_length, 1.0 / self.rho, 1.0)

@@ -52,7 +52,7 @@ class Layout:
         """Block names in order."""
         return tuple(self._blocks)
 
-    def slice(self, name: str) -> slice:
+    def block_slice(self, name: str) -> slice:
         """Flat slice of a block."""
         return self._blocks[name][0]
 
@@ -72,7 +72,7 @@ class Layout:
             raise ValueError(f'pack needs exactly the blocks {self.names}')
         out = np.empty(self.size)
         for name, value in blocks.items():
-            out[self.slice(name)] = np.ravel(value)
+            out[self.block_slice(name)] = np.ravel(value)
         return out
 
 

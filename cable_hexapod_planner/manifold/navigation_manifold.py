@@ -78,7 +78,7 @@ class NavigationManifold(Manifold):
         if restrict_tilt:
             self.lower[tau[1]], self.upper[tau[1]] = 0.0, np.pi
         if self.parametric:
-            lam = self.layout.slice('lam')
+            lam = self.layout.block_slice('lam')
             self.periodic[lam] = constraint.param_periodic
             self.lower[lam] = constraint.param_lower
             self.upper[lam] = constraint.param_upper
@@ -157,7 +157,7 @@ class NavigationManifold(Manifold):
         d, f0, v_diag = st['d'], st['f0'], np.diagonal(st['v'])
         w0, _ = rb.ellipsoid.in_base_frame(st['p'], st['R'])
         out = np.empty(self.equations.size)
-        eq = self.equations.slice
+        eq = self.equations.block_slice
         out[eq('eq1')] = (st['dvec']
                           - (st['p'] + rb.platform_anchors @ st['R'].T - rb.base_anchors)).ravel()
         out[eq('eq2')] = d**2 - np.einsum('ij,ij->i', st['dvec'], st['dvec'])

@@ -1,5 +1,8 @@
-"""How fast a running plan stops after a cancel request (the node's ``~/cancel`` calls the same
-flag): the planning core checks it between chart expansions and between neighbour clips.
+"""
+How fast a running plan stops after a cancel request.
+
+The node's ``~/cancel`` calls the same flag: the planning core checks it between chart
+expansions and between neighbour clips.
 
     .venv/bin/python bench/cancel_latency.py [--after SECONDS] [--json FILE]
 
@@ -48,7 +51,7 @@ def measure(row: tuple, after: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--after', type=float, default=2.0, help='cancel after this many seconds')
     parser.add_argument('--json', type=Path, default=Path('bench/cancel_latency.json'))
     args = parser.parse_args(argv)

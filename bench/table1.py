@@ -1,4 +1,5 @@
-"""Table I of the paper, reproduced: the seven planning queries with Greedy Best-First and A*.
+"""
+Table I of the paper, reproduced: the seven planning queries with Greedy Best-First and A*.
 
     .venv/bin/python bench/table1.py [--repeats N] [--astar-6d-cap SECONDS] [--json FILE]
                                      [--only ROWS] [--strategies gbf,astar]
@@ -61,7 +62,7 @@ def run_row(row: tuple, strategy: str, timeout: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--timeout', type=float, default=300.0, help='per run [s]')
     parser.add_argument('--astar-6d-cap', type=float, default=900.0,

@@ -56,7 +56,7 @@ class Setting:
 
     @property
     def short_name(self) -> str:
-        """The name without its section, e.g. chart_radius for planner.chart_radius."""
+        """Return the name without its section, e.g. chart_radius for planner.chart_radius."""
         return self.name.split('.', 1)[-1]
 
     def _bounds(self) -> str:
@@ -72,7 +72,7 @@ class Setting:
         return ''
 
     def rule(self) -> str:
-        """The constraint in words (the ROS descriptor's additional_constraints)."""
+        """Return the constraint in words (the ROS descriptor's additional_constraints)."""
         if self.choices:
             return ' | '.join(c if c else "''" for c in self.choices)
         if self.kind == 'bool':
@@ -100,7 +100,8 @@ class Setting:
         return not (hi is not None and (value >= hi if self.high_open else value > hi))
 
     def check(self, value: Any, name: str = '') -> None:
-        """Raise SettingError (one line: name, rule, the value) unless ``value`` fits the row.
+        """
+        Raise SettingError (one line: name, rule, the value) unless ``value`` fits the row.
 
         ``name`` is the parameter's own name where one row stands for many (queries.*).
         """
@@ -266,7 +267,11 @@ SETTINGS: dict[str, Setting] = {**GEOMETRY, QUERY.name: QUERY, **PLANNER, **TRAJ
 
 
 def row(name: str) -> Setting:
-    """The row of a parameter name (queries.<anything> has the queries.* row); KeyError if none."""
+    """
+    Return the row of a parameter name; KeyError if none.
+
+    queries.<anything> has the queries.* row.
+    """
     if name.startswith('queries.'):
         return QUERY
     return SETTINGS[name]
@@ -283,7 +288,7 @@ def check(name: str, value: Any) -> None:
 
 
 def markdown_table(rows: Iterable[Setting]) -> str:
-    """A README table of some rows: name, type, default, range, unit, description."""
+    """Return a README table of some rows: name, type, default, range, unit, description."""
     lines = ['| name | type | default | range | unit | what |',
              '| --- | --- | --- | --- | --- | --- |']
     for r in rows:
@@ -295,7 +300,7 @@ def markdown_table(rows: Iterable[Setting]) -> str:
 
 
 def default_text(value: Any) -> str:
-    """A default as a parameter file would write it."""
+    """Return a default as a parameter file would write it."""
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, (list, tuple)):

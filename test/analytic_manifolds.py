@@ -8,8 +8,12 @@ import numpy as np
 
 
 def atlas_parameters(**overrides) -> AtlasParameters:
-    """The continuation settings of these fixtures: the paper's r = epsilon = 0.15 and Newton to
-    1e-9 (the planner's own defaults are for its conditioned metric), overridden by keyword."""
+    """
+    Return the continuation settings of these fixtures, overridden by keyword.
+
+    The paper's r = epsilon = 0.15 and Newton to 1e-9 (the planner's own defaults are for its
+    conditioned metric).
+    """
     return AtlasParameters(**{'radius': 0.15, 'epsilon': 0.15, 'newton_tolerance': 1e-9,
                               **overrides})
 
@@ -60,7 +64,11 @@ class Torus(Manifold):
 
 
 class AngleCircle(Manifold):
-    """The line theta in R (periodic) times a parabola: y = cos(theta); a 1-manifold with topology."""
+    """
+    The line theta in R (periodic) times a parabola: y = cos(theta).
+
+    A 1-manifold with topology.
+    """
 
     def __init__(self) -> None:
         self.ambient_dim, self.dim = 2, 1
@@ -78,7 +86,11 @@ class AngleCircle(Manifold):
 # -- further fixtures for the atlas and search tests ---------------------------------------------
 
 def great_circle_angle(a, b):
-    """Angle between two points of a unit sphere of any dimension (atan2 form, accurate near 0, pi)."""
+    """
+    Angle between two points of a unit sphere of any dimension.
+
+    In the atan2 form, accurate near 0 and pi.
+    """
     a, b = np.asarray(a, float), np.asarray(b, float)
     dot = float(a @ b)
     wedge = max(float(a @ a) * float(b @ b) - dot * dot, 0.0)
@@ -99,7 +111,8 @@ class Circle(Sphere):
 
 
 class Plane(Manifold):
-    """The plane n . x = d in R^3, optionally bounded by a search box: exact chart maps.
+    """
+    The plane n . x = d in R^3, optionally bounded by a search box: exact chart maps.
 
     psi(u) = c + B u and phi(x) = B^T (x - c) hold exactly, and Newton converges in one step.
     """
@@ -122,8 +135,11 @@ class Plane(Manifold):
 
 
 class Hyperboloid(Manifold):
-    """The two-sheeted hyperboloid x^2 + y^2 - z^2 = -1 (sheets z >= 1 and z <= -1), cut by the
-    search box |x|, |y| <= ``half_width``, |z| <= ``z_max`` so that each sheet is a finite component.
+    """
+    The two-sheeted hyperboloid x^2 + y^2 - z^2 = -1 (sheets z >= 1 and z <= -1).
+
+    It is cut by the search box |x|, |y| <= ``half_width``, |z| <= ``z_max`` so that each sheet
+    is a finite component.
     """
 
     def __init__(self, half_width: float = 1.2, z_max: float = 1.6) -> None:
@@ -144,7 +160,8 @@ class Hyperboloid(Manifold):
 
 
 class WavyTorus(Manifold):
-    """A flat-ish 2-torus with two periodic coordinates: x = (a, b, z), z = h sin(a) cos(b).
+    """
+    A flat-ish 2-torus with two periodic coordinates: x = (a, b, z), z = h sin(a) cos(b).
 
     Both a and b are angles (identified modulo 2 pi), so charts near a = +-pi or b = +-pi must
     find their neighbours across the wrap.
@@ -169,8 +186,12 @@ class WavyTorus(Manifold):
 
 
 class ParallelPlanes(Manifold):
-    """Two parallel planes z = +-gap/2 in R^3 (F = z^2 - (gap/2)^2): two components close together,
-    with the same tangent space, that only the epsilon test of the neighbour check keeps apart."""
+    """
+    Two parallel planes z = +-gap/2 in R^3 (F = z^2 - (gap/2)^2).
+
+    Two components close together, with the same tangent space, that only the epsilon test of
+    the neighbour check keeps apart.
+    """
 
     def __init__(self, gap: float = 0.2, half_width: float = 1.0) -> None:
         self.half = 0.5 * float(gap)

@@ -1,4 +1,5 @@
-"""Test-wide ROS 2 environment: no DDS discovery beyond this machine.
+"""
+Test-wide ROS 2 environment: no DDS discovery beyond this machine.
 
 Executed by pytest before any test module is imported, so the variables below
 are in os.environ before anything imports rclpy:
@@ -33,7 +34,8 @@ os.environ.update(local_environment('OFF', _BASE_DOMAIN_ID), ROS_LOG_DIR=_ROS_LO
 
 
 def ros_multiprocess_env(base=None):
-    """Return an environment dict for processes that must discover each other.
+    """
+    Return an environment dict for processes that must discover each other.
 
     A copy of ``base`` (default: os.environ) with LOCALHOST discovery, no
     static peers, a temporary ROS_LOG_DIR and a ROS_DOMAIN_ID in 1..101 that
@@ -50,5 +52,5 @@ def ros_multiprocess_env(base=None):
 
 @pytest.fixture(name='ros_multiprocess_env')
 def _ros_multiprocess_env_fixture():
-    """The dict of ``ros_multiprocess_env()`` for one test."""
+    """Return the dict of ``ros_multiprocess_env()`` for one test."""
     return ros_multiprocess_env()

@@ -1,4 +1,5 @@
-"""Henderson's atlas (Sec. IV) on analytic manifolds with known answers.
+"""
+Henderson's atlas (Sec. IV) on analytic manifolds with known answers.
 
 * Coverage without holes: a breadth-first search for a goal that is not on M charts the whole
   connected component and must say so (NO_PATH, component exhausted); then every sampled point
@@ -95,7 +96,11 @@ def _sphere2(r):
 
 
 def _cap_count(r):
-    """Charts needed at least to cover the unit 2-sphere: 4 pi / area of the cap over a disk of r."""
+    """
+    Charts needed at least to cover the unit 2-sphere.
+
+    That is 4 pi / area of the cap over a disk of r.
+    """
     return 4.0 * np.pi / (2.0 * np.pi * (1.0 - np.sqrt(1.0 - r * r)))
 
 
@@ -162,7 +167,11 @@ def polytope_excess(chart, u):
 
 
 def coverage(atlas, points):
-    """For every point: (covered by some chart's ball, smallest polytope excess / r among those)."""
+    """
+    For every point: is it covered, and how far outside the polytopes.
+
+    Returns (covered by some chart's ball, smallest polytope excess / r among those).
+    """
     m, p = atlas.manifold, atlas.params
     centers, bases = chart_arrays(atlas)
     covered, excess = [], []
@@ -512,10 +521,13 @@ def test_charts_at_the_search_box_stay_inside_it_and_are_border():
 
 
 def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border():
-    """A search box the expansion cannot enter (z >= 0.99999 around the north pole, invisible to
-    the linearised box at the pole): every step down to r / 2^step_halvings leaves the box, so
-    every direction is given up, the chart closes as a border chart and the component is the
-    single chart."""
+    """
+    A search box the expansion cannot enter.
+
+    The box is z >= 0.99999 around the north pole, invisible to the linearised box at the
+    pole: every step down to r / 2^step_halvings leaves the box, so every direction is given
+    up, the chart closes as a border chart and the component is the single chart.
+    """
     m = Sphere(2)
     m.lower = np.array([-np.inf, -np.inf, 0.99999])
     atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, step_halvings=4))
@@ -579,9 +591,12 @@ def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k)
 
 
 def test_expansion_guard_does_not_claim_an_open_chart_closed():
-    """``max_attempts_per_chart`` stops an expansion early; the chart is then flagged incomplete
-    (not closed), and a search that runs out of charts says so instead of calling the
-    component 'exhausted'."""
+    """
+    ``max_attempts_per_chart`` stops an expansion early.
+
+    The chart is then flagged incomplete (not closed), and a search that runs out of charts
+    says so instead of calling the component 'exhausted'.
+    """
     m = Sphere(2)
     atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
@@ -597,7 +612,7 @@ def test_expansion_guard_does_not_claim_an_open_chart_closed():
 # -- the spatial index ---------------------------------------------------------------------------
 
 def brute_nearby(atlas, x, distance):
-    """A scan of every chart centre (no index)."""
+    """Scan every chart centre (no index)."""
     centers = np.array([c.center for c in atlas.charts])
     gaps = np.linalg.norm(atlas.manifold.difference(centers, x), axis=1)
     return {int(i) for i in np.flatnonzero(gaps < distance)}
@@ -680,9 +695,12 @@ def test_chart_covering_is_the_nearest_covering_chart():
 
 @pytest.mark.parametrize('factor', [3.0, 5.0])
 def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
-    """``Atlas.nearby(x, distance)`` promises the charts within ``distance``; the grid only looks
-    at the 3^d cells around x (cells 2 r wide), so larger distances must widen the search (or be
-    refused) rather than silently drop charts."""
+    """
+    ``Atlas.nearby(x, distance)`` promises the charts within ``distance``.
+
+    The grid only looks at the 3^d cells around x (cells 2 r wide), so larger distances must
+    widen the search (or be refused) rather than silently drop charts.
+    """
     atlas, queries = nearby_cases['sphere_full']
     d = factor * atlas.params.radius
     for x in queries[:50]:
@@ -695,8 +713,11 @@ def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
 
 @pytest.mark.parametrize('cell', [0.2, 0.6, 2.5, 3.0, 4.0, 7.0])
 def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
-    """SpatialIndex directly: one periodic and two plain coordinates, cells from small to wider
-    than half the period (one or two cells around the circle)."""
+    """
+    Test SpatialIndex directly: one periodic and two plain coordinates.
+
+    Cells from small to wider than half the period (one or two cells around the circle).
+    """
     from cable_hexapod_planner.atlas.spatial_index import SpatialIndex
     from cable_hexapod_planner.manifold.manifold import wrap_angles
 

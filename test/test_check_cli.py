@@ -27,7 +27,7 @@ def _run(*args, module='cable_hexapod_planner.cli.main'):
 
 
 def _variant(tmp_path, edit):
-    """A copy of the Robot 1 config with edit(params) applied to its ros__parameters."""
+    """Write a copy of the Robot 1 config with edit(params) applied to its ros__parameters."""
     doc = yaml.safe_load(ROBOT1.read_text())
     edit(doc['/**']['ros__parameters'])
     path = tmp_path / 'variant.yaml'
@@ -161,7 +161,11 @@ def test_config_layout_and_parameters_api():
 
 @pytest.mark.parametrize('path', [ROBOT1, ROBOT2])
 def test_shipped_configs_are_ros_parameter_files(path):
-    """A wildcard ros__parameters section whose arrays are homogeneous double arrays (no nesting)."""
+    """
+    A wildcard ros__parameters section.
+
+    Its arrays are homogeneous double arrays (no nesting).
+    """
     doc = yaml.safe_load(path.read_text())
     assert list(doc) == ['/**'] and list(doc['/**']) == ['ros__parameters']
     for key, value in flatten(doc['/**']['ros__parameters']).items():

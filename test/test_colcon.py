@@ -1,4 +1,5 @@
-"""Packaging: a wheel carries the configs; colcon builds and tests the package.
+"""
+Packaging: a wheel carries the configs; colcon builds and tests the package.
 
 test_colcon_build_and_test: the package builds and tests under colcon in a
 fresh workspace.
@@ -93,7 +94,7 @@ def test_colcon_build_and_test(tmp_path):
 
 
 def _subpackages():
-    """The code subpackages of the source tree (model, manifold, ...)."""
+    """Return the code subpackages of the source tree (model, manifold, ...)."""
     return sorted(p.parent.name for p in (ROOT / PACKAGE).glob('*/__init__.py'))
 
 

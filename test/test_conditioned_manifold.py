@@ -83,8 +83,11 @@ def test_graph_tangent_and_projection_equal_the_generic_ones(case):
 
 
 def test_same_poses_as_the_literal_manifold():
-    """Feasible poses lift on both manifolds, infeasible ones on neither, and the slack
-    variables correspond: s = 1 / (f0 - v - f_min) = 1 / (Delta exp(-z))."""
+    """
+    Feasible poses lift on both manifolds, infeasible ones on neither.
+
+    The slack variables correspond: s = 1 / (f0 - v - f_min) = 1 / (Delta exp(-z)).
+    """
     robot, constraint, _ = CONFIGS['slice']
     cond = ConditionedNavigationManifold(robot, constraint)
     literal = NavigationManifold(robot, constraint)

@@ -1,5 +1,8 @@
-"""The layering of the package: the planning core imports no adapter, and each outside library
-is imported by its own adapter only.
+"""
+The layering of the package.
+
+The planning core imports no adapter, and each outside library is imported by its own
+adapter only.
 
 Statically (every import statement of every module, relative imports resolved) and at run
 time (importing the core and the command line in a fresh interpreter pulls none of them in).
@@ -88,8 +91,12 @@ def test_ros_packages_are_imported_by_the_ros_adapter_only():
 
 @pytest.mark.parametrize('layers,allowed', [(CORE, ()), (('cli',), ('yaml',))])
 def test_loading_a_layer_pulls_in_no_outside_library(layers, allowed):
-    """At run time too, transitive imports included: the core loads none of the adapters'
-    libraries, the command line none but YAML (ROS and drawing load only when used)."""
+    """
+    At run time too, transitive imports included.
+
+    The core loads none of the adapters' libraries, the command line none but YAML (ROS and
+    drawing load only when used).
+    """
     names = [dotted for sub, dotted, _ in MODULES
              if sub in layers and not dotted.endswith('__main__')]
     watched = [lib for lib in OWNERS if lib not in allowed]

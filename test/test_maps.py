@@ -1,4 +1,7 @@
-"""The ``map`` subcommand and cable_hexapod_planner.viz.map_figure (Figs. 7 and 8): classes, sizes, bad input.
+"""
+The ``map`` subcommand and cable_hexapod_planner.viz.map_figure (Figs. 7 and 8).
+
+Classes, sizes, bad input.
 
 path.json fixtures are made at test time: one by the planner itself, others from hand-made
 parameter curves through CablePath (the same code that writes the planner's path.json).
@@ -35,7 +38,7 @@ def _run(argv, capsys):
 
 
 def _config_variant(tmp_path, name, edit):
-    """A copy of a shipped config with edit(params) applied to its ros__parameters."""
+    """Write a copy of a shipped config with edit(params) applied to its ros__parameters."""
     doc = yaml.safe_load(shipped_config_path(name).read_text())
     edit(doc['/**']['ros__parameters'])
     path = tmp_path / f'{name}_variant.yaml'
@@ -50,7 +53,7 @@ def _tight_lengths(tmp_path):
 
 
 def _path_doc(cfg, params, atlas=None):
-    """A path.json dict along constraint parameters params (N, 2), as cmd_plan writes it."""
+    """Return a path.json dict along constraint parameters params (N, 2), as cmd_plan writes it."""
     params = np.asarray(params, float)
     p, tau = cfg.constraint.pose(params)
     rotations = tilt_torsion_to_matrix(tau)
@@ -82,7 +85,11 @@ def planned_q1_q2(tmp_path_factory):
 
 @pytest.fixture()
 def seam_path(tmp_path):
-    """A Robot 1 path.json crossing phi = +-pi, with a small atlas whose edges cross it too."""
+    """
+    Write a Robot 1 path.json crossing phi = +-pi.
+
+    With a small atlas whose edges cross it too.
+    """
     cfg = load_config(shipped_config_path('robot1_slice'))
     t = np.linspace(0.0, 1.0, 60)
     params = np.stack([np.pi - 0.4 + 0.8 * t, np.full_like(t, 0.3)], axis=-1)
@@ -101,7 +108,7 @@ def _check_json(config, lam, capsys):
 
 
 def _class_of_check(doc):
-    """The map's class as read from `check --json`: feasible, else length, else tension."""
+    """Return the map's class as read from `check --json`: feasible, else length, else tension."""
     if doc['feasible']:
         return cspace.FEASIBLE
     if any(c['margins']['length_low'] <= 0 or c['margins']['length_high'] <= 0

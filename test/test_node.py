@@ -1,4 +1,5 @@
-"""The planner node inside one process (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF, see conftest.py).
+"""
+The planner node inside one process (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF, see conftest.py).
 
 Each harness runs the node and a tester node in one MultiThreadedExecutor of a private
 context; the tester's service calls are polled, so the test thread never spins.
@@ -206,7 +207,7 @@ def test_other_config_and_defaults():
 
 
 def write_params(path, updates, base=ROBOT2):
-    """A params file: ``base`` with the flat ``updates`` (dotted names) applied."""
+    """Write a params file: ``base`` with the flat ``updates`` (dotted names) applied."""
     doc = yaml.safe_load(Path(base).read_text())
     params = doc['/**']['ros__parameters']
     for name, value in updates.items():
@@ -554,8 +555,12 @@ def test_unreachable_goal(shared):
 
 
 def test_goal_in_another_component_is_proved_unreachable():
-    """Both poses feasible, in different components: breadth-first search exhausts the start's
-    component and answers no_path (a proof, not a budget), and the node keeps serving."""
+    """
+    Both poses feasible, in different components.
+
+    Breadth-first search exhausts the start's component and answers no_path (a proof, not a
+    budget), and the node keeps serving.
+    """
     with harness('planner.strategy:=bfs') as h:
         t0 = time.monotonic()
         path, (status, message, values, level) = h.plan(

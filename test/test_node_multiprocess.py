@@ -1,4 +1,5 @@
-"""The node and its client as separate processes (LOCALHOST discovery, a unique ROS_DOMAIN_ID).
+"""
+The node and its client as separate processes (LOCALHOST discovery, a unique ROS_DOMAIN_ID).
 
 Processes: the node (console script ``cable-hexapod-planner-node``), a recorder subscribed to
 the winch topics (``python -c``), and the client script ``cable-hexapod-plan``.  Every process

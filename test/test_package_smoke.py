@@ -1,4 +1,5 @@
-"""Quick checks that the package is installed and usable.
+"""
+Quick checks that the package is installed and usable.
 
 Marked ``colcon_smoke``: test/test_colcon.py runs exactly these under
 ``colcon test`` in a fresh workspace.  They run in the normal suite too.
@@ -26,7 +27,7 @@ CONFIGS = ('robot1_slice.yaml', 'robot2_sphere.yaml')
 
 
 def _colcon_prefix():
-    """The colcon install prefix holding this package, if we run under one."""
+    """Return the colcon install prefix holding this package, if we run under one."""
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         marker = Path(prefix, 'share', 'ament_index', 'resource_index',
                       'packages', PACKAGE)
@@ -90,7 +91,8 @@ def test_shipped_config_path(name):
 
 
 def test_rclpy_context_and_node():
-    """rclpy loads with the FastDDS RMW and makes a node, discovery OFF.
+    """
+    The rclpy library loads with the FastDDS RMW and makes a node, discovery OFF.
 
     In a subprocess, so this test process never imports rclpy (other tests
     assert that the planning core works without it).

@@ -97,7 +97,11 @@ def test_kept_atlas_answers_a_second_query_without_new_charts(robot1_astar):
 
 
 def _component_labels(config, n1: int = 240, n2: int = 120):
-    """Connected components of the feasible grid of a 2-parameter constraint, alpha1 periodic."""
+    """
+    Label the connected components of the feasible grid of a 2-parameter constraint.
+
+    alpha1 is periodic.
+    """
     con = config.constraint
     a = np.linspace(-np.pi, np.pi, n1, endpoint=False)
     b = np.linspace(con.param_lower[1], con.param_upper[1], n2)
@@ -130,8 +134,12 @@ def test_no_path_between_components_after_exhausting_the_start_component():
 
 
 def test_no_path_between_components_of_the_slice():
-    """Sec. V-A's slice: a pose of a small green island and q_g (Fig. 7) are both feasible, in
-    different components of the slice map; breadth-first exhausts the island and says so."""
+    """
+    Sec. V-A's slice: no path from a small green island to q_g (Fig. 7).
+
+    A pose of the island and q_g are both feasible, in different components of the slice map;
+    breadth-first exhausts the island and says so.
+    """
     label_of = _component_labels(ROBOT1)
     goal = ROBOT1.queries['q_g']
     assert label_of(SLICE_ISLAND) and label_of(goal) and label_of(SLICE_ISLAND) != label_of(goal)
@@ -271,9 +279,12 @@ def test_settings_are_validated():
 
 
 def test_atlas_edges_never_hop_over_infeasible_slivers():
-    """Random queries in one kept atlas of Robot 1's slice: every edge of the atlas is a segment
-    of C (no hop across a thin infeasible sliver), so no found chart path fails verification
-    and pairs in different components end with "no path"."""
+    """
+    Random queries in one kept atlas of Robot 1's slice.
+
+    Every edge of the atlas is a segment of C (no hop across a thin infeasible sliver), so no
+    found chart path fails verification and pairs in different components end with "no path".
+    """
     rng = np.random.default_rng(5)
     con = ROBOT1.constraint
     lam = np.column_stack([rng.uniform(-np.pi, np.pi, 3000), rng.uniform(0.0, np.pi, 3000)])
@@ -297,8 +308,12 @@ def test_atlas_edges_never_hop_over_infeasible_slivers():
 
 
 def test_cancel_inside_a_chart_drops_the_atlas_and_the_planner_keeps_working():
-    """A 6-D A* plan cancelled while a chart is being clipped in (the stop flag is checked
-    between neighbours): status cancelled, the half-clipped atlas is dropped, the next plan works."""
+    """
+    A 6-D A* plan cancelled while a chart is being clipped in.
+
+    The stop flag is checked between neighbours: status cancelled, the half-clipped atlas is
+    dropped, the next plan works.
+    """
     free = FreeConstraint()
     start = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q2']))
     goal = np.concatenate(ROBOT2.constraint.pose(ROBOT2.queries['q3']))

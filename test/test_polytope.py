@@ -1,5 +1,8 @@
-"""The chart domain (Sec. IV, Henderson [36]): a box clipped by half-spaces, kept as vertices with
-their face incidences (incremental double description).
+"""
+The chart domain (Sec. IV, Henderson [36]).
+
+A box clipped by half-spaces, kept as vertices with their face incidences (incremental
+double description).
 
 Every check compares the vertex/incidence representation with an independent description of
 the same polytope: the half-spaces it stores, a brute-force vertex enumeration (every k-subset
@@ -50,7 +53,11 @@ def brute_force_vertices(p: Polytope) -> np.ndarray:
 
 
 def random_clips(p: Polytope, rng: np.random.Generator, count: int) -> int:
-    """Clip p by ``count`` random planes at distances that keep it non-empty; returns the cuts kept."""
+    """
+    Clip p by ``count`` random planes at distances that keep it non-empty.
+
+    Returns the cuts kept.
+    """
     kept = 0
     for _ in range(count):
         n = rng.normal(size=p.dim)
@@ -206,9 +213,12 @@ def test_a_plane_that_removes_everything_empties_the_polytope():
 
 @pytest.mark.parametrize('k', [2, 3, 4])
 def test_many_henderson_cuts_around_the_ball_close_the_domain(k):
-    """The chart-domain use: cuts halfway to points at distance r around the origin (as a
-    neighbour at distance r clips the domain by the bisector plane of the two balls).  Enough of
-    them bring every vertex inside a ball a little larger than r/2 / cos(spacing)."""
+    """
+    The chart-domain use: cuts halfway to points at distance r around the origin.
+
+    As a neighbour at distance r clips the domain by the bisector plane of the two balls.
+    Enough of them bring every vertex inside a ball a little larger than r/2 / cos(spacing).
+    """
     r = 1.0
     rng = np.random.default_rng(k)
     p = Polytope(k, r)

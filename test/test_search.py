@@ -1,5 +1,8 @@
-"""The best-first engine over the atlas (Sec. IV): A*, Greedy Best-First and breadth-first, its
-statuses and limits, transition checks, and the path construction of path.py.
+"""
+The best-first engine over the atlas (Sec. IV).
+
+A*, Greedy Best-First and breadth-first, its statuses and limits, transition checks, and the
+path construction of path.py.
 
 Known answers: on the unit sphere the shortest path is the great circle, so A* paths must be
 close to it; a manifold of two components has no path between them, and the search must prove
@@ -39,7 +42,7 @@ GREAT_CIRCLE = GreatCircleCost(lambda x: x, np.zeros(3), 1.0)
 
 
 def on_sphere(angle, azimuth=0.9273):
-    """The point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
+    """Return the point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
     return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
                      np.cos(angle)])
 
@@ -75,7 +78,11 @@ def assert_valid_chain(atlas, out, start, goal):
 
 
 def graph_optimum(atlas, start_index, goal, cost):
-    """Dijkstra on the atlas graph as it stands: the cheapest start -> goal-reaching chart -> goal."""
+    """
+    Dijkstra on the atlas graph as it stands.
+
+    Finds the cheapest start -> goal-reaching chart -> goal.
+    """
     dist, heap, done, best = {start_index: 0.0}, [(0.0, start_index)], set(), np.inf
     while heap:
         d, i = heapq.heappop(heap)
@@ -103,8 +110,12 @@ def polyline_arc_length(points):
 
 
 def verified_sphere_connect(atlas, spacing):
-    """Shortcut connection for the sphere: the manifold's interpolation, densified, accepted only
-    if it really ends at b, stays on M and every sample lies over a chart of the atlas."""
+    """
+    Shortcut connection for the sphere: the manifold's interpolation, densified.
+
+    Accepted only if it really ends at b, stays on M and every sample lies over a chart of the
+    atlas.
+    """
     m = atlas.manifold
 
     def connect(a, b, skipped):
@@ -149,9 +160,12 @@ def test_astar_path_is_a_valid_chain_with_the_reported_cost(astar_runs, r, angle
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
-    """A* with a consistent heuristic returns the cheapest path of its graph.  The graph grows
-    during the search: a chart created next to charts that are already closed must get its g
-    from them too, or A* returns a detour."""
+    """
+    A* with a consistent heuristic returns the cheapest path of its graph.
+
+    The graph grows during the search: a chart created next to charts that are already closed
+    must get its g from them too, or A* returns a detour.
+    """
     (atlas, _, out), goal = astar_runs[(r, angle)]
     best = graph_optimum(atlas, 0, goal, GREAT_CIRCLE)
     assert out.cost <= best + 1e-9, f'A* {out.cost:.4f} vs Dijkstra on the same atlas {best:.4f}'
@@ -159,8 +173,11 @@ def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_path_length_is_close_to_the_geodesic(astar_runs, r, angle):
-    """Graph paths through chart centres zigzag (even the optimum of the full atlas graph is
-    about 2-4 % above the geodesic at these radii), so 5 % for the raw chart path."""
+    """
+    Graph paths through chart centres zigzag, so 5 % for the raw chart path.
+
+    Even the optimum of the full atlas graph is about 2-4 % above the geodesic at these radii.
+    """
     (atlas, _, out), goal = astar_runs[(r, angle)]
     length = chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE)
     assert length <= 1.05 * angle, f'A* path {length:.4f} = {length / angle:.4f} x geodesic'
@@ -396,7 +413,11 @@ def no_equator(xa, xb):
 
 
 def wall(xa, xb):
-    """A wall along y = 0 above z = -0.5: no transition may touch |y| < 0.1 or cross y = 0 there."""
+    """
+    Refuse transitions through a wall along y = 0 above z = -0.5.
+
+    No transition may touch |y| < 0.1 or cross y = 0 there.
+    """
     if max(xa[2], xb[2]) <= -0.5:
         return True
     return abs(xa[1]) >= 0.1 and abs(xb[1]) >= 0.1 and xa[1] * xb[1] > 0
@@ -537,8 +558,12 @@ def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs)
 
 
 def test_manifold_interpolate_never_returns_a_wrong_end_point():
-    """interpolate(xa, xb, 1) must be xb or None.  On the sphere, psi_a(phi_a(xb)) for xb in the
-    far hemisphere converges to the mirror image of xb (same tangent coordinates, near sheet)."""
+    """
+    interpolate(xa, xb, 1) must be xb or None.
+
+    On the sphere, psi_a(phi_a(xb)) for xb in the far hemisphere converges to the mirror image
+    of xb (same tangent coordinates, near sheet).
+    """
     m = Sphere(2)
     for angle in (0.5, 1.2, 2.0, 2.5):
         xb = on_sphere(angle, 0.3)

@@ -1,4 +1,5 @@
-"""The one settings table: each row's rule, and everything derived from the rows.
+"""
+The one settings table: each row's rule, and everything derived from the rows.
 
 The dataclasses, the model's validation, the ROS descriptors, the command-line options and the
 README tables all come from settings.py; these tests hold them to it.

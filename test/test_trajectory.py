@@ -18,7 +18,7 @@ LIMITS = TrajectoryLimits(V_MAX, A_MAX)
 
 @pytest.fixture(scope='module')
 def planned():
-    """A found q1 -> q2 path of Robot 2 on the sphere (plans in well under a second)."""
+    """Plan a q1 -> q2 path of Robot 2 on the sphere (in well under a second)."""
     cfg = load_config(shipped_config_path('robot2_sphere'))
     planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
     result = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))

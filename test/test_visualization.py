@@ -30,7 +30,7 @@ def two_legs():
 
 
 def read_rrd(path):
-    """entity path -> components, timelines, rows on the timelines, static, chunks."""
+    """Read an .rrd: entity path -> components, timelines, rows on timelines, static, chunks."""
     entities = {}
     reader = RrdReader(path)
     assert reader.recordings(), 'no recording in the file'

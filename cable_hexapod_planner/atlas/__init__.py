@@ -1,2 +1,6 @@
-"""Henderson's atlas (Sec. IV): polytope chart domains, charts, the spatial index and the
-atlas that grows them over any Manifold; it knows nothing of cable robots."""
+"""
+Henderson's atlas (Sec. IV), knowing nothing of cable robots.
+
+Polytope chart domains, charts, the spatial index and the atlas that grows them over any
+Manifold.
+"""

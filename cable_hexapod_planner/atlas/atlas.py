@@ -1,4 +1,5 @@
-"""Henderson's higher-dimensional continuation [36]: an atlas of charts grown over M (Sec. IV).
+"""
+Henderson's higher-dimensional continuation [36]: an atlas of charts grown over M (Sec. IV).
 
 The atlas knows nothing of cable robots: it talks to :class:`~.manifold.Manifold` only.  Charts
 are created on the boundary of the charted region, clipped against their neighbours, and a chart
@@ -65,7 +66,8 @@ class AtlasParameters:
 
 
 class AtlasInterrupted(Exception):
-    """A stop request arrived while a chart was being clipped into the atlas.
+    """
+    A stop request arrived while a chart was being clipped into the atlas.
 
     The atlas is then left inconsistent (``consistent`` False: neighbours carry cuts of a chart
     that was never added) and must be dropped; the planner does so.
@@ -93,7 +95,8 @@ class Atlas:
     def add_chart(self, x: np.ndarray, parent: Chart | None = None,
                   basis: np.ndarray | None = None,
                   should_stop: Callable[[], bool] = lambda: False) -> Chart:
-        """Create a chart centred at x (a point of M) and clip it against its neighbours.
+        """
+        Create a chart centred at x (a point of M) and clip it against its neighbours.
 
         ``should_stop`` is checked between neighbours (in six dimensions one chart may take
         a few hundred milliseconds); a stop raises AtlasInterrupted.
@@ -127,7 +130,7 @@ class Atlas:
         return [self.charts[i] for i in ids[gaps < distance]]
 
     def chart_covering(self, x: np.ndarray) -> Chart | None:
-        """A chart whose ball covers x (the nearest such), or None."""
+        """Return a chart whose ball covers x (the nearest such), or None."""
         best, best_d = None, np.inf
         for chart in self.nearby(x, self.params.radius + 1e-12):
             if chart.covers(self.manifold, x, self.params.epsilon):
@@ -137,15 +140,19 @@ class Atlas:
         return best
 
     def _compatible(self, a: Chart, b: Chart) -> bool:
-        """Whether two nearby charts map the same sheet of M (Henderson's neighbour test; the
-        segment between them is checked by the manifold's ``connects`` as well)."""
+        """
+        Tell whether two nearby charts map the same sheet of M (Henderson's neighbour test).
+
+        The segment between them is checked by the manifold's ``connects`` as well.
+        """
         eps = self.params.epsilon
         return (tangent_cosine(a.basis, b.basis) >= self._cos_max
                 and a.distance_to_tangent(self.manifold, b.center) <= eps
                 and b.distance_to_tangent(self.manifold, a.center) <= eps)
 
     def _clip_box(self, chart: Chart) -> None:
-        """Cut the domain by the search box, linearised at the centre: x_c + basis u within bounds.
+        """
+        Cut the domain by the search box, linearised at the centre: x_c + basis u within bounds.
 
         Only bounds the ball could reach are used; a chart cut this way is a border chart.  The
         expansion still checks every new centre against the exact box.
@@ -168,7 +175,8 @@ class Atlas:
 
     # -- expansion ----------------------------------------------------------------------------
     def expand(self, chart: Chart, should_stop: Callable[[], bool] = lambda: False) -> list[Chart]:
-        """Grow new charts from the boundary of ``chart`` until it is closed; returns them.
+        """
+        Grow new charts from the boundary of ``chart`` until it is closed; returns them.
 
         Farthest vertex first: each step removes the most uncovered part of the domain, which
         keeps the atlas sparse (projecting every outside vertex at once makes it denser).
@@ -186,7 +194,8 @@ class Atlas:
 
     def expand_once(self, chart: Chart, toward: np.ndarray | None = None,
                     should_stop: Callable[[], bool] = lambda: False) -> Chart | None:
-        """One expansion step from the boundary of ``chart``: the new chart, or None.
+        """
+        One expansion step from the boundary of ``chart``: the new chart, or None.
 
         The direction is that of a domain vertex outside the ball: the farthest one, or, given
         tangent coordinates ``toward``, the one best aligned with them (greedy growth towards a
@@ -232,7 +241,7 @@ class Atlas:
 
     def _accept(self, chart: Chart, proj: Projection,
                 should_stop: Callable[[], bool]) -> Chart | None:
-        """A new chart at a projected point, if it passes the continuation checks."""
+        """Return a new chart at a projected point, if it passes the continuation checks."""
         if not (proj.converged and self.manifold.in_bounds(proj.x)):
             self.failed_projections += 1
             return None

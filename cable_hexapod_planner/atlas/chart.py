@@ -1,4 +1,8 @@
-"""A chart of Henderson's atlas: centre on M, tangent basis, radius and polytope domain (Sec. IV)."""
+"""
+A chart of Henderson's atlas (Sec. IV).
+
+Its centre on M, tangent basis, radius and polytope domain.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +16,8 @@ from ..manifold.manifold import Manifold, Projection
 
 @dataclass
 class Chart:
-    """Local map of M around ``center``: phi = psi_inverse projects onto the tangent space, psi lifts.
+    """
+    Local map of M around ``center``: phi = psi_inverse projects onto the tangent space, psi lifts.
 
     ``domain`` is the box [-r, r]^k cut by one half-space per neighbour; the chart is *closed*
     once every vertex of its domain lies inside the radius-r ball (nothing left to expand), and
@@ -38,7 +43,7 @@ class Chart:
     psi_inverse = phi
 
     def psi(self, manifold: Manifold, u: np.ndarray, tol: float, max_iter: int) -> Projection:
-        """The point of M over tangent coordinates u (Newton orthogonal to this chart)."""
+        """Return the point of M over tangent coordinates u (Newton orthogonal to this chart)."""
         return manifold.project(self.center, self.basis, u, tol=tol, max_iter=max_iter,
                                 max_step=4.0 * self.radius)
 

@@ -1,4 +1,5 @@
-"""Convex polytopes in a chart's tangent space, kept as vertices with their faces and edges.
+"""
+Convex polytopes in a chart's tangent space, kept as vertices with their faces and edges.
 
 Henderson's chart domain (Sec. IV, [36]): the box [-r, r]^k around the radius-r ball, cut by one
 half-space per neighbouring chart.  Clipping is the incremental double-description step: the
@@ -42,12 +43,12 @@ class Polytope:
     # -- views -------------------------------------------------------------------------------
     @property
     def vertices(self) -> np.ndarray:
-        """The vertices, one per row."""
+        """Return the vertices, one per row."""
         return self._coords[self._alive]
 
     @property
     def vertex_faces(self) -> np.ndarray:
-        """The k faces of each vertex (rows in the order of ``vertices``)."""
+        """Return the k faces of each vertex (rows in the order of ``vertices``)."""
         return self._faces[self._alive]
 
     @property
@@ -65,7 +66,7 @@ class Polytope:
         return bool(np.all(self.normals @ u <= self.offsets + tol))
 
     def farthest_vertex(self) -> tuple[np.ndarray, float]:
-        """The vertex of largest norm and that norm (0-vector if the polytope is empty)."""
+        """Return the vertex of largest norm and that norm (0-vector if the polytope is empty)."""
         vertices = self.vertices
         if len(vertices) == 0:
             return np.zeros(self.dim), 0.0
@@ -119,7 +120,11 @@ class Polytope:
         return True
 
     def _keys(self, v: int) -> list[tuple[int, ...]]:
-        """The k edges of vertex v, each as the sorted k - 1 faces it shares with its neighbour."""
+        """
+        Return the k edges of vertex v.
+
+        Each is given as the sorted k - 1 faces it shares with its neighbour.
+        """
         faces = sorted(self._faces[v].tolist())
         return [tuple(faces[:i] + faces[i + 1:]) for i in range(len(faces))]
 

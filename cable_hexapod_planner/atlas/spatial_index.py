@@ -1,8 +1,10 @@
-"""Hashed grid over a few ambient coordinates, to find the charts near a point without a scan.
+"""
+Hashed grid over a few ambient coordinates, to find the charts near a point without a scan.
 
 Every point within a distance d of a query lies in the ring of ceil(d / cell) cells around the
-query's cell (one ring, 3^n cells, for the atlas's queries of two chart radii).  Periodic coordinates wrap around.  Distances on the indexed
-coordinates never exceed the full ambient distance, so candidates are a superset of the answer.
+query's cell (one ring, 3^n cells, for the atlas's queries of two chart radii).  Periodic
+coordinates wrap around.  Distances on the indexed coordinates never exceed the full ambient
+distance, so candidates are a superset of the answer.
 """
 
 from __future__ import annotations

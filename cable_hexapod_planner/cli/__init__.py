@@ -1,2 +1,5 @@
-"""The command line `cable-hexapod-planner`: the entry point, the pose-token parser and the
-`check`, `plan` and `map` subcommands."""
+"""
+The command line `cable-hexapod-planner`.
+
+The entry point, the pose-token parser and the `check`, `plan` and `map` subcommands.
+"""

@@ -1,4 +1,5 @@
-"""The ``cable-hexapod-planner`` command: one subcommand per module of SUBCOMMANDS.
+"""
+The ``cable-hexapod-planner`` command: one subcommand per module of SUBCOMMANDS.
 
 Each subcommand module exposes ``add_parser(subparsers)`` (which sets ``run`` as the parser
 default) and ``run(args) -> int``.
@@ -26,7 +27,11 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def guarded(action: Callable[[], int]) -> int:
-    """Run action, turning bad input (ValueError, OSError) into one ``error:`` line and exit code 2."""
+    """
+    Run action, turning bad input into one ``error:`` line and exit code 2.
+
+    Bad input is a ValueError or an OSError.
+    """
     try:
         return action()
     except (ValueError, OSError) as exc:

@@ -1,4 +1,8 @@
-"""``map``: a C-space map of a 2-parameter constraint (Figs. 7, 8) and the tension envelope along paths."""
+"""
+``map``: a C-space map of a 2-parameter constraint and the tension envelope along paths.
+
+The map is drawn as in Figs. 7 and 8.
+"""
 
 from __future__ import annotations
 

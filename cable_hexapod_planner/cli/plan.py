@@ -69,7 +69,7 @@ def _text_parser(r: settings.Setting):
 
 
 def setting_value(r: settings.Setting, text: str) -> Any:
-    """The value a text means for a row (as ROS reads a ``-p name:=value``)."""
+    """Return the value a text means for a row (as ROS reads a ``-p name:=value``)."""
     if r.kind == 'bool':
         lowered = text.strip().lower()
         return {'true': True, 'false': False}.get(lowered, text)
@@ -104,9 +104,12 @@ def planner_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: dict,
                 start: np.ndarray, goal: np.ndarray) -> tuple[Planner, np.ndarray, np.ndarray]:
-    """A Planner on the config's constraint or a variant of it (``constraint_kind``), with the
-    config's settings overridden, and start and goal (parameters of the config's constraint)
-    as parameters of the constraint planned on."""
+    """
+    Build a Planner on the config's constraint or a variant of it (``constraint_kind``).
+
+    The config's settings are overridden; start and goal (parameters of the config's
+    constraint) are returned as parameters of the constraint planned on.
+    """
     constraint = config.constraint
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)

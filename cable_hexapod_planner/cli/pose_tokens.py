@@ -38,7 +38,7 @@ def _numbers(tokens: Sequence[str], count: int | None, form: str) -> np.ndarray:
 
 
 def parse_waypoint(tokens: Sequence[str], queries: Mapping[str, np.ndarray]) -> Waypoint:
-    """The waypoint of one of the forms above; ValueError with a clear message otherwise."""
+    """Return the waypoint of one of the forms above; ValueError with a clear message otherwise."""
     if not tokens:
         raise ValueError("empty pose: give 'pose ...', 'tt ...', 'params ...' or a query name")
     form, rest = tokens[0], list(tokens[1:])

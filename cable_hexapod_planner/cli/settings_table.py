@@ -25,7 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def markdown() -> str:
-    """The README's parameter tables, one per section."""
+    """Return the README's parameter tables, one per section."""
     return '\n\n'.join(f'{title}:\n\n{settings.markdown_table(rows)}' for title, rows in SECTIONS)
 
 

@@ -1,2 +1,5 @@
-"""The files the planner reads and writes: ROS 2 parameter files (YAML) and path.json; the
-only place YAML is parsed."""
+"""
+The files the planner reads and writes: ROS 2 parameter files (YAML) and path.json.
+
+The only place YAML is parsed.
+"""

@@ -1,5 +1,8 @@
-"""ROS 2 parameter files (``/**: ros__parameters:``, SI units): reading them and finding the
-shipped ones, in every install mode (source tree, pip, colcon)."""
+"""
+ROS 2 parameter files (``/**: ros__parameters:``, SI units).
+
+Reading them and finding the shipped ones, in every install mode (source tree, pip, colcon).
+"""
 
 from __future__ import annotations
 
@@ -34,7 +37,7 @@ def read_parameters(path: str | Path) -> dict[str, Any]:
 
 
 def load_config(path: str | Path) -> PlannerConfig:
-    """The robot, constraint, queries and planner settings of a parameters file."""
+    """Read the robot, constraint, queries and planner settings of a parameters file."""
     return config_from_parameters(read_parameters(path), source=Path(path))
 
 

@@ -30,13 +30,13 @@ ON_CONSTRAINT_TOL = 1e-4
 
 
 def poses_field(positions: np.ndarray, quaternions: np.ndarray) -> list[dict]:
-    """The ``poses`` of a document: position [m] and orientation (x, y, z, w) per sample."""
+    """Return the ``poses`` of a document: position [m] and orientation (x, y, z, w) per sample."""
     return [{'position': p.tolist(), 'orientation': q.tolist()}
             for p, q in zip(np.asarray(positions, float), np.asarray(quaternions, float))]
 
 
 def path_fields(path: CablePath | None) -> dict[str, Any]:
-    """The per-sample fields of a document (empty lists without a path)."""
+    """Return the per-sample fields of a document (empty lists without a path)."""
     if path is None:
         return {'poses': [], 'cable_lengths': [], 'tension_min': [], 'tension_max': []}
     return {'poses': poses_field(path.positions, path.quaternions),
@@ -46,13 +46,13 @@ def path_fields(path: CablePath | None) -> dict[str, Any]:
 
 
 def header(status: str, message: str, cost: float) -> dict[str, Any]:
-    """The fields every document starts with."""
+    """Return the fields every document starts with."""
     return {'format_version': FORMAT_VERSION, 'status': status, 'message': message,
             'cost': float(cost) if np.isfinite(cost) else None}
 
 
 def plan_document(result: PlanResult, **extra: Any) -> dict[str, Any]:
-    """The document of a planner's result, with the caller's fields (start, goal, ...)."""
+    """Return the document of a planner's result, with the caller's fields (start, goal, ...)."""
     doc = header(result.status.value, result.message, result.cost)
     doc['stats'] = result.stats
     doc.update(path_fields(result.path))
@@ -61,7 +61,7 @@ def plan_document(result: PlanResult, **extra: Any) -> dict[str, Any]:
 
 
 def dumps(doc: dict[str, Any]) -> str:
-    """The JSON text of a document (numpy scalars as numbers, no NaN)."""
+    """Return the JSON text of a document (numpy scalars as numbers, no NaN)."""
     return json.dumps(doc, indent=1, allow_nan=False, default=_json_default)
 
 

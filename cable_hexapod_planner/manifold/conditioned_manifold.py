@@ -1,4 +1,5 @@
-"""A well-conditioned equivalent of the navigation manifold (Eq. 13 with Eq. 14), used for planning.
+"""
+A well-conditioned equivalent of the navigation manifold (Eq. 13 with Eq. 14), used for planning.
 
 Written literally, Eqs. 5-6 are stiff for these robots (E mixes 1e4 and 1e10 in SI, B = J^T E J
 spans eigenvalues 1e3..4e8), and Newton projections on the literal x leave their basin after
@@ -88,12 +89,17 @@ class ConditionedNavigationManifold(Manifold):
 
     @property
     def index_dims(self) -> np.ndarray:
-        """The spatial index hashes the parameters lambda (the first block, at most four)."""
+        """
+        Return the coordinates the spatial index hashes.
+
+        They are the parameters lambda (the first block, at most four).
+        """
         return np.arange(min(self.dim, 4))
 
     # -- the graph X(lam) ---------------------------------------------------------------------
     def lift_with_jacobian(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """X(lam) and dX/dlam, or None where some margin is not positive (off the C-space).
+        """
+        X(lam) and dX/dlam, or None where some margin is not positive (off the C-space).
 
         Recent lifts are remembered: the atlas asks for the tangent space of the point a
         projection has just produced.
@@ -128,7 +134,11 @@ class ConditionedNavigationManifold(Manifold):
         return x, dx, ok
 
     def lift(self, lam: np.ndarray) -> np.ndarray:
-        """The point of M over constraint parameters lam; ModelError if the pose is infeasible."""
+        """
+        Return the point of M over constraint parameters lam.
+
+        ModelError if the pose is infeasible.
+        """
         out = self.lift_with_jacobian(np.asarray(lam, float))
         if out is None:
             raise ModelError('pose is not wrench-feasible: '
@@ -144,7 +154,7 @@ class ConditionedNavigationManifold(Manifold):
         return x[self.blocks['position']] * self.rho, x[self.blocks['angles']]
 
     def margins(self, x: np.ndarray) -> np.ndarray:
-        """The 24 margins encoded by the slack block (SI units)."""
+        """Return the 24 margins encoded by the slack block (SI units)."""
         return self.ranges * np.exp(-x[self.blocks['slack']] / self.slack_weight)
 
     # -- implicit form F(x) = 0 -------------------------------------------------------------
@@ -193,7 +203,8 @@ class ConditionedNavigationManifold(Manifold):
     def project_many(self, center: np.ndarray, basis: np.ndarray, us: np.ndarray,
                      tol: float = 1e-10, max_iter: int = 30,
                      max_step: float = np.inf) -> list[Projection]:
-        """psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
+        """
+        psi(u) for the rows of ``us`` at once: Newton on basis^T (X(lam) - center) = u in lam.
 
         Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
         up to six times before the projection is declared failed.
@@ -242,7 +253,11 @@ class ConditionedNavigationManifold(Manifold):
                 for i in range(batch)]
 
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
-        """The point of M over the straight segment in lam (angles wrapped), or None if off C."""
+        """
+        Return the point of M over the straight segment in lam (angles wrapped).
+
+        None if it is off C.
+        """
         points = self.interpolate_many(xa, xb, np.array([t]))
         return None if points is None else points[0]
 
@@ -259,8 +274,11 @@ class ConditionedNavigationManifold(Manifold):
 
     def _segment(self, xa: np.ndarray, xb: np.ndarray,
                  ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, WrenchFeasibility]:
-        """lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t: lambdas, poses and
-        the model evaluated there."""
+        """
+        Evaluate lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
+
+        Returns the lambdas, the poses and the model evaluated there.
+        """
         la = self.params(xa)
         delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
         lams = la + np.asarray(ts, float)[:, None] * delta
@@ -269,7 +287,11 @@ class ConditionedNavigationManifold(Manifold):
 
     def interpolate_many(self, xa: np.ndarray, xb: np.ndarray,
                          ts: np.ndarray) -> np.ndarray | None:
-        """Points of M over lam_a + t (lam_b - lam_a) for every t, vectorised; None if any is off C."""
+        """
+        Return the points of M over lam_a + t (lam_b - lam_a) for every t, vectorised.
+
+        None if any is off C.
+        """
         lams, p, tau, ev = self._segment(xa, xb, ts)
         y = ev.margins / self.ranges
         if not np.all(ev.nonsingular) or not np.all(y > 0.0):
@@ -277,7 +299,8 @@ class ConditionedNavigationManifold(Manifold):
         return self._assemble(lams, p, tau, y)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
-        """The straight segment in lambda between xa and xb stays on M with J of one sign.
+        """
+        Tell whether the straight segment in lambda from xa to xb stays on M with J of one sign.
 
         Sampled every ``edge_step`` (in the scaled lambda of the layout).  Newton iterates are
         lifted only where they land, so an expansion step can hop over an infeasible sliver

@@ -1,4 +1,5 @@
-"""Implicitly defined manifolds M = {x : F(x) = 0}: the contract between the math and the planner.
+"""
+Implicitly defined manifolds M = {x : F(x) = 0}: the contract between the math and the planner.
 
 The atlas (Sec. IV) only ever talks to this interface, in the manner of OMPL's constrained
 planning: F, its Jacobian, the box that bounds the search, which coordinates are angles, and
@@ -62,12 +63,12 @@ class Layout:
         return np.arange(sl.start, sl.stop).reshape(shape)
 
     def get(self, vec: np.ndarray, name: str) -> np.ndarray:
-        """The block of vec (a view) in its shape."""
+        """Return the block of vec (a view) in its shape."""
         sl, shape = self._blocks[name]
         return vec[sl].reshape(shape)
 
     def pack(self, **blocks: np.ndarray) -> np.ndarray:
-        """A flat vector from all blocks given by name."""
+        """Pack a flat vector from all blocks given by name."""
         if set(blocks) != set(self._blocks):
             raise ValueError(f'pack needs exactly the blocks {self.names}')
         out = np.empty(self.size)
@@ -77,7 +78,8 @@ class Layout:
 
 
 class Manifold(ABC):
-    """A smooth k-dimensional manifold in R^n given by F(x) = 0 with a full-rank Jacobian.
+    """
+    A smooth k-dimensional manifold in R^n given by F(x) = 0 with a full-rank Jacobian.
 
     Attributes set by subclasses:
       ambient_dim  n, the number of variables of x
@@ -109,11 +111,11 @@ class Manifold(ABC):
         """Analytic Jacobian dF/dx, shape (n - k, n)."""
 
     def difference(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """x - y with periodic coordinates wrapped into [-pi, pi)."""
+        """Return x - y with periodic coordinates wrapped into [-pi, pi)."""
         return wrap_angles(np.asarray(x, float) - np.asarray(y, float), self.periodic)
 
     def normalize(self, x: np.ndarray) -> np.ndarray:
-        """Representative of x with periodic coordinates in [-pi, pi)."""
+        """Return the representative of x with periodic coordinates in [-pi, pi)."""
         return wrap_angles(x, self.periodic)
 
     def in_bounds(self, x: np.ndarray) -> bool:
@@ -135,7 +137,8 @@ class Manifold(ABC):
         max_iter: int = 30,
         max_step: float = np.inf,
     ) -> Projection:
-        """psi(u): the point of M with basis^T (x - center) = u (Newton orthogonal to the chart).
+        """
+        psi(u): the point of M with basis^T (x - center) = u (Newton orthogonal to the chart).
 
         Solves [F(x); basis^T (x - center) - u] = 0 from x = center + basis u.  Steps longer than
         ``max_step`` abort the projection (it left the basin of the chart).
@@ -161,7 +164,8 @@ class Manifold(ABC):
         return Projection(x, False, max_iter, res)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
-        """Whether the atlas may join two nearby points of M by an edge.
+        """
+        Whether the atlas may join two nearby points of M by an edge.
 
         Manifolds without an inner boundary (the analytic fixtures) always may; the navigation
         manifold checks the segment it will draw between them (see its override).
@@ -169,7 +173,10 @@ class Manifold(ABC):
         return True
 
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
-        """A point of M between xa (t = 0) and xb (t = 1): psi_a(t phi_a(xb)) in the chart at xa.
+        """
+        Return a point of M between xa (t = 0) and xb (t = 1).
+
+        It is psi_a(t phi_a(xb)) in the chart at xa.
 
         None where the projection does not converge, or where the chart at xa does not map
         phi_a(xb) back to xb itself.  Subclasses with a global parametrization

@@ -1,4 +1,5 @@
-"""The navigation manifold M = {x : F(x) = 0} of Eq. 13, optionally with a pose constraint.
+"""
+The navigation manifold M = {x : F(x) = 0} of Eq. 13, optionally with a pose constraint.
 
 x = (p, tau, d_i vectors, d_i, f0, v_i, g_i, s_i, t_i[, lambda]) and F stacks Eqs. 1-2, 4-6 and
 10-12, plus [p; tau] - Omega(lambda) (Eq. 14) or C(p, tau) (Eq. 15).  B v_i is evaluated as
@@ -42,7 +43,8 @@ EQUATION_BLOCKS: tuple[tuple[str, tuple[int, ...]], ...] = (
 
 
 class NavigationManifold(Manifold):
-    """Eq. 13 for a robot, with an optional pose constraint (Eqs. 14-15).
+    """
+    Eq. 13 for a robot, with an optional pose constraint (Eqs. 14-15).
 
     Dimension: 6 free, 2 on a slice, 2 on the sphere of Eq. 16, 3 on it with sigma free.
     restrict_tilt bounds theta to [0, pi] (the double cover of Sec. V-A).
@@ -89,13 +91,14 @@ class NavigationManifold(Manifold):
         return self.layout.get(x, 'p').copy(), self.layout.get(x, 'tau').copy()
 
     def params(self, x: np.ndarray) -> np.ndarray:
-        """lambda of a point x (parametric constraints only)."""
+        """Return lambda of a point x (parametric constraints only)."""
         if not self.parametric:
             raise ValueError('this manifold has no constraint parameters')
         return self.layout.get(x, 'lam').copy()
 
     def lift(self, p: np.ndarray, tau: np.ndarray, lam: np.ndarray | None = None) -> np.ndarray:
-        """The point x of M over a wrench-feasible pose, solving every auxiliary variable.
+        """
+        Return the point x of M over a wrench-feasible pose, solving every auxiliary variable.
 
         With a parametric constraint the pose is taken as Omega(lambda) (lambda from the pose if
         not given).  Raises ModelError if the pose violates the constraint or is not feasible.

@@ -1,2 +1,6 @@
-"""The hexapod model: geometry, orientation, wrench feasibility (Eqs. 1-9), pose constraints
-(Eqs. 14-16) and their parameters; numpy only, read by every layer above."""
+"""
+The hexapod model, numpy only, read by every layer above.
+
+Geometry, orientation, wrench feasibility (Eqs. 1-9), pose constraints (Eqs. 14-16) and
+their parameters.
+"""

@@ -1,4 +1,5 @@
-"""Pose constraints stacked onto the navigation manifold (Sec. III-C, Eqs. 14-16).
+"""
+Pose constraints stacked onto the navigation manifold (Sec. III-C, Eqs. 14-16).
 
 A pose is (p, tau) with tau = (phi, theta, sigma) the tilt-and-torsion angles.  Parametric
 constraints give [p; tau] = Omega(lambda) (Eq. 14); implicit ones C(p, tau) = 0 (Eq. 15).
@@ -43,7 +44,11 @@ class PoseConstraint(ABC):
 
 
 class ParametricConstraint(PoseConstraint):
-    """Eq. 14: [p; tau] = Omega(lambda), lambda in a box, some of its components angles mod 2 pi."""
+    """
+    Eq. 14: [p; tau] = Omega(lambda), lambda in a box.
+
+    Some of the components of lambda are angles mod 2 pi.
+    """
 
     param_names: tuple[str, ...]
     param_periodic: np.ndarray
@@ -52,7 +57,7 @@ class ParametricConstraint(PoseConstraint):
 
     @property
     def dim(self) -> int:
-        """Number of parameters k."""
+        """Return the number of parameters k."""
         return len(self.param_names)
 
     @abstractmethod
@@ -89,7 +94,11 @@ class ParametricConstraint(PoseConstraint):
         return self._pose_jacobian(self._checked(lam))
 
     def params_from_pose(self, p: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """lambda with Omega(lambda) the pose (p, tau); ValueError if the pose is off the constraint."""
+        """
+        Return lambda with Omega(lambda) the pose (p, tau).
+
+        ValueError if the pose is off the constraint.
+        """
         p = _vector(p, 3, 'position')
         tau = _vector(tau, 3, 'tilt-and-torsion angles')
         lam = self._candidate_params(p, tau)
@@ -133,7 +142,10 @@ class SliceConstraint(ParametricConstraint):
 
 
 class SphereConstraint(ParametricConstraint):
-    """Eq. 16: p on a sphere, platform tangent to it; lambda = (alpha1, alpha2) or (alpha1, alpha2, sigma).
+    """
+    Eq. 16: p on a sphere, platform tangent to it.
+
+    lambda = (alpha1, alpha2) or (alpha1, alpha2, sigma).
 
     p = r_c + r_s [cos a2 cos a1, cos a2 sin a1, -sin a2], phi = a1 - pi, theta = pi/2 - a2,
     sigma = 0 (or free).
@@ -230,7 +242,11 @@ class ImplicitConstraint(PoseConstraint):
 
 
 class FixedCoordinates(ImplicitConstraint):
-    """Some pose coordinates held constant, e.g. a slice (x, y, z, sigma) = const written implicitly."""
+    """
+    Some pose coordinates held constant.
+
+    E.g. a slice (x, y, z, sigma) = const written implicitly.
+    """
 
     def __init__(self, indices: Sequence[int | str], values: Sequence[float]) -> None:
         idx = np.array([POSE_NAMES.index(i) if isinstance(i, str) else int(i) for i in indices],

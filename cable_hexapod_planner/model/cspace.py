@@ -1,4 +1,5 @@
-"""C-space classification of a grid over a 2-parameter pose constraint (Figs. 7 and 8).
+"""
+C-space classification of a grid over a 2-parameter pose constraint (Figs. 7 and 8).
 
 Classes of a pose, as coloured in Fig. 7 (the first that applies):
 
@@ -32,7 +33,7 @@ CHUNK = 4096
 
 
 def require_2d(constraint: ParametricConstraint) -> None:
-    """ValueError unless the constraint has exactly two parameters."""
+    """Raise ValueError unless the constraint has exactly two parameters."""
     if constraint.dim != 2:
         raise ValueError(f'the map needs a 2-parameter constraint; {type(constraint).__name__} '
                          f"has {constraint.dim} ({', '.join(constraint.param_names)})")
@@ -100,7 +101,8 @@ def classify_params(robot: HexapodRobot, constraint: ParametricConstraint, lam: 
 
 @dataclass(frozen=True)
 class CSpaceMap:
-    """A classified grid over the two parameters of a constraint.
+    """
+    A classified grid over the two parameters of a constraint.
 
     x (columns,) and y (rows,) are cell centres; classes and det_J have shape (rows, columns).
     """
@@ -119,7 +121,7 @@ class CSpaceMap:
         return self.classes.shape
 
     def counts(self) -> dict[str, int]:
-        """Number of cells of each class, by CLASS_NAMES."""
+        """Count the cells of each class, by CLASS_NAMES."""
         n = np.bincount(self.classes.ravel(), minlength=len(CLASS_NAMES))
         return {name: int(n[k]) for k, name in enumerate(CLASS_NAMES)}
 
@@ -141,7 +143,11 @@ class CSpaceMap:
 
 def compute_map(robot: HexapodRobot, constraint: ParametricConstraint, columns: int = 600,
                 rows: int | None = None, workers: int | None = None) -> CSpaceMap:
-    """Classify a columns x rows grid (rows = columns // 2 by default) of the constraint's parameters."""
+    """
+    Classify a columns x rows grid of the constraint's parameters.
+
+    rows = columns // 2 by default.
+    """
     require_2d(constraint)
     rows = max(1, columns // 2) if rows is None else rows
     if columns < 2 or rows < 2:

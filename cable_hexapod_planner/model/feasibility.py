@@ -1,4 +1,5 @@
-"""Wrench feasibility of hexapod poses (Sec. III-A, Eqs. 1-9), vectorised over poses.
+"""
+Wrench feasibility of hexapod poses (Sec. III-A, Eqs. 1-9), vectorised over poses.
 
 For a pose (p, R): cable vectors d_i = p + R b_i - a_i (Eq. 1), lengths d_i (Eq. 2), the force
 Jacobian J with columns [u_i; a_i x u_i], the tensions f0 = J^-1 w0 balancing the ellipsoid
@@ -30,33 +31,42 @@ SINGULAR_TOL = 1e-12
 
 
 def margin_group(margins: np.ndarray, group: str) -> np.ndarray:
-    """The six margins (..., 6) of one group of MARGIN_GROUPS."""
+    """Return the six margins (..., 6) of one group of MARGIN_GROUPS."""
     k = MARGIN_GROUPS.index(group)
     return margins[..., k * N_CABLES:(k + 1) * N_CABLES]
 
 
 def tension_margins(margins: np.ndarray) -> np.ndarray:
-    """The 12 tension margins (..., 12): tension_low then tension_high (Eqs. 8-9)."""
+    """Return the 12 tension margins (..., 12): tension_low then tension_high (Eqs. 8-9)."""
     return margins[..., _TENSION]
 
 
 def margin_widths(robot: HexapodRobot) -> np.ndarray:
-    """Width of each margin's limit interval (24,): f_max - f_min for tensions, d_max - d_min for lengths."""
+    """
+    Width of each margin's limit interval (24,).
+
+    f_max - f_min for tensions, d_max - d_min for lengths.
+    """
     tension = robot.tension_max - robot.tension_min
     length = robot.length_max - robot.length_min
     return np.concatenate([tension, tension, length, length])
 
 
 def binding_constraint(margins: np.ndarray, robot: HexapodRobot) -> tuple[str, float]:
-    """Name and value of the binding margin of one pose: the smallest relative to its interval
-    (newtons and metres are not compared directly)."""
+    """
+    Name and value of the binding margin of one pose.
+
+    The binding margin is the smallest relative to its interval (newtons and metres are not
+    compared directly).
+    """
     k = int(np.argmin(margins / margin_widths(robot)))
     return MARGIN_NAMES[k], float(margins[k])
 
 
 @dataclass(frozen=True)
 class WrenchFeasibility:
-    """Per-pose quantities of Eqs. 1-9; leading shape (...) is that of the poses.
+    """
+    Per-pose quantities of Eqs. 1-9; leading shape (...) is that of the poses.
 
     tension_factor is M = J^-1 L_O: the tension ellipsoid is {f0 + M y : |y| <= 1}.
     extreme_vectors[..., i, :] is v_i, so v[..., i] = extreme_vectors[..., i, i].  Where J is
@@ -78,7 +88,11 @@ class WrenchFeasibility:
 
     @property
     def extreme_vectors(self) -> np.ndarray:
-        """v_i = B^-1 e_i / sqrt(B^-1_ii) with B^-1 = M M^T (Eqs. 5-7), row i, shape (..., 6, 6)."""
+        """
+        Extreme vectors v_i = B^-1 e_i / sqrt(B^-1_ii) with B^-1 = M M^T (Eqs. 5-7).
+
+        Row i is v_i; shape (..., 6, 6).
+        """
         m = self.tension_factor
         return (m @ np.swapaxes(m, -1, -2)) / self.v[..., :, None]
 
@@ -141,7 +155,8 @@ def evaluate_tilt_torsion(robot: HexapodRobot, p: np.ndarray,
 
 def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray,
                           tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The 24 margins of one pose and their analytic derivative (24, 6) w.r.t. (p, tau).
+    """
+    Return the 24 margins of one pose and their analytic derivative (24, 6) w.r.t. (p, tau).
 
     Raises ModelError if J is singular.  See :func:`margins_with_jacobian_many`.
     """
@@ -154,7 +169,8 @@ def margins_with_jacobian(robot: HexapodRobot, p: np.ndarray,
 
 def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
                                tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Margins (B, 24), their analytic derivatives (B, 24, 6) w.r.t. (p, tau), and J regular (B,).
+    """
+    Margins (B, 24), their analytic derivatives (B, 24, 6) w.r.t. (p, tau), and J regular (B,).
 
     dd_i = dp + dR b_i, du_i = (I - u u^T) dd_i / d_i, df0 = J^-1 (dw0_O - dJ f0),
     dM = J^-1 (dL_O - dJ M), dv_ii = M_i . dM_i / v_ii.  Poses with a singular J get NaN.

@@ -1,4 +1,5 @@
-"""Orientation parameterisations: tilt-and-torsion angles (Sec. V), unit quaternions, SO(3) metric.
+"""
+Orientation parameterisations: tilt-and-torsion angles (Sec. V), unit quaternions, SO(3) metric.
 
 Tilt-and-torsion: R = Rz(phi) Ry(theta) Rz(sigma - phi), with phi the azimuth, theta the tilt and
 sigma the torsion.  {phi, theta, sigma} and {phi + pi, -theta, sigma} are the same rotation
@@ -42,7 +43,11 @@ def _matrix(entries: list[np.ndarray]) -> np.ndarray:
 
 
 def tilt_torsion_to_matrix(tau: np.ndarray) -> np.ndarray:
-    """R(tau) = Rz(phi) Ry(theta) Rz(sigma - phi) for tau = (phi, theta, sigma), shape (..., 3, 3)."""
+    """
+    R(tau) = Rz(phi) Ry(theta) Rz(sigma - phi) for tau = (phi, theta, sigma).
+
+    Shape (..., 3, 3).
+    """
     cf, sf, ct, st, cp, sp = _trig(tau)
     return _matrix([cf * ct * cp - sf * sp, -cf * ct * sp - sf * cp, cf * st,
                     sf * ct * cp + cf * sp, cf * cp - sf * ct * sp, sf * st,
@@ -50,9 +55,11 @@ def tilt_torsion_to_matrix(tau: np.ndarray) -> np.ndarray:
 
 
 def tilt_torsion_derivatives(tau: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
-    """Analytic dR/dphi, dR/dtheta, dR/dsigma stacked on axis -3: shape (..., 3, 3, 3).
+    """
+    Analytic dR/dphi, dR/dtheta, dR/dsigma stacked on axis -3: shape (..., 3, 3, 3).
 
-    dR/dphi = [e_z]x R - R [e_z]x, dR/dsigma = R [e_z]x, dR/dtheta = Rz(phi) Ry'(theta) Rz(sigma - phi).
+    dR/dphi = [e_z]x R - R [e_z]x, dR/dsigma = R [e_z]x,
+    dR/dtheta = Rz(phi) Ry'(theta) Rz(sigma - phi).
     ``rot``, if given, is R(tau), already computed by the caller.
     """
     cf, sf, ct, st, cp, sp = _trig(tau)
@@ -68,7 +75,8 @@ def tilt_torsion_derivatives(tau: np.ndarray, rot: np.ndarray | None = None) -> 
 
 
 def matrix_to_tilt_torsion(rot: np.ndarray) -> np.ndarray:
-    """Tilt-and-torsion angles of R with theta in [0, pi] and phi, sigma in [-pi, pi).
+    """
+    Tilt-and-torsion angles of R with theta in [0, pi] and phi, sigma in [-pi, pi).
 
     At the poles the azimuth is arbitrary: phi = 0 is returned on theta = 0 (R = Rz(sigma)) and
     on theta = pi (R = Rz(2 phi - sigma) Ry(pi)).
@@ -89,7 +97,11 @@ def matrix_to_tilt_torsion(rot: np.ndarray) -> np.ndarray:
 
 
 def check_unit_quaternion(q: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Return q as a float array (..., 4), raising ValueError if non-finite or |q| differs from 1 by > tol."""
+    """
+    Return q as a float array (..., 4).
+
+    Raises ValueError if q is non-finite or |q| differs from 1 by > tol.
+    """
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (4,):
         raise ValueError(f'quaternion must have 4 components (x, y, z, w), got shape {q.shape}')
@@ -116,7 +128,7 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternion(s) (x, y, z, w) with w >= 0 of R (Shepperd's method, vectorised)."""
+    """Return the unit quaternion(s) (x, y, z, w), w >= 0, of R (Shepperd's method, vectorised)."""
     rot = np.asarray(rot, dtype=float)
     m00, m11, m22 = rot[..., 0, 0], rot[..., 1, 1], rot[..., 2, 2]
     trace = m00 + m11 + m22
@@ -150,7 +162,11 @@ def so3_distance(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
 
 
 def canonical_tilt_torsion(tau: np.ndarray) -> np.ndarray:
-    """Same rotation with theta in [0, pi] (double cover {phi + pi, -theta, sigma}), phi, sigma in [-pi, pi)."""
+    """
+    Return the same rotation with theta in [0, pi], phi and sigma in [-pi, pi).
+
+    The double cover: {phi + pi, -theta, sigma} is the same rotation as {phi, theta, sigma}.
+    """
     tau = np.asarray(tau, dtype=float)
     phi, theta, sigma = tau[..., 0], wrap_angle(tau[..., 1]), tau[..., 2]
     flip = theta < 0.0

@@ -38,7 +38,11 @@ _FIELD_RE = re.compile(r'(?<![.\w])(' + '|'.join(_FIELD_KEYS) + r')\b')
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """A robot, its pose constraint, named query poses (constraint parameters) and planner settings."""
+    """
+    A robot, its pose constraint, named query poses and planner settings.
+
+    The query poses are given as constraint parameters.
+    """
 
     robot: HexapodRobot
     constraint: ParametricConstraint
@@ -54,7 +58,7 @@ class PlannerConfig:
 
 
 def _numbers(params: Mapping[str, Any], key: str) -> np.ndarray:
-    """The value of a numeric parameter, checked against its row (sizes, bounds, finite)."""
+    """Return the value of a numeric parameter, checked against its row (sizes, bounds, finite)."""
     if key not in params:
         raise ModelError(f'missing parameter {key}')
     value = params[key]
@@ -67,7 +71,7 @@ def _numbers(params: Mapping[str, Any], key: str) -> np.ndarray:
 
 
 def _limit(params: Mapping[str, Any], key: str) -> np.ndarray | float:
-    """A limit given for every cable or once for all of them."""
+    """Return a limit given for every cable or once for all of them."""
     arr = _numbers(params, key)
     return float(arr[0]) if arr.size == 1 else arr
 

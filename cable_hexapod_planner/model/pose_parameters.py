@@ -1,5 +1,9 @@
-"""Poses and the parameters lambda of a pose constraint (Eq. 14): conversions both ways, the
-constraint's relatives (sphere with sigma free, free-flying) and representation singularities."""
+"""
+Poses and the parameters lambda of a pose constraint (Eq. 14).
+
+Conversions both ways, the constraint's relatives (sphere with sigma free, free-flying) and
+representation singularities.
+"""
 
 from __future__ import annotations
 
@@ -23,7 +27,11 @@ class OffConstraintError(ValueError):
 
 def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
                      quaternion: np.ndarray) -> np.ndarray:
-    """lambda of a pose given as position and quaternion (x, y, z, w); OffConstraintError if off."""
+    """
+    Return lambda of a pose given as position and quaternion (x, y, z, w).
+
+    OffConstraintError if the pose is off the constraint.
+    """
     position = _finite(position, 3, 'position')
     rot = quaternion_to_matrix(check_unit_quaternion(np.asarray(quaternion, float)))
     try:
@@ -33,8 +41,12 @@ def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
 
 
 def tilt_torsion_position(constraint: ParametricConstraint, tau: np.ndarray) -> np.ndarray:
-    """The platform position the constraint gives an orientation: the slice's own, or the
-    point of the sphere where the platform is tangent with that tilt and azimuth (Eq. 16)."""
+    """
+    Return the platform position the constraint gives an orientation.
+
+    That is the slice's own, or the point of the sphere where the platform is tangent with
+    that tilt and azimuth (Eq. 16).
+    """
     tau = _finite(tau, 3, 'tilt-and-torsion angles')
     if isinstance(constraint, SliceConstraint):
         return constraint.position
@@ -45,7 +57,7 @@ def tilt_torsion_position(constraint: ParametricConstraint, tau: np.ndarray) -> 
 
 
 def params_from_tilt_torsion(constraint: ParametricConstraint, tau: np.ndarray) -> np.ndarray:
-    """lambda of an orientation alone, where the constraint fixes the position from it."""
+    """Return lambda of an orientation alone, where the constraint fixes the position from it."""
     position = tilt_torsion_position(constraint, tau)
     try:
         return constraint.params_from_pose(position, np.asarray(tau, float))
@@ -58,7 +70,8 @@ CONSTRAINT_CHOICES = ('slice', 'sphere', 'sphere-free-torsion', 'free')
 
 
 def constraint_variant(constraint: ParametricConstraint, kind: str) -> ParametricConstraint:
-    """The config's constraint, or a relative of it: the sphere with sigma free, or no constraint.
+    """
+    Return the config's constraint, or a relative: the sphere with sigma free, or no constraint.
 
     Table I plans q2 -> q3 on the sphere, with sigma free (3-D) and free-flying (6-D).
     """
@@ -79,7 +92,11 @@ def constraint_variant(constraint: ParametricConstraint, kind: str) -> Parametri
 
 def convert_params(lam: np.ndarray, source: ParametricConstraint,
                    target: ParametricConstraint) -> np.ndarray:
-    """lambda of ``source`` as parameters of ``target`` (same pose); OffConstraintError if off."""
+    """
+    Return lambda of ``source`` as parameters of ``target`` (same pose).
+
+    OffConstraintError if the pose is off ``target``.
+    """
     if type(source) is type(target) and len(source.param_names) == len(target.param_names):
         return np.asarray(lam, float)
     if isinstance(source, SphereConstraint) and isinstance(target, SphereConstraint):
@@ -94,9 +111,11 @@ def convert_params(lam: np.ndarray, source: ParametricConstraint,
 
 def align_representation(constraint: ParametricConstraint, lam: np.ndarray,
                          reference: np.ndarray) -> np.ndarray:
-    """lambda with each periodic parameter that does not change the pose taken from ``reference``.
+    """
+    Return lambda with periodic parameters taken from ``reference`` where the pose allows.
 
-    At a representation singularity (the pole alpha2 = pi/2 of the sphere, theta = 0 on a slice)
+    Each periodic parameter that does not change the pose is taken from ``reference``.  At a
+    representation singularity (the pole alpha2 = pi/2 of the sphere, theta = 0 on a slice)
     a pose has a whole circle of parameters; the one nearest the other end of the query gives the
     shorter search.  The pose itself is unchanged (checked).
     """
@@ -140,8 +159,12 @@ Waypoint = Pose | TiltTorsion | ConstraintParams
 
 
 def waypoint_params(constraint: ParametricConstraint, waypoint: Waypoint) -> np.ndarray:
-    """lambda of a waypoint; OffConstraintError if the constraint does not hold it, ValueError
-    if it is malformed (non-finite, non-unit quaternion, wrong number of parameters)."""
+    """
+    Return lambda of a waypoint.
+
+    OffConstraintError if the constraint does not hold it, ValueError if it is malformed
+    (non-finite, non-unit quaternion, wrong number of parameters).
+    """
     if isinstance(waypoint, Pose):
         return params_from_pose(constraint, waypoint.position, waypoint.quaternion)
     if isinstance(waypoint, TiltTorsion):
@@ -154,8 +177,12 @@ def waypoint_params(constraint: ParametricConstraint, waypoint: Waypoint) -> np.
 
 def waypoint_pose(constraint: ParametricConstraint,
                   waypoint: Waypoint) -> tuple[np.ndarray, np.ndarray]:
-    """(position, rotation matrix) of a waypoint; a Pose, or angles at the position the
-    constraint gives them, need not lie on the constraint."""
+    """
+    Return (position, rotation matrix) of a waypoint.
+
+    A Pose, or angles at the position the constraint gives them, need not lie on the
+    constraint.
+    """
     if isinstance(waypoint, Pose):
         position = _finite(waypoint.position, 3, 'position')
         return position, quaternion_to_matrix(check_unit_quaternion(waypoint.quaternion))

@@ -1,4 +1,5 @@
-"""Cable-driven hexapod model (Sec. II): anchors, limits and the wrench ellipsoid K (SI units).
+"""
+Cable-driven hexapod model (Sec. II): anchors, limits and the wrench ellipsoid K (SI units).
 
 Frames: F1 = base (origin O), F2 = platform (origin P, pose p, R), F3 = parallel to F1 at the
 load point p_m fixed in F2.  Wrenches are [force; moment]; in F1 moments are about O.
@@ -33,7 +34,7 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis, broadcast (cheaper than np.cross on small arrays)."""
+    """Return a x b over the last axis, broadcast (cheaper than np.cross on small arrays)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
@@ -45,7 +46,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _array(value: object, name: str, shape: tuple[int, ...],
            broadcast: bool = False) -> np.ndarray:
-    """Validated finite float array of the given shape (scalars broadcast when allowed)."""
+    """Return a validated finite float array of the given shape (scalars broadcast if allowed)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -96,11 +97,12 @@ class WrenchEllipsoid:
         object.__setattr__(self, 'factor', factor)
 
     def load_position(self, p: np.ndarray, rot: np.ndarray) -> np.ndarray:
-        """r = p + R p_m, the load point in F1, shape (..., 3)."""
+        """Return r = p + R p_m, the load point in F1, shape (..., 3)."""
         return np.asarray(p, float) + np.asarray(rot, float) @ self.load_point
 
     def in_base_frame(self, p: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(w0_O, L_O): centre T w0 and factor T L3 of K in F1, with L_O L_O^T = E_O^-1.
+        """
+        (w0_O, L_O): centre T w0 and factor T L3 of K in F1, with L_O L_O^T = E_O^-1.
 
         T = [[I, 0], [skew(r), I]] adds r x force to the moments, r = p + R p_m.
         """
@@ -162,6 +164,10 @@ class HexapodRobot:
 
     @property
     def platform_radius(self) -> float:
-        """rho, the largest distance of a platform anchor from P [m] (a rotation of 1 rad moves
-        the anchors by about rho: the length that weighs like one radian)."""
+        """
+        Return rho, the largest distance of a platform anchor from P [m].
+
+        A rotation of 1 rad moves the anchors by about rho: the length that weighs like one
+        radian.
+        """
         return float(np.max(np.linalg.norm(self.platform_anchors, axis=1)))

@@ -1,2 +1,6 @@
-"""From an atlas to a verified motion: the search (A*, GBF, BFS), costs, path drawing and
-smoothing, verification, the cable path, the planner and trajectory timing."""
+"""
+From an atlas to a verified motion.
+
+The search (A*, GBF, BFS), costs, path drawing and smoothing, verification, the cable path,
+the planner and trajectory timing.
+"""

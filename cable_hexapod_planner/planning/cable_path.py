@@ -13,7 +13,8 @@ from ..model.robot import HexapodRobot
 
 @dataclass(frozen=True)
 class CablePath:
-    """N samples of a path in the base frame (SI units).
+    """
+    N samples of a path in the base frame (SI units).
 
     params        (N, k) constraint parameters lambda (Eq. 14)
     positions     (N, 3) p [m];  rotations (N, 3, 3);  quaternions (N, 4) as (x, y, z, w)
@@ -40,7 +41,7 @@ class CablePath:
     @classmethod
     def from_feasibility(cls, robot: HexapodRobot, params: np.ndarray, positions: np.ndarray,
                          rotations: np.ndarray, ev: WrenchFeasibility) -> 'CablePath':
-        """The path of samples whose model evaluation ``ev`` the caller already has."""
+        """Return the path of samples whose model evaluation ``ev`` the caller already has."""
         rho = robot.platform_radius
         steps = np.zeros(len(positions))
         if len(positions) > 1:

@@ -1,4 +1,5 @@
-"""Transition costs c(x_j, x_k) and heuristics h(x) for the atlas search (Secs. IV and V).
+"""
+Transition costs c(x_j, x_k) and heuristics h(x) for the atlas search (Secs. IV and V).
 
 Every cost reads what it needs from an ambient point through a small accessor (a rotation, a
 position, a coordinate vector), so the search itself never knows what x means.
@@ -81,7 +82,8 @@ class GreatCircleCost(Cost):
 
 
 class CheckedCost(Cost):
-    """A cost whose transitions pass a check first: a failed check is an infinite cost.
+    """
+    A cost whose transitions pass a check first: a failed check is an infinite cost.
 
     This is how collisions enter the search (Sec. IV): the check returns False for a
     chart-to-chart transition that collides, and the search never takes it.

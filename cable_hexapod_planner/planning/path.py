@@ -1,4 +1,5 @@
-"""From a chart sequence to a continuous, densely sampled path on M, and shortcut smoothing.
+"""
+From a chart sequence to a continuous, densely sampled path on M, and shortcut smoothing.
 
 Between consecutive chart centres x_a, x_b the path is the manifold's own interpolation or,
 where that leaves M, psi_a(t phi_a(x_b)), t in [0, 1]: the chart at x_a maps the straight
@@ -24,7 +25,8 @@ Spacing = Callable[[np.ndarray], np.ndarray]
 
 
 def densify(curve: Curve, spacing: Spacing, max_rounds: int = 18) -> np.ndarray | None:
-    """Samples (N, n) of a curve, t in [0, 1], dense enough that consecutive rows pass ``spacing``.
+    """
+    Return samples (N, n) of a curve, t in [0, 1], so dense that consecutive rows pass ``spacing``.
 
     Starts from a uniform grid sized by the end points' spacing, then inserts midpoints in every
     interval that still fails ``spacing`` (ratios (N - 1,) of consecutive rows, <= 1 is fine).
@@ -52,7 +54,11 @@ def densify(curve: Curve, spacing: Spacing, max_rounds: int = 18) -> np.ndarray 
 
 
 def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curve:
-    """ts -> psi(phi(start) + t (phi(end) - phi(start))) in one chart; None where Newton fails."""
+    """
+    Map ts -> psi(phi(start) + t (phi(end) - phi(start))) in one chart.
+
+    None where Newton fails.
+    """
     m, p = atlas.manifold, atlas.params
     u0, u1 = chart.phi(m, start), chart.phi(m, end)
 
@@ -73,11 +79,12 @@ def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curve:
 
 def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point,
                spacing: Spacing) -> list[list[Point]] | None:
-    """Dense legs start -> centres of ``chain`` -> goal (each leg starts where the previous one
-    ended), or None if some leg cannot be drawn.
+    """
+    Draw dense legs start -> centres of ``chain`` -> goal, or None if some leg cannot be drawn.
 
-    Each leg is first drawn by the manifold's own interpolation (vectorised); where that leaves
-    M, by the chart map psi_a(t phi_a(x_b)) of the chart the leg starts from.
+    Each leg starts where the previous one ended.  It is first drawn by the manifold's own
+    interpolation (vectorised); where that leaves M, by the chart map psi_a(t phi_a(x_b)) of
+    the chart the leg starts from.
     """
     m = atlas.manifold
     charts = [atlas.charts[i] for i in chain]
@@ -106,7 +113,8 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
 def shortcut(legs: Sequence[list[Point]],
              connect: Callable[[Point, Point, Sequence[list[Point]]], 'list[Point] | None'],
              cost: Callable[[Point, Point], float]) -> list[list[Point]]:
-    """Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
+    """
+    Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
     From each kept waypoint i, try the last waypoint, then halve the jump until ``connect``
     joins i to some j by a verified leg cheaper than the waypoints it skips; without one, keep

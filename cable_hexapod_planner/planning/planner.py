@@ -1,4 +1,5 @@
-"""The wrench-feasible motion planner: one result object for every outcome (Secs. III-IV).
+"""
+The wrench-feasible motion planner: one result object for every outcome (Secs. III-IV).
 
 :class:`Planner` ties the parts together for one robot and one pose constraint: the navigation
 manifold (its well-conditioned form), the kept atlas, the search, the path construction, shortcut
@@ -46,7 +47,7 @@ class PlanResult:
 
     @property
     def success(self) -> bool:
-        """True when a verified path was found."""
+        """Tell whether a verified path was found."""
         return self.status is PlanStatus.FOUND
 
 
@@ -60,7 +61,8 @@ _SEARCH_TO_PLAN = {
 
 
 class Planner:
-    """Plans wrench-feasible paths for one robot under one parametric pose constraint.
+    """
+    Plans wrench-feasible paths for one robot under one parametric pose constraint.
 
     The atlas is kept between requests: a query whose start and goal already lie in charts is
     first answered by a search over the existing graph, creating no chart.
@@ -79,8 +81,12 @@ class Planner:
 
     # -- configuration ---------------------------------------------------------------------
     def update_settings(self, settings: PlannerSettings) -> None:
-        """New settings; the atlas is dropped when they change its geometry (the atlas
-        parameters or the manifold's)."""
+        """
+        Apply new settings.
+
+        The atlas is dropped when they change its geometry (the atlas parameters or the
+        manifold's).
+        """
         keep = (settings.atlas_parameters() == self.settings.atlas_parameters()
                 and self._manifold_arguments(settings) == self._manifold_arguments(self.settings))
         self.settings = settings
@@ -89,8 +95,11 @@ class Planner:
             self.reset_atlas()
 
     def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
-        """slack_weight, margin_floor and edge_step of the conditioned manifold; atlas edges
-        are checked at the path's step delta."""
+        """
+        Return slack_weight, margin_floor and edge_step of the conditioned manifold.
+
+        Atlas edges are checked at the path's step delta.
+        """
         rho = self.robot.platform_radius
         edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
         return settings.slack_weight, settings.margin_floor, edge_step
@@ -104,7 +113,7 @@ class Planner:
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
 
     def cost_function(self, strategy: Strategy) -> Cost:
-        """c and h of Sec. V for this constraint (or the configured one)."""
+        """Return c and h of Sec. V for this constraint (or the configured one)."""
         m = self.manifold
         name = self.settings.cost or _default_cost(self.constraint, strategy)
         if name == 'so3':
@@ -129,7 +138,8 @@ class Planner:
              progress: Callable[[int, float], None] | None = None,
              strategy: str | None = None, timeout: float | None = None,
              goal_tolerance: float = 0.0) -> PlanResult:
-        """Plan from start to goal: poses, angles or constraint parameters (Eq. 14).
+        """
+        Plan from start to goal: poses, angles or constraint parameters (Eq. 14).
 
         Waypoints that the constraint does not hold end as START/GOAL_OFF_CONSTRAINT, malformed
         ones (NaN, non-unit quaternion, a wrong number of parameters) as INVALID_REQUEST.  A
@@ -192,7 +202,7 @@ class Planner:
 
     def _request_params(self, start: Waypoint, goal: Waypoint,
                         t0: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:
-        """lambda of both ends, or the result that refuses the request."""
+        """Return lambda of both ends, or the result that refuses the request."""
         params = []
         for name, waypoint, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
                                     ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
@@ -254,7 +264,8 @@ class Planner:
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray,
                  skipped: list[list[np.ndarray]]) -> list[np.ndarray] | None:
-        """A verified straight connection in lambda for shortcutting, or None.
+        """
+        Return a verified straight connection in lambda for shortcutting, or None.
 
         The shortcut must keep at least the clearance of the legs it replaces, so smoothing
         never brings the path closer to a limit than the atlas path was.
@@ -270,7 +281,11 @@ class Planner:
         return list(samples) if check.ok else None
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
-        """Steps between consecutive rows of xs as ratios of the allowed step delta (<= 1 is fine)."""
+        """
+        Return the steps between consecutive rows of xs as ratios of the allowed step delta.
+
+        A ratio <= 1 is fine.
+        """
         m = self.manifold
         rot = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
         d_rot = so3_distance(rot[:-1], rot[1:])
@@ -282,7 +297,7 @@ class Planner:
         return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)
 
     def _lift(self, lam: np.ndarray) -> tuple[np.ndarray | None, str]:
-        """x on M for lam, or None and why not."""
+        """Return x on M for lam, or None and why not."""
         m = self.manifold
         try:
             x = m.lift(lam)
@@ -323,7 +338,7 @@ class Planner:
 
 
 def _default_cost(constraint: ParametricConstraint, strategy: Strategy) -> str:
-    """The paper's choice of c and h for each experiment (Sec. V)."""
+    """Return the paper's choice of c and h for each experiment (Sec. V)."""
     if isinstance(constraint, SliceConstraint):
         return 'so3'
     if isinstance(constraint, SphereConstraint):

@@ -44,14 +44,14 @@ class PlannerSettings:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> PlannerSettings:
-        """Settings from a dict (the ``planner`` section of a config); unknown keys rejected."""
+        """Read settings from a dict (the ``planner`` section of a config); reject unknown keys."""
         unknown = sorted(set(values) - {f.name for f in fields(cls)})
         if unknown:
             raise ValueError(f"unknown planner setting(s): {', '.join(unknown)}")
         return replace(cls(), **dict(values))
 
     def atlas_parameters(self) -> AtlasParameters:
-        """The continuation part of these settings."""
+        """Return the continuation part of these settings."""
         return AtlasParameters(radius=self.chart_radius, epsilon=self.epsilon,
                                max_tangent_angle=self.max_tangent_angle,
                                newton_tolerance=self.newton_tolerance,

@@ -1,11 +1,13 @@
-"""One best-first engine over the charts of an atlas: A*, Greedy Best-First and breadth-first.
+"""
+One best-first engine over the charts of an atlas: A*, Greedy Best-First and breadth-first.
 
 Sec. IV: A* orders charts by f = g + h, Greedy Best-First by f = h, breadth-first by the number
 of transitions from the start (it charts the whole connected component when the goal is not in
 it).  A* and breadth-first expand a popped chart completely (all its neighbours exist before its
 edges are relaxed); Greedy Best-First grows one chart at a time, in the direction of the goal,
 and puts the chart back while its boundary is still open, so it walks towards the goal and
-backs up only when blocked.  All three end with "no path" only when every chart is closed.  The goal is a virtual node, reached from a chart that covers it and connects to it on M.
+backs up only when blocked.  All three end with "no path" only when every chart is closed.
+The goal is a virtual node, reached from a chart that covers it and connects to it on M.
 Cancellation and the deadline are checked inside the loop, between chart expansions.
 """
 
@@ -33,7 +35,7 @@ class _StrategyKind(str, Enum):
 
     @classmethod
     def parse(cls, name: 'str | Strategy') -> 'Strategy':
-        """The strategy of that name; ValueError naming the choices otherwise."""
+        """Return the strategy of that name; ValueError naming the choices otherwise."""
         try:
             return cls(name)
         except ValueError:
@@ -82,7 +84,11 @@ class SearchLimits:
 
 
 def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
-    """The goal lies over the chart's ball and psi maps its tangent coordinates back onto it."""
+    """
+    Tell whether the goal is reached from the chart.
+
+    The goal lies over the chart's ball and psi maps its tangent coordinates back onto it.
+    """
     if not chart.covers(atlas.manifold, goal, atlas.params.epsilon):
         return False
     proj = chart.psi(atlas.manifold, chart.phi(atlas.manifold, goal),

@@ -81,10 +81,10 @@ OUTCOMES: dict[str, tuple[Severity, ExitCode]] = {
 
 
 def severity(status: str) -> Severity:
-    """The severity of a status value (an unknown one is an error)."""
+    """Return the severity of a status value (an unknown one is an error)."""
     return OUTCOMES.get(status, (_ERROR, _NOT_FOUND))[0]
 
 
 def exit_code(status: str) -> ExitCode:
-    """The exit code of a status value (an unknown one: not found)."""
+    """Return the exit code of a status value (an unknown one: not found)."""
     return OUTCOMES.get(status, (_ERROR, _NOT_FOUND))[1]

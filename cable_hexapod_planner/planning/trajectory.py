@@ -1,8 +1,9 @@
-"""Cable-length trajectories for the winch controllers: timing and the independent safety check.
+"""
+Cable-length trajectories for the winch controllers: timing and the independent safety check.
 
-Pure numpy (no ROS).  A planned :class:`~cable_hexapod_planner.planning.cable_path.CablePath` is a dense
-sequence of poses with their cable lengths L_k (N, 6).  :func:`time_parameterize` gives every
-sample a time so that no cable exceeds its maximum speed or acceleration, and
+Pure numpy (no ROS).  A planned :class:`~cable_hexapod_planner.planning.cable_path.CablePath`
+is a dense sequence of poses with their cable lengths L_k (N, 6).  :func:`time_parameterize`
+gives every sample a time so that no cable exceeds its maximum speed or acceleration, and
 :func:`check_trajectory` verifies a timed trajectory against the robot model before it is
 published.
 
@@ -66,13 +67,14 @@ class TrajectoryLimits:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
-        """The field names (trajectory.<name> parameters)."""
+        """Return the field names: the parameters trajectory.<name>."""
         return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)
 class TimedTrajectory:
-    """A cable-length trajectory: N points, times from start, SI units.
+    """
+    A cable-length trajectory: N points, times from start, SI units.
 
     time_from_start (N,) [s], strictly increasing, the first > 0
     lengths         (N, 6) [m]: winch positions (the inverse kinematics of the poses)
@@ -216,7 +218,8 @@ def _path_speed_profile(lengths: np.ndarray, max_speed: float,
 def time_parameterize(lengths: np.ndarray, limits: TrajectoryLimits,
                       positions: np.ndarray | None = None,
                       rotations: np.ndarray | None = None) -> TimedTrajectory:
-    """Time the cable-length path ``lengths`` (N, 6) within the speed and acceleration limits.
+    """
+    Time the cable-length path ``lengths`` (N, 6) within the speed and acceleration limits.
 
     ``positions`` (N, 3) and ``rotations`` (N, 3, 3) are the poses of the samples (carried
     along for the check and the messages; NaN when not given).  Repeated samples are dropped
@@ -301,7 +304,8 @@ def _slerp_midpoints(rotations: np.ndarray) -> np.ndarray:
 
 def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
                      limits: TrajectoryLimits) -> TrajectoryCheck:
-    """Independent check of a timed trajectory before it is sent to the winches.
+    """
+    Independent check of a timed trajectory before it is sent to the winches.
 
     Checks: finite values and consistent shapes; times strictly increasing from > 0; velocity 0
     at the last point; the knot lengths are the inverse kinematics of the knot poses; every knot

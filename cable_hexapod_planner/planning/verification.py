@@ -1,4 +1,5 @@
-"""Independent verification of a dense path against the robot's limits (never trust the search).
+"""
+Independent verification of a dense path against the robot's limits (never trust the search).
 
 Checked with the direct model of Eqs. 1-9 (:func:`~.feasibility.evaluate`), not with the
 manifold the planner used: all 24 margins positive at every sample, det J of one sign along the
@@ -32,7 +33,8 @@ class PathVerification:
 def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarray,
                 max_rotation_step: float, max_translation_step: float,
                 feasibility: WrenchFeasibility | None = None) -> PathVerification:
-    """Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
+    """
+    Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
 
     ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it.
     """

@@ -1,2 +1,5 @@
-"""The ROS 2 adapter: the planner node, its parameters, message conversions, the client and
-the main job; rclpy is imported here and nowhere else."""
+"""
+The ROS 2 adapter; rclpy is imported here and nowhere else.
+
+The planner node, its parameters, message conversions, the client and the main job.
+"""

@@ -1,4 +1,5 @@
-"""``cable-hexapod-plan``: ask a running planner node for a path (the ros2 CLI is not on PyPI).
+"""
+``cable-hexapod-plan``: ask a running planner node for a path (the ros2 CLI is not on PyPI).
 
     cable-hexapod-plan --goal FORM... [--start FORM...] [--service NAME] [--timeout S]
                        [--tolerance T] [--config FILE] [--wait S] [--json]
@@ -66,14 +67,14 @@ class ClientResult:
         return self.status == 'found' and len(self.positions) > 0
 
     def number(self, key: str) -> float:
-        """A numeric status value (NaN when absent)."""
+        """Return a numeric status value (NaN when absent)."""
         try:
             return float(self.values.get(key, 'nan'))
         except ValueError:
             return float('nan')
 
     def to_json(self) -> dict:
-        """A path document (files.path_document) with what the node answered."""
+        """Return a path document (files.path_document) with what the node answered."""
         doc = header(self.status, self.message, self.number('cost'))
         doc.update(level=self.level, seconds=self.seconds, values=self.values,
                    poses=poses_field(self.positions, self.quaternions))
@@ -81,7 +82,8 @@ class ClientResult:
 
 
 class PlanClient:
-    """A client of one planner node: ``~/plan_path``, ``~/cancel``, ``~/plan_status``, parameters.
+    """
+    A client of one planner node: ``~/plan_path``, ``~/cancel``, ``~/plan_status``, parameters.
 
     Owns a node and a single-threaded executor in ``context`` (default: the global one).
     """
@@ -138,14 +140,18 @@ class PlanClient:
 
     # -- API -------------------------------------------------------------------------------------
     def wait_for_service(self, timeout: float) -> bool:
-        """True once the plan service is there and the status topic is matched."""
+        """Wait until the plan service is there and the status topic is matched (True then)."""
         if not self._spin_until(self._plan.service_is_ready, timeout):
             return False
         self._spin_until(lambda: self._sub.get_publisher_count() > 0, min(timeout, 3.0))
         return True
 
     def parameters(self, timeout: float = 5.0) -> dict[str, Any] | None:
-        """The node's parameters (name -> value), or None when its parameter services don't answer."""
+        """
+        Return the node's parameters as a dict name -> value.
+
+        None when its parameter services don't answer.
+        """
         lister = self.node.create_client(ListParameters, f'{self.node_path}/list_parameters')
         getter = self.node.create_client(GetParameters, f'{self.node_path}/get_parameters')
         try:
@@ -167,7 +173,7 @@ class PlanClient:
             self.node.destroy_client(getter)
 
     def remote_config(self, timeout: float = 5.0) -> tuple[PlannerConfig, str] | None:
-        """The node's robot, constraint and queries, and its frame_id."""
+        """Return the node's robot, constraint and queries, and its frame_id."""
         values = self.parameters(timeout)
         if values is None:
             return None
@@ -186,7 +192,11 @@ class PlanClient:
              start: tuple[np.ndarray, np.ndarray] | None,
              frame_id: str = 'base', tolerance: float = 0.0, timeout: float = 120.0,
              status_wait: float = 3.0) -> ClientResult | None:
-        """Call the service; None on timeout (the caller may cancel).  ``start`` None: empty start."""
+        """
+        Call the service; None on timeout (the caller may cancel).
+
+        ``start`` None: empty start.
+        """
         stamp = self._stamp()
         request = GetPlan.Request()
         request.goal = conv.pose_to_pose_stamped(goal[0], goal[1], frame_id, stamp)
@@ -243,7 +253,8 @@ def format_result(result: ClientResult) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog='cable-hexapod-plan', description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog='cable-hexapod-plan',
+                           description=__doc__.strip().splitlines()[0])
     parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN',
                         help='goal pose: pose X Y Z QX QY QZ QW | tt PHI THETA SIGMA | params ... '
                              '| QUERY')

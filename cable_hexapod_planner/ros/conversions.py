@@ -1,4 +1,5 @@
-"""Every conversion between ROS 2 messages and the planner's numpy data (and nothing else).
+"""
+Every conversion between ROS 2 messages and the planner's numpy data (and nothing else).
 
 Poses: geometry_msgs/PoseStamped <-> (position (3,) [m], quaternion (4,) x y z w).
 Paths: poses -> nav_msgs/Path and back.  Trajectories: TimedTrajectory ->
@@ -56,9 +57,11 @@ def pose_stamped_to_pose(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
 
 
 def is_empty_pose_stamped(msg: PoseStamped) -> bool:
-    """An unset pose: empty frame_id, position 0 and a zero (or default identity) quaternion.
+    """
+    Tell whether a pose is unset.
 
-    A default-constructed PoseStamped() is empty.
+    Unset: empty frame_id, position 0 and a zero (or default identity) quaternion.  A
+    default-constructed PoseStamped() is empty.
     """
     p, q = pose_stamped_to_pose(msg)
     return (msg.header.frame_id == '' and not np.any(p)
@@ -67,7 +70,7 @@ def is_empty_pose_stamped(msg: PoseStamped) -> bool:
 
 def pose_to_pose_stamped(position: Sequence[float], quaternion: Sequence[float], frame_id: str,
                          stamp: Time | None = None) -> PoseStamped:
-    """PoseStamped from a position [m] and a quaternion (x, y, z, w)."""
+    """Return a PoseStamped from a position [m] and a quaternion (x, y, z, w)."""
     msg = PoseStamped()
     msg.header.frame_id = frame_id
     if stamp is not None:
@@ -93,12 +96,12 @@ def path_to_msg(positions: np.ndarray, quaternions: np.ndarray, frame_id: str,
 
 
 def empty_path(frame_id: str, stamp: Time | None = None) -> Path:
-    """The failure answer: a Path without poses."""
+    """Return the failure answer: a Path without poses."""
     return path_to_msg(np.zeros((0, 3)), np.zeros((0, 4)), frame_id, stamp)
 
 
 def path_msg_to_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
-    """positions (N, 3) and quaternions (N, 4) x y z w of a Path."""
+    """Return positions (N, 3) and quaternions (N, 4) x y z w of a Path."""
     if not msg.poses:
         return np.zeros((0, 3)), np.zeros((0, 4))
     pairs = [pose_stamped_to_pose(p) for p in msg.poses]
@@ -107,10 +110,12 @@ def path_msg_to_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
 
 # -- winch trajectories ----------------------------------------------------------------------
 def trajectory_to_joint_trajectory(traj: Any, joint_names: Sequence[str]) -> JointTrajectory:
-    """JointTrajectory of a TimedTrajectory: positions = cable lengths [m], velocities [m/s].
+    """
+    Return the JointTrajectory of a TimedTrajectory.
 
-    header.stamp is 0 ("start now"), time_from_start strictly increasing from > 0, the last
-    velocity 0; accelerations are left empty (the controller then uses cubic splines).
+    Positions = cable lengths [m], velocities [m/s].  header.stamp is 0 ("start now"),
+    time_from_start strictly increasing from > 0, the last velocity 0; accelerations are left
+    empty (the controller then uses cubic splines).
     """
     names = list(joint_names)
     if len(names) != traj.lengths.shape[1]:
@@ -168,7 +173,7 @@ def _value_text(value: Any) -> str:
 def status_array(name: str, status: str, message: str, values: Mapping[str, Any],
                  stamp: Time | None = None, hardware_id: str = '',
                  level: bytes | None = None) -> DiagnosticArray:
-    """DiagnosticArray with one status; ``values`` become KeyValues (``status`` first)."""
+    """Return a DiagnosticArray with one status; ``values`` become KeyValues (``status`` first)."""
     entry = DiagnosticStatus(level=status_level(status) if level is None else level, name=name,
                              message=message, hardware_id=hardware_id)
     entry.values = [KeyValue(key='status', value=status)] + [
@@ -181,7 +186,7 @@ def status_array(name: str, status: str, message: str, values: Mapping[str, Any]
 
 
 def diagnostic_values(entry: DiagnosticStatus) -> dict[str, str]:
-    """KeyValues of a DiagnosticStatus as a dict."""
+    """Return the KeyValues of a DiagnosticStatus as a dict."""
     return {kv.key: kv.value for kv in entry.values}
 
 
@@ -192,7 +197,7 @@ def level_name(level: bytes | int) -> str:
 
 # -- parameters ------------------------------------------------------------------------------
 def parameter_value_to_python(value: ParameterValue) -> Any:
-    """The Python value of an rcl_interfaces/ParameterValue (None when not set)."""
+    """Return the Python value of an rcl_interfaces/ParameterValue (None when not set)."""
     kind = value.type
     if kind == ParameterType.PARAMETER_BOOL:
         return value.bool_value

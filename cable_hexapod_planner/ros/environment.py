@@ -20,7 +20,8 @@ DOMAIN_IDS = range(1, 102)
 
 def local_environment(discovery: str, domain_id: int | None = None,
                       base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """A copy of ``base`` (default: os.environ) with discovery kept on this machine.
+    """
+    Return a copy of ``base`` (default: os.environ) with discovery kept on this machine.
 
     ``domain_id`` None keeps the base's ROS_DOMAIN_ID, or picks one from the PID.
     """

@@ -16,7 +16,7 @@ COMMANDS = 'winch_controller/commands'  # std_msgs/Float64MultiArray
 
 
 def full_name(name: str, namespace: str = '/') -> str:
-    """The full name of one of the names above in a namespace ('/' by default)."""
+    """Return the full name of one of the names above in a namespace ('/' by default)."""
     ns = namespace.rstrip('/')
     if name.startswith('~/'):
         return f'{ns}/{NODE_NAME}/{name[2:]}'

@@ -1,4 +1,5 @@
-"""Main job: the planner node in a subprocess plans the prototype's motion q1 -> q2 -> q3 (Sec. V-B).
+"""
+Main job: the planner node in a subprocess plans the prototype's motion q1 -> q2 -> q3 (Sec. V-B).
 
     python -m cable_hexapod_planner.ros.main_job [--config FILE] [--rrd PATH] [--legs q1,q2,q3]
                                                  [--timeout S] [--keep-log]
@@ -36,7 +37,7 @@ NODE_SCRIPT = 'cable-hexapod-planner-node'
 
 
 def node_command(config: Path, rrd: Path) -> list[str]:
-    """The node's console script (beside this Python, else on PATH, else ``python -m``)."""
+    """Return the node's console script (beside this Python, else on PATH, else ``python -m``)."""
     script = Path(sys.executable).with_name(NODE_SCRIPT)
     found = str(script) if script.exists() else shutil.which(NODE_SCRIPT)
     head = [found] if found else [sys.executable, '-m', 'cable_hexapod_planner.ros.node']
@@ -117,7 +118,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = OneLineParser(prog='python -m cable_hexapod_planner.ros.main_job',
-                           description=__doc__.splitlines()[0])
+                           description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', help=f'params YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--rrd', default='main_job.rrd',
                         help='rerun recording to write (default main_job.rrd)')

@@ -137,7 +137,7 @@ class CableHexapodPlannerNode(Node):
 
     @property
     def _settings(self):
-        """The node settings in effect."""
+        """Return the node settings in effect."""
         return self._configuration.node
 
     # -- parameters --------------------------------------------------------------------------
@@ -168,8 +168,12 @@ class CableHexapodPlannerNode(Node):
         return values
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """Validation: each value alone; once running, the whole set with the changes, built into
-        the configuration that will be applied."""
+        """
+        Validate a parameter change: each value alone, and once running the whole set.
+
+        Once running, the whole set with the changes is built into the configuration that will
+        be applied.
+        """
         for p in params:
             if p.type_ != Parameter.Type.NOT_SET:
                 reason = check_parameter(p.name, p.value)

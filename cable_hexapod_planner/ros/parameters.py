@@ -53,7 +53,7 @@ class NodeConfiguration:
 
 
 def descriptor(name: str) -> ParameterDescriptor:
-    """The ROS descriptor of a parameter, from its row."""
+    """Return the ROS descriptor of a parameter, from its row."""
     r = settings.row(name)
     text = f'{r.description} [{r.unit}]' if r.unit else r.description
     out = ParameterDescriptor(description=text, additional_constraints=r.rule(),
@@ -67,7 +67,8 @@ def descriptor(name: str) -> ParameterDescriptor:
 
 
 def declared_defaults(overrides: set[str]) -> dict[str, Any]:
-    """Name -> default of every parameter to declare, given the names of the overrides.
+    """
+    Name -> default of every parameter to declare, given the names of the overrides.
 
     Geometry and queries default to the shipped config, unless the overrides define a robot
     of their own (its anchors: then every geometry value must come from them, nothing is mixed
@@ -105,7 +106,11 @@ def check_parameter(name: str, value: Any) -> str:
 
 
 def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
-    """The configuration of a complete set of values; ParameterError with the first reason."""
+    """
+    Build the configuration of a complete set of values.
+
+    ParameterError with the first reason.
+    """
     values = {k: _plain(v) for k, v in values.items()}
     for name, value in values.items():
         reason = check_parameter(name, value)
@@ -135,7 +140,11 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
 
 
 def _plain(value: Any) -> Any:
-    """A parameter value as plain Python (ROS gives arrays as array.array or numpy arrays)."""
+    """
+    Return a parameter value as plain Python.
+
+    ROS gives arrays as array.array or numpy arrays.
+    """
     if isinstance(value, (str, bool, int, float)) or value is None:
         return value
     return list(value)

@@ -28,8 +28,12 @@ from ..planning.trajectory import check_trajectory, time_cable_path, TimedTrajec
 
 @dataclass
 class Outcome:
-    """What one request ends with: a status value, its message and values, the answer path,
-    and (found only) the verified timed trajectory and the planned path."""
+    """
+    What one request ends with.
+
+    A status value, its message and values, the answer path, and (found only) the verified
+    timed trajectory and the planned path.
+    """
 
     status: str
     message: str
@@ -40,14 +44,18 @@ class Outcome:
 
 
 def refused(status: str, message: str, frame_id: str, **values: Any) -> Outcome:
-    """An outcome without a path."""
+    """Return an outcome without a path."""
     return Outcome(status, message, values, conv.empty_path(frame_id))
 
 
 def request_start(request: GetPlan.Request, frame_id: str,
                   last_goal: Pose | None) -> Pose | Outcome:
-    """The start of a request: its pose, the end of the last plan for an empty start, or the
-    refusal (wrong frame, no previous goal, bad tolerance)."""
+    """
+    Return the start of a request.
+
+    That is its pose, the end of the last plan for an empty start, or the refusal (wrong frame,
+    no previous goal, bad tolerance).
+    """
     tolerance = float(request.tolerance)
     if not (math.isfinite(tolerance) and tolerance >= 0):
         return refused(PlanStatus.INVALID_REQUEST.value,

@@ -1,2 +1,5 @@
-"""Drawing: rerun recordings and matplotlib C-space maps; the only modules that import rerun
-or matplotlib."""
+"""
+Drawing: rerun recordings and matplotlib C-space maps.
+
+The only modules that import rerun or matplotlib.
+"""

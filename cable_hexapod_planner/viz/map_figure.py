@@ -1,6 +1,9 @@
-"""Matplotlib figures of C-space maps and tension envelopes along paths (Figs. 7 and 8); with
-rerun_recording.py the only drawing code.  Matplotlib is imported inside the functions, so the
-package imports without it."""
+"""
+Matplotlib figures of C-space maps and tension envelopes along paths (Figs. 7 and 8).
+
+With rerun_recording.py the only drawing code.  Matplotlib is imported inside the functions,
+so the package imports without it.
+"""
 
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ GREEK = {'phi': '\u03c6', 'theta': '\u03b8', 'sigma': '\u03c3', 'alpha1': '\u03b
 
 
 def require_matplotlib() -> None:
-    """ValueError with the install hint when matplotlib is missing."""
+    """Raise ValueError with the install hint when matplotlib is missing."""
     try:
         import matplotlib  # noqa: F401 - imported by the drawing functions when they run
     except ImportError:
@@ -64,7 +67,11 @@ def query_title(legs: Sequence[tuple[str, str]]) -> str:
 
 # -- figures ----------------------------------------------------------------------------------
 def _figure(size: tuple[int, int], dpi: int = 100):
-    """A pyplot-free Figure (rendered by Agg on savefig: no display, no global backend change)."""
+    """
+    Return a pyplot-free Figure.
+
+    It is rendered by Agg on savefig: no display, no global backend change.
+    """
     from matplotlib.figure import Figure
 
     width, height = size
@@ -103,7 +110,11 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
              paths: Sequence[PathDoc] = (), leg_names: Sequence[tuple[str, str]] = (),
              straight: bool = False, atlas: bool = False,
              size: tuple[int, int] = (1200, 760)) -> Path:
-    """Draw the map (Fig. 7 conventions) with queries, paths, straight lines and atlases; save to out."""
+    """
+    Draw the map (Fig. 7 conventions) and save it to out.
+
+    With queries, paths, straight lines and atlases.
+    """
     from matplotlib.collections import LineCollection
     from matplotlib.colors import ListedColormap
     from matplotlib.lines import Line2D
@@ -251,7 +262,11 @@ def _pi_ticks(ax, xr: tuple[float, float], yr: tuple[float, float]) -> None:
 def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robot: HexapodRobot,
                   leg_names: Sequence[tuple[str, str]] = (),
                   size: tuple[int, int] = (1200, 760)) -> Path:
-    """Tension envelope (f0 -/+ v per cable, inset of Fig. 7) and cable lengths along the paths, with limits."""
+    """
+    Draw the tension envelope and the cable lengths along the paths, with limits.
+
+    The envelope is f0 -/+ v per cable, as in the inset of Fig. 7.
+    """
     import matplotlib as mpl
     from matplotlib.lines import Line2D
 

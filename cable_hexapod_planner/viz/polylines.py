@@ -1,5 +1,8 @@
-"""Polylines over the two parameters of a map: straight lines and periodic axes wrapped into
-the drawn range (pure numpy; used by the drawing)."""
+"""
+Polylines over the two parameters of a map (pure numpy; used by the drawing).
+
+Straight lines, and periodic axes wrapped into the drawn range.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +12,21 @@ import numpy as np
 
 
 def straight_line(start: np.ndarray, goal: np.ndarray, samples: int = 400) -> np.ndarray:
-    """The straight interpolation start -> goal in parameter space (the naive path of Sec. V), (samples, k)."""
+    """
+    Return the straight interpolation start -> goal in parameter space, (samples, k).
+
+    It is the naive path of Sec. V.
+    """
     t = np.linspace(0.0, 1.0, samples)[:, None]
     return (1.0 - t) * np.asarray(start, float) + t * np.asarray(goal, float)
 
 
 def periodic_polyline(points: np.ndarray, periodic: Sequence[bool],
                       ranges: Sequence[tuple[float, float]]) -> np.ndarray:
-    """A polyline (N, 2) for drawing on [x0, x1] x [y0, y1], periodic axes wrapped into their range.
+    """
+    Return a polyline (N, 2) for drawing on [x0, x1] x [y0, y1].
+
+    Periodic axes are wrapped into their range.
 
     Consecutive points are joined the short way round a periodic axis; where that crosses the
     range's edge the line runs to the edge, breaks (a NaN row) and goes on from the opposite edge,
@@ -69,7 +79,7 @@ def periodic_polyline(points: np.ndarray, periodic: Sequence[bool],
 
 
 def polyline_pieces(line: np.ndarray) -> list[np.ndarray]:
-    """The NaN-separated pieces of a polyline, each (n >= 2, 2)."""
+    """Return the NaN-separated pieces of a polyline, each (n >= 2, 2)."""
     breaks = np.flatnonzero(np.isnan(line[:, 0]))
     pieces = np.split(line, breaks)
     pieces = [p[1:] if i else p for i, p in enumerate(pieces)]

@@ -1,4 +1,5 @@
-"""Rerun visualisation of the robot, its plans and the atlas: the only module importing rerun.
+"""
+Rerun visualisation of the robot, its plans and the atlas: the only module importing rerun.
 
 Headless only: a :class:`Visualizer` saves to an .rrd file or connects to a running viewer
 (gRPC URL); it never spawns a viewer.  What it logs (entity paths, base frame, SI units):
@@ -11,7 +12,8 @@ static
   world/wrench/ellipsoid      Ellipsoids3D, the force part of the wrench ellipsoid K
                               (projection onto the forces, drawn at ``force_scale`` m/N)
   wrench/ellipsoid            TextDocument, centre w0, matrix E and load point of K
-  constraint                  TextDocument, the pose constraint (world/constraint/sphere: its sphere)
+  constraint                  TextDocument, the pose constraint
+                              (world/constraint/sphere: its sphere)
   plots/tension/limits/*      Scalars, f_min and f_max (one row per plan start and end)
 
 per plan, on the timelines ``time`` (trajectory time [s], plans one after the other) and
@@ -95,7 +97,10 @@ class Visualizer:
         return cls(rec)
 
     def close(self, timeout: float = 10.0) -> str:
-        """Flush and close the sink (the .rrd file is complete afterwards); "" or why not all was sent.
+        """
+        Flush and close the sink (the .rrd file is complete afterwards).
+
+        Returns "" or why not all was sent.
 
         Never raises: with mode "connect" and no viewer listening, the data is dropped.
         """
@@ -159,10 +164,11 @@ class Visualizer:
     def log_plan(self, robot: HexapodRobot, path: CablePath, times: np.ndarray | None = None,
                  atlas: dict | None = None, constraint: Any = None,
                  indices: np.ndarray | None = None) -> None:
-        """A found path: platform, cables, load point, series and the atlas, after earlier plans.
+        """
+        Log a found path: platform, cables, load point, series and the atlas, after earlier plans.
 
-        ``times`` (M,) with ``indices`` (M,) into the path's samples: the trajectory timing; without
-        them the path parameter s is the time axis.
+        ``times`` (M,) with ``indices`` (M,) into the path's samples: the trajectory timing;
+        without them the path parameter s is the time axis.
         """
         rec = self.rec
         if indices is None:

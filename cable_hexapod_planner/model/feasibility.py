@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .orientation import tilt_torsion_derivatives, tilt_torsion_to_matrix
+from .orientation import quaternion_to_matrix, tilt_torsion_derivatives, tilt_torsion_to_matrix
 from .robot import HexapodRobot, ModelError, N_CABLES, skew
 
 MARGIN_GROUPS: tuple[str, ...] = ('tension_low', 'tension_high', 'length_low', 'length_high')
@@ -214,3 +214,19 @@ def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
     margins[~ok] = np.nan
     dmargins[~ok] = np.nan
     return margins, dmargins, ok
+
+
+def singular_everywhere(robot: HexapodRobot, samples: int = 64) -> bool:
+    """
+    Tell whether J is singular at every one of ``samples`` poses spread over the workspace.
+
+    Positions within the cables' reach of the base anchors, rotations uniform on SO(3) (a fixed
+    seed: the answer is deterministic).  A robot whose anchors make J singular everywhere (the
+    geometric cases are refused by HexapodRobot itself) fails here.
+    """
+    rng = np.random.default_rng(20260101)
+    center = robot.base_anchors.mean(axis=0)
+    reach = float(np.max(robot.length_max))
+    p = center + reach * rng.uniform(-1.0, 1.0, (samples, 3))
+    rot = quaternion_to_matrix(rng.normal(size=(samples, 4)))   # normalised: uniform on SO(3)
+    return not bool(np.any(evaluate(robot, p, rot).nonsingular))

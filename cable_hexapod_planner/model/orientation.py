@@ -107,6 +107,8 @@ def check_unit_quaternion(q: np.ndarray, tol: float = 1e-6) -> np.ndarray:
         raise ValueError(f'quaternion must have 4 components (x, y, z, w), got shape {q.shape}')
     if not np.all(np.isfinite(q)):
         raise ValueError('quaternion has non-finite components')
+    if np.any(np.abs(q) > 1.0 + tol):   # before the norm, which could overflow
+        raise ValueError(f'quaternion is not unit: a component exceeds 1 + {tol:g}')
     norm = np.linalg.norm(q, axis=-1)
     worst = float(np.max(np.abs(norm - 1.0)))
     if worst > tol:

@@ -17,6 +17,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
+from .feasibility import singular_everywhere
+from .pose_parameters import convert_params
 from .robot import HexapodRobot, LIMIT_NAMES, ModelError, N_CABLES, WrenchEllipsoid
 from .. import settings
 
@@ -98,8 +100,9 @@ def _robot(params: Mapping[str, Any]) -> HexapodRobot:
         raise ModelError(str(exc)) from None
 
 
-def _constraint(params: Mapping[str, Any]) -> ParametricConstraint:
-    kind = params.get('constraint.type')
+def _constraint(params: Mapping[str, Any], kind: str | None = None) -> ParametricConstraint:
+    """Build the constraint of constraint.type (or ``kind``) from its constraint.* values."""
+    kind = params.get('constraint.type') if kind is None else kind
     try:
         settings.check('constraint.type', kind)
     except settings.SettingError as exc:
@@ -121,17 +124,48 @@ def _constraint(params: Mapping[str, Any]) -> ParametricConstraint:
         raise ModelError(f'constraint: {exc}') from exc
 
 
+def _relatives(params: Mapping[str, Any], size: int) -> list[tuple[str, ParametricConstraint]]:
+    """Return (type, constraint) of the ``size``-parameter constraints the values define."""
+    out = []
+    for kind in CONSTRAINT_TYPES:
+        try:
+            relative = _constraint(params, kind)
+        except ModelError:
+            continue    # its constraint.* parameters are not all there
+        if relative.dim == size:
+            out.append((kind, relative))
+    return out
+
+
 def _query(params: Mapping[str, Any], key: str, constraint: ParametricConstraint) -> np.ndarray:
+    """
+    Return a named query as parameters of the constraint.
+
+    A query written for a relative of the constraint that the parameters also define (the
+    sphere's q2 when constraint.type is free or sphere_free_torsion, a slice's angles when it
+    is free) is converted, as the command line's --constraint does; the pose stays the same.
+    """
     lam = _numbers(params, key)
-    if lam.size != constraint.dim:
-        raise ModelError(f'{key} must have {constraint.dim} '
-                         f"number{'s' if constraint.dim > 1 else ''}, got {lam.size}")
-    return lam
+    if lam.size == constraint.dim:
+        return lam
+    wanted = f"{key} must have {constraint.dim} number{'s' if constraint.dim > 1 else ''}"
+    relatives = _relatives(params, lam.size)
+    if len(relatives) != 1:
+        raise ModelError(f'{wanted}, got {lam.size}')
+    kind, relative = relatives[0]
+    try:
+        return convert_params(lam, relative, constraint)
+    except ValueError as exc:
+        raise ModelError(f'{wanted}, or be a pose of it as {kind} parameters; as {kind} '
+                         f'parameters it is not: {exc}') from None
 
 
 def config_from_parameters(params: Mapping[str, Any], source: Path | None = None) -> PlannerConfig:
     """Build and validate a PlannerConfig from flat dotted parameter names (YAML or ROS node)."""
     robot = _robot(params)
+    if singular_everywhere(robot):
+        raise ModelError('robot.base_anchors and robot.platform_anchors make the force Jacobian J '
+                         'singular at every pose tried: no pose is wrench-feasible')
     constraint = _constraint(params)
     queries = {key.split('.', 1)[1]: _query(params, key, constraint)
                for key in params if key.startswith('queries.')}

@@ -121,6 +121,23 @@ class WrenchEllipsoid:
         return np.swapaxes(t_inv, -1, -2) @ self.matrix @ t_inv
 
 
+def _check_spread(anchors: np.ndarray, name: str) -> None:
+    """
+    Refuse anchors on one point or one line: J is then singular at every pose.
+
+    Cables through one point balance no moment about it; cables all meeting one line are six
+    lines of a singular linear complex, linearly dependent whatever the pose.
+    """
+    spread = np.linalg.svd(anchors - anchors.mean(axis=0), compute_uv=False)
+    scale = max(float(np.abs(anchors).max()), 1e-300)
+    if spread[0] <= 1e-9 * scale:
+        raise ModelError(f'{name} are all one point: the force Jacobian J is singular at '
+                         f'every pose')
+    if spread[1] <= 1e-9 * spread[0]:
+        raise ModelError(f'{name} are on one line: the force Jacobian J is singular at every '
+                         f'pose')
+
+
 @dataclass(frozen=True)
 class HexapodRobot:
     """A general cable hexapod: anchors a_i (F1), b_i (F2), per-cable length and tension limits."""
@@ -161,6 +178,27 @@ class HexapodRobot:
         if not self.platform_radius > 0.0:
             raise ModelError('platform_anchors are all at the platform origin: the platform '
                              'radius is 0')
+        _check_spread(self.base_anchors, 'base_anchors')
+        _check_spread(self.platform_anchors, 'platform_anchors')
+        for i in range(N_CABLES):
+            for j in range(i):
+                if np.array_equal(self.base_anchors[i], self.base_anchors[j]) and \
+                        np.array_equal(self.platform_anchors[i], self.platform_anchors[j]):
+                    raise ModelError(f'cables {j + 1} and {i + 1} have the same anchors at both '
+                                     f'ends: the force Jacobian J is singular at every pose')
+
+    @property
+    def reach(self) -> tuple[np.ndarray, float]:
+        """
+        Return the ball (centre, radius [m]) holding every reachable platform origin P.
+
+        Centred on the base anchors' centroid; no cable is longer than length_max, so P is never
+        farther than the farthest base anchor plus the longest cable plus the platform radius.
+        """
+        center = self.base_anchors.mean(axis=0)
+        radius = (float(np.max(np.linalg.norm(self.base_anchors - center, axis=1)))
+                  + float(np.max(self.length_max)) + self.platform_radius)
+        return center, radius
 
     @property
     def platform_radius(self) -> float:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+import math
 import time
 
 import numpy as np
@@ -153,6 +154,10 @@ class Planner:
             strat = Strategy.parse(strategy or s.strategy)
         except ValueError as exc:
             return PlanResult(PlanStatus.INVALID_REQUEST, str(exc), stats=self._stats(t0, 0, 0, 0))
+        if not (math.isfinite(goal_tolerance) and goal_tolerance >= 0.0):
+            return PlanResult(PlanStatus.INVALID_REQUEST,
+                              f'goal tolerance must be finite and >= 0, got {goal_tolerance!r}',
+                              stats=self._stats(t0, 0, 0, 0))
         params = self._request_params(start, goal, t0)
         if isinstance(params, PlanResult):
             return params
@@ -170,6 +175,11 @@ class Planner:
             return PlanResult(PlanStatus.INVALID_REQUEST, 'start and goal are the same pose',
                               stats=self._stats(t0, 0, 0, 0))
         cost = self.cost_function(strat)
+        if goal_tolerance > 0.0 and goal_tolerance >= cost.heuristic(xs, xg):
+            return PlanResult(PlanStatus.INVALID_REQUEST,
+                              f'goal tolerance {goal_tolerance:g} is not below the distance from '
+                              f'start to goal ({cost.heuristic(xs, xg):.4g}): the start meets it',
+                              stats=self._stats(t0, 0, 0, 0))
         deadline = t0 + (s.timeout if timeout is None else timeout)
         limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts, deadline=deadline,
                               cancelled=cancelled, progress=progress,
@@ -204,8 +214,16 @@ class Planner:
                         t0: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:
         """Return lambda of both ends, or the result that refuses the request."""
         params = []
+        center, radius = self.robot.reach
         for name, waypoint, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
                                     ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
+            position = np.asarray(waypoint.position if isinstance(waypoint, Pose) else [], float)
+            if position.shape == (3,) and np.all(np.isfinite(position)) \
+                    and not np.all(np.abs(position - center) <= radius):
+                return PlanResult(PlanStatus.INVALID_REQUEST,
+                                  f'{name} position is beyond the reach of the cables (more than '
+                                  f'{radius:.3g} m from the base anchors)',
+                                  stats=self._stats(t0, 0, 0, 0))
             try:
                 params.append(waypoint_params(self.constraint, waypoint))
             except OffConstraintError as exc:

@@ -70,6 +70,8 @@ Changes made while a plan runs are applied when it ends.  ``trajectory.joint_nam
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+import re
 import sys
 import threading
 import time
@@ -87,7 +89,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -97,17 +99,29 @@ from . import interface as names
 from .parameters import (build_configuration, check_parameter, declared_defaults, descriptor,
                          NodeConfiguration, ParameterError)
 from .plan_requests import Outcome, plan_request, refused
+from ..files.ros_arguments import (check_parameters_file, command_line_parameters,
+                                   parameter_files)
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner
-from ..planning.status import ServiceStatus
+from ..planning.status import ExitCode, ServiceStatus
 
 EXECUTOR_THREADS = 8
+#: request queues of the services: every request of a burst is kept until it is answered (the
+#: default, keep the last 10, drops the rest of a burst without a word to the caller)
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class CableHexapodPlannerNode(Node):
     """The planner node (see the module docstring for its interface)."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, argv: Sequence[str] = (), **kwargs: Any) -> None:
+        # -p values win over the parameter files, whatever their type (rcl keeps a file's
+        # number over a -p array): the node's own command line and its cli_args
+        given = command_line_parameters([*argv, *(kwargs.get('cli_args') or [])],
+                                        names.NODE_NAME)
+        kwargs['parameter_overrides'] = [Parameter(name, value=value)
+                                         for name, value in given.items()] + list(
+            kwargs.get('parameter_overrides', None) or [])
         super().__init__(names.NODE_NAME, **kwargs)
         self._state_lock = threading.Lock()     # guards planner/config swaps and _pending
         self._plan_lock = threading.Lock()      # held while a plan runs: one at a time
@@ -213,7 +227,7 @@ class CableHexapodPlannerNode(Node):
         if self._planner is None or configuration.geometry != previous.geometry:
             if self._planner is not None:
                 self.get_logger().info('geometry changed: model rebuilt, atlas dropped')
-            self._planner = Planner(config.robot, config.constraint, configuration.planner)
+            self._planner = configuration.fresh_planner
             self._last_goal = None
             if self._viz is not None:
                 self._viz.log_robot(config.robot, config.constraint)
@@ -234,8 +248,10 @@ class CableHexapodPlannerNode(Node):
         self._trajectory_pub = self.create_publisher(JointTrajectory, names.JOINT_TRAJECTORY, 10)
         self._commands_pub = self.create_publisher(Float64MultiArray, names.COMMANDS, 10)
         self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
+                                                 qos_profile=SERVICE_QOS,
                                                  callback_group=self._plan_group)
         self._cancel_service = self.create_service(Trigger, names.CANCEL, self._on_cancel,
+                                                   qos_profile=SERVICE_QOS,
                                                    callback_group=self._control_group)
         self._status_name = f'{self.get_fully_qualified_name()}: plan_path'
         rerun = configuration.rerun
@@ -375,27 +391,45 @@ class CableHexapodPlannerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console script ``cable-hexapod-planner-node``: spin the node until SIGINT / SIGTERM."""
-    argv = sys.argv if args is None else args
-    rclpy.init(args=argv)
+    """
+    Run the console script ``cable-hexapod-planner-node``: the node until SIGINT / SIGTERM.
+
+    Bad parameters (a parameter file rcl cannot read, a ``-p`` value, a value the settings
+    refuse) end the process with one ``error:`` line and exit code 2, never a traceback.
+    """
+    argv = list(sys.argv if args is None else args)
     node = None
     code = 0
     try:
-        node = CableHexapodPlannerNode()
+        for path in parameter_files(argv):
+            check_parameters_file(path)
+        command_line_parameters(argv, names.NODE_NAME)
+        _init_rclpy(argv)
+        node = CableHexapodPlannerNode(argv=argv)
         executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ParameterError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
+    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
         print(f"error: {names.NODE_NAME}: invalid parameters: {' '.join(str(exc).split())}",
               file=sys.stderr)
-        code = 2
+        code = int(ExitCode.BAD_INPUT)
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _init_rclpy(argv: list[str]) -> None:
+    """Call rclpy.init; its failure to read the ROS arguments becomes a one-line ValueError."""
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as exc:   # rclpy's RCLError: rcl could not parse the arguments
+        text = ' '.join(str(exc).split())
+        found = re.search(r"Couldn't parse (.*?)(?:, at /|$)", text)
+        raise ValueError(f'rcl could not parse {found.group(1)}' if found else text) from None
 
 
 if __name__ == '__main__':

@@ -19,6 +19,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, read_parameters, shipped_config_path
 from ..model.parameters import config_from_parameters, PlannerConfig
+from ..planning.planner import Planner
 from ..planning.planner_settings import PlannerSettings
 from ..planning.trajectory import TrajectoryLimits
 
@@ -50,6 +51,9 @@ class NodeConfiguration:
     node: NodeSettings
     geometry: tuple
     rerun: dict[str, str]
+    #: a planner built for this geometry and these settings: validation builds what the node
+    #: applies when the geometry changes
+    fresh_planner: Planner
 
 
 def descriptor(name: str) -> ParameterDescriptor:
@@ -123,6 +127,7 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
             {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('planner.')})
         limits = TrajectoryLimits(**{n: values[f'trajectory.{n}']
                                      for n in TrajectoryLimits.names()})
+        fresh = Planner(config.robot, config.constraint, planner)
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
     rerun = {n: values[f'rerun.{n}'] for n in settings.section(settings.NODE, 'rerun')}
@@ -136,7 +141,7 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
                         stream_rate=values['trajectory.stream_rate'])
     geometry = tuple(sorted((k, _frozen(v)) for k, v in values.items()
                             if k.startswith(GEOMETRY_PREFIXES)))
-    return NodeConfiguration(config, planner, node, geometry, rerun)
+    return NodeConfiguration(config, planner, node, geometry, rerun, fresh)
 
 
 def _plain(value: Any) -> Any:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-import math
 import time
 from typing import Any
 
@@ -54,12 +53,8 @@ def request_start(request: GetPlan.Request, frame_id: str,
     Return the start of a request.
 
     That is its pose, the end of the last plan for an empty start, or the refusal (wrong frame,
-    no previous goal, bad tolerance).
+    no previous goal); the planner checks the tolerance.
     """
-    tolerance = float(request.tolerance)
-    if not (math.isfinite(tolerance) and tolerance >= 0):
-        return refused(PlanStatus.INVALID_REQUEST.value,
-                       f'tolerance must be finite and >= 0, got {tolerance}', frame_id)
     if request.goal.header.frame_id != frame_id:
         return refused(ServiceStatus.WRONG_FRAME.value,
                        f'goal frame_id {request.goal.header.frame_id!r} is not {frame_id!r}',

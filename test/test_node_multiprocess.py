@@ -242,3 +242,41 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
     assert {'/world/platform', '/world/cables', '/world/atlas/centres', '/world/wrench/ellipsoid',
             '/plots/tension/cable_1/min', '/plots/cable_length/cable_6'} <= entities
+
+
+def test_a_burst_of_100_requests_from_four_processes_is_all_answered(tmp_path):
+    """
+    Four client processes send 25 requests each at once: 100 answers, none lost.
+
+    One plan runs at a time: a request that arrives while it runs is answered ``busy`` at once
+    (no queue), so every answer is found or busy, and at least one is found.
+    """
+    env = ros_multiprocess_env()
+    node_log = open(tmp_path / 'node.log', 'w')
+    node = subprocess.Popen([str(NODE_SCRIPT), '--ros-args', '--params-file', str(ROBOT2)],
+                            env=env, stdout=node_log, stderr=subprocess.STDOUT)
+    clients = []
+    try:
+        warm = run_client(env, '--start', 'q1', '--goal', 'q2', '--wait', '60')
+        assert warm.returncode == 0, warm.stdout + warm.stderr
+        for _ in range(4):
+            start_client(clients, env, '--start', 'q2', '--goal', 'q1', '--repeat', '25',
+                         '--json', '--wait', '30', '--timeout', '120')
+        answers = []
+        for proc in clients:
+            code, out, err = finish(proc, timeout=180)
+            assert code in (0, 1), err
+            answers += [json.loads(line) for line in out.splitlines() if line.strip()]
+        assert len(answers) == 100
+        statuses = [a['status'] for a in answers]
+        assert set(statuses) <= {'found', 'busy'}, statuses
+        assert statuses.count('found') >= 1
+        assert all(bool(a['poses']) == (a['status'] == 'found') for a in answers)
+    finally:
+        for proc in clients:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        code = stop(node)
+        node_log.close()
+    assert code == 0, (tmp_path / 'node.log').read_text()

@@ -60,9 +60,9 @@ def plan_document(result: PlanResult, **extra: Any) -> dict[str, Any]:
     return doc
 
 
-def dumps(doc: dict[str, Any]) -> str:
-    """Return the JSON text of a document (numpy scalars as numbers, no NaN)."""
-    return json.dumps(doc, indent=1, allow_nan=False, default=_json_default)
+def dumps(doc: dict[str, Any], indent: int | None = 1) -> str:
+    """Return the JSON of a document: numpy scalars as numbers, no NaN; indent None: one line."""
+    return json.dumps(doc, indent=indent, allow_nan=False, default=_json_default)
 
 
 def write_document(path: str | Path, doc: dict[str, Any]) -> None:

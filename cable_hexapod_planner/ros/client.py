@@ -38,7 +38,7 @@ from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
 from . import conversions as conv
-from .interface import PLAN_SERVICE
+from .interface import PLAN_SERVICE, SERVICE_QOS
 from .parameters import GEOMETRY_PREFIXES
 from ..cli.main import OneLineParser
 from ..cli.pose_tokens import parse_waypoint
@@ -48,6 +48,19 @@ from ..model.orientation import matrix_to_quaternion
 from ..model.parameters import config_from_parameters, PlannerConfig
 from ..model.pose_parameters import Pose, waypoint_pose
 from ..planning.status import exit_code, ExitCode
+
+#: a pose as (position [m], quaternion x y z w)
+Pose6 = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass
+class Pending:
+    """A request sent and not yet collected: its stamp key, future and send time."""
+
+    key: str
+    future: Any
+    sent: float
+    answered: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -95,7 +108,7 @@ class PlanClient:
         self.node = rclpy.create_node(node_name, context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self._plan = self.node.create_client(GetPlan, service)
+        self._plan = self.node.create_client(GetPlan, service, qos_profile=SERVICE_QOS)
         self._cancel = self.node.create_client(Trigger, f'{self.node_path}/cancel')
         self._statuses: dict[str, tuple[str, dict, str]] = {}
         self._last_stamp = 0
@@ -188,38 +201,68 @@ class PlanClient:
         response = self._call(self._cancel, Trigger.Request(), timeout)
         return bool(response and response.success)
 
-    def plan(self, goal: tuple[np.ndarray, np.ndarray],
-             start: tuple[np.ndarray, np.ndarray] | None,
-             frame_id: str = 'base', tolerance: float = 0.0, timeout: float = 120.0,
+    def plan(self, goal: Pose6, start: Pose6 | None, frame_id: str = 'base',
+             tolerance: float = 0.0, timeout: float = 120.0,
              status_wait: float = 3.0) -> ClientResult | None:
         """
         Call the service; None on timeout (the caller may cancel).
 
         ``start`` None: empty start.
         """
+        return self.plan_many([(goal, start)], frame_id, tolerance, timeout, status_wait)[0]
+
+    def plan_many(self, queries: Sequence[tuple[Pose6, Pose6 | None]], frame_id: str = 'base',
+                  tolerance: float = 0.0, timeout: float = 120.0,
+                  status_wait: float = 3.0) -> list[ClientResult | None]:
+        """
+        Send every (goal, start) request at once, then collect the answers.
+
+        None for a request not answered within ``timeout`` of the first being sent.
+        """
+        sent = [self.send(goal, start, frame_id, tolerance) for goal, start in queries]
+        return self.collect(sent, timeout, status_wait)
+
+    def send(self, goal: Pose6, start: Pose6 | None, frame_id: str = 'base',
+             tolerance: float = 0.0) -> Pending:
+        """Send one request without waiting (``start`` None: empty start)."""
         stamp = self._stamp()
-        request = GetPlan.Request()
+        request = GetPlan.Request(tolerance=float(tolerance))
         request.goal = conv.pose_to_pose_stamped(goal[0], goal[1], frame_id, stamp)
         if start is not None:
             request.start = conv.pose_to_pose_stamped(start[0], start[1], frame_id, stamp)
         else:
             request.start.pose.orientation.w = 0.0
-        request.tolerance = float(tolerance)
-        t0 = time.monotonic()
-        response = self._call(self._plan, request, timeout)
-        seconds = time.monotonic() - t0
-        if response is None:
+        pending = Pending(conv.stamp_to_str(stamp), self._plan.call_async(request),
+                          time.monotonic())
+        pending.future.add_done_callback(lambda _f: pending.answered.append(time.monotonic()))
+        return pending
+
+    def collect(self, sent: Sequence[Pending], timeout: float = 120.0,
+                status_wait: float = 3.0) -> list[ClientResult | None]:
+        """Wait for the answers and final statuses of sent requests (None: no answer)."""
+        self._spin_until(lambda: all(p.future.done() for p in sent), timeout)
+        keys = [p.key for p in sent if p.future.done()]
+        self._spin_until(lambda: all(k in self._statuses for k in keys), status_wait)
+        return [self._result(p) for p in sent]
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for ``seconds`` (e.g. while a sent request runs)."""
+        self._spin_until(lambda: False, seconds)
+
+    def _result(self, pending: Pending) -> ClientResult | None:
+        if not pending.future.done():
+            self._plan.remove_pending_request(pending.future)
             return None
-        key = conv.stamp_to_str(stamp)
-        self._spin_until(lambda: key in self._statuses, status_wait)
-        positions, quaternions = conv.path_msg_to_arrays(response.plan)
-        if key in self._statuses:
-            message, values, level = self._statuses.pop(key)
+        positions, quaternions = conv.path_msg_to_arrays(pending.future.result().plan)
+        if pending.key in self._statuses:
+            message, values, level = self._statuses.pop(pending.key)
             status = values.get('status', 'unknown')
         else:
             message, values, level = 'no status received', {}, ''
             status = 'found' if len(positions) else 'unknown'
-        return ClientResult(status, message, values, positions, quaternions, seconds, level)
+        answered = pending.answered[0] if pending.answered else time.monotonic()
+        return ClientResult(status, message, values, positions, quaternions,
+                            answered - pending.sent, level)
 
 
 # -- command line ------------------------------------------------------------------------------
@@ -270,7 +313,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--config', help='config YAML for query names and angle forms '
                         "(default: the node's own parameters)")
     parser.add_argument('--frame-id', help="frame of the poses (default: the node's frame_id)")
-    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--json', action='store_true', help='print one JSON object per answer')
+    parser.add_argument('--repeat', type=int, default=1, metavar='N',
+                        help='send N copies of the request at once (a burst: one is planned, '
+                             'the others answered, busy if it still runs); exit 0 if any found')
     return parser
 
 
@@ -296,14 +342,17 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
             return ExitCode.BAD_INPUT
-        result = client.plan(goal, start, frame, args.tolerance, args.timeout)
-        if result is None:
+        results = client.plan_many([(goal, start)] * args.repeat, frame, args.tolerance,
+                                   args.timeout)
+        if any(r is None for r in results):
             client.cancel()
             print(f'error: no answer from {args.service} within {args.timeout:g} s '
                   '(plan cancelled)', file=sys.stderr)
             return ExitCode.NO_ANSWER
-        print(dumps(result.to_json()) if args.json else format_result(result))
-        return ExitCode.SUCCESS if result.found else exit_code(result.status)
+        for result in results:
+            print(dumps(result.to_json(), indent=None) if args.json else format_result(result))
+        return min((ExitCode.SUCCESS if r.found else exit_code(r.status) for r in results),
+                   default=ExitCode.SUCCESS)
     finally:
         client.close()
 

@@ -1,9 +1,11 @@
 """
-The node's ROS interface: its name and the names of its services and topics, written once.
+The node's ROS interface: its name, the names of its services and topics, their QoS.
 
 Names starting with ``~/`` are private to the node (``<namespace>/cable_hexapod_planner/...``),
 the others relative to its namespace; the default full names are for a node in ``/``.
 """
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 NODE_NAME = 'cable_hexapod_planner'
 
@@ -25,3 +27,10 @@ def full_name(name: str, namespace: str = '/') -> str:
 
 #: the plan service of a node in the root namespace
 PLAN_SERVICE = full_name(PLAN_PATH)
+
+#: request queues of the services, on both sides: every request of a burst is kept until it is
+#: answered (the default, keep the last 10, drops the rest of a burst without a word)
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+#: ~/path: the last plan, for late subscribers too
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -89,7 +89,6 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -106,9 +105,6 @@ from ..planning.planner import Planner
 from ..planning.status import ExitCode, ServiceStatus
 
 EXECUTOR_THREADS = 8
-#: request queues of the services: every request of a burst is kept until it is answered (the
-#: default, keep the last 10, drops the rest of a burst without a word to the caller)
-SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class CableHexapodPlannerNode(Node):
@@ -241,17 +237,15 @@ class CableHexapodPlannerNode(Node):
         self._plan_group = ReentrantCallbackGroup()       # so a second request can be refused
         self._control_group = MutuallyExclusiveCallbackGroup()
         self._stream_group = MutuallyExclusiveCallbackGroup()
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(DiagnosticArray, names.PLAN_STATUS, 100)
-        self._path_pub = self.create_publisher(Path, names.PATH, latched)
+        self._path_pub = self.create_publisher(Path, names.PATH, names.LATCHED_QOS)
         self._trajectory_pub = self.create_publisher(JointTrajectory, names.JOINT_TRAJECTORY, 10)
         self._commands_pub = self.create_publisher(Float64MultiArray, names.COMMANDS, 10)
         self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
-                                                 qos_profile=SERVICE_QOS,
+                                                 qos_profile=names.SERVICE_QOS,
                                                  callback_group=self._plan_group)
         self._cancel_service = self.create_service(Trigger, names.CANCEL, self._on_cancel,
-                                                   qos_profile=SERVICE_QOS,
+                                                   qos_profile=names.SERVICE_QOS,
                                                    callback_group=self._control_group)
         self._status_name = f'{self.get_fully_qualified_name()}: plan_path'
         rerun = configuration.rerun

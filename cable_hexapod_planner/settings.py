@@ -10,10 +10,10 @@ FloatingPointRange / IntegerRange), the command-line overrides and the README ta
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields, replace
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 #: what kinds of value a row holds
 KINDS = ('bool', 'int', 'float', 'str', 'name', 'floats', 'names')
@@ -285,6 +285,34 @@ def section(rows: dict[str, Setting], prefix: str) -> dict[str, Setting]:
 def check(name: str, value: Any) -> None:
     """Raise SettingError naming the parameter unless ``value`` fits its row."""
     row(name).check(value, name)
+
+
+class RowFields:
+    """
+    Base of a frozen dataclass whose every field is the row ``<SECTION>.<field>``.
+
+    Each field is checked by its row when the dataclass is made (a SettingError naming the
+    parameter); the defaults are written as the rows' defaults.
+    """
+
+    SECTION: ClassVar[str] = ''
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check(f'{self.SECTION}.{f.name}', getattr(self, f.name))
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Return the field names, each the parameter SECTION.name."""
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> Any:
+        """Make one from a dict of some fields (the rest default); unknown names refused."""
+        unknown = sorted(set(values) - set(cls.names()))
+        if unknown:
+            raise ValueError(f"unknown {cls.SECTION} setting(s): {', '.join(unknown)}")
+        return replace(cls(), **dict(values))
 
 
 def markdown_table(rows: Iterable[Setting]) -> str:

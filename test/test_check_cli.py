@@ -88,7 +88,7 @@ def test_quaternion_pose_and_infeasible_exit_code():
         (['--tt', 'inf', '1', '0'], 'finite'),
         (['--pose', '0', '0', '0.35', '0', '0', '0', '1.00001'], 'not unit'),
         (['--pose', '0', '0', '0.35', '0', '0', '1'], '--pose'),
-        (['--params', '0.1'], 'must be 2 numbers'),
+        (['--params', '0.1'], 'must have 2 components'),
         (['--pose', '0', '0', '0', '0', '0', '0', '1'], 'singular'),
     ],
 )

@@ -30,7 +30,8 @@ POSE_ANGULAR = np.array([False, False, False, True, True, True])
 ON_CONSTRAINT_TOL = 1e-6
 
 
-def _vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
+def finite_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
+    """Return value as a float array of ``size`` finite numbers; ValueError naming it if not."""
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
         raise ValueError(f'{name} must have {size} components, got shape {arr.shape}')
@@ -99,8 +100,8 @@ class ParametricConstraint(PoseConstraint):
 
         ValueError if the pose is off the constraint.
         """
-        p = _vector(p, 3, 'position')
-        tau = _vector(tau, 3, 'tilt-and-torsion angles')
+        p = finite_vector(p, 3, 'position')
+        tau = finite_vector(tau, 3, 'tilt-and-torsion angles')
         lam = self._candidate_params(p, tau)
         p_c, tau_c = self._pose(lam)
         dp = float(np.linalg.norm(p_c - p))
@@ -120,8 +121,8 @@ class SliceConstraint(ParametricConstraint):
     param_upper = np.array([np.inf, np.pi])
 
     def __init__(self, position: np.ndarray, torsion: float) -> None:
-        self.position = _vector(position, 3, 'slice position')
-        self.torsion = float(_vector([torsion], 1, 'slice torsion')[0])
+        self.position = finite_vector(position, 3, 'slice position')
+        self.torsion = float(finite_vector([torsion], 1, 'slice torsion')[0])
 
     def _pose(self, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = np.broadcast_to(self.position, lam.shape[:-1] + (3,)).copy()
@@ -152,8 +153,8 @@ class SphereConstraint(ParametricConstraint):
     """
 
     def __init__(self, center: np.ndarray, radius: float, free_torsion: bool = False) -> None:
-        self.center = _vector(center, 3, 'sphere center')
-        self.radius = float(_vector([radius], 1, 'sphere radius')[0])
+        self.center = finite_vector(center, 3, 'sphere center')
+        self.radius = float(finite_vector([radius], 1, 'sphere radius')[0])
         if self.radius <= 0.0:
             raise ValueError('sphere radius must be > 0')
         self.free_torsion = bool(free_torsion)
@@ -255,7 +256,7 @@ class FixedCoordinates(ImplicitConstraint):
             raise ValueError('fixed coordinates must be distinct pose indices 0..5 '
                              f'or names {POSE_NAMES}')
         self.indices = idx
-        self.values = _vector(values, idx.size, 'fixed coordinate values')
+        self.values = finite_vector(values, idx.size, 'fixed coordinate values')
         selector = np.eye(6)[idx]
         angular = POSE_ANGULAR[idx]
 

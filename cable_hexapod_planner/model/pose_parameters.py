@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
+from .constraints import (finite_vector, FreeConstraint, ParametricConstraint, SliceConstraint,
+                          SphereConstraint)
 from .orientation import (
     check_unit_quaternion,
     matrix_to_tilt_torsion,
@@ -32,7 +33,7 @@ def params_from_pose(constraint: ParametricConstraint, position: np.ndarray,
 
     OffConstraintError if the pose is off the constraint.
     """
-    position = _finite(position, 3, 'position')
+    position = finite_vector(position, 3, 'position')
     rot = quaternion_to_matrix(check_unit_quaternion(np.asarray(quaternion, float)))
     try:
         return constraint.params_from_pose(position, matrix_to_tilt_torsion(rot))
@@ -47,7 +48,7 @@ def tilt_torsion_position(constraint: ParametricConstraint, tau: np.ndarray) -> 
     That is the slice's own, or the point of the sphere where the platform is tangent with
     that tilt and azimuth (Eq. 16).
     """
-    tau = _finite(tau, 3, 'tilt-and-torsion angles')
+    tau = finite_vector(tau, 3, 'tilt-and-torsion angles')
     if isinstance(constraint, SliceConstraint):
         return constraint.position
     if isinstance(constraint, SphereConstraint):
@@ -170,8 +171,8 @@ def waypoint_params(constraint: ParametricConstraint, waypoint: Waypoint) -> np.
     if isinstance(waypoint, TiltTorsion):
         return params_from_tilt_torsion(constraint, waypoint.angles)
     if isinstance(waypoint, ConstraintParams):
-        return _finite(waypoint.values, constraint.dim,
-                       f"parameters ({', '.join(constraint.param_names)})")
+        return finite_vector(waypoint.values, constraint.dim,
+                             f"parameters ({', '.join(constraint.param_names)})")
     raise TypeError(f'not a waypoint: {waypoint!r}')
 
 
@@ -184,19 +185,10 @@ def waypoint_pose(constraint: ParametricConstraint,
     constraint.
     """
     if isinstance(waypoint, Pose):
-        position = _finite(waypoint.position, 3, 'position')
+        position = finite_vector(waypoint.position, 3, 'position')
         return position, quaternion_to_matrix(check_unit_quaternion(waypoint.quaternion))
     if isinstance(waypoint, TiltTorsion):
         return (tilt_torsion_position(constraint, waypoint.angles),
                 tilt_torsion_to_matrix(waypoint.angles))
     p, tau = constraint.pose(waypoint_params(constraint, waypoint))
     return p, tilt_torsion_to_matrix(tau)
-
-
-def _finite(values: np.ndarray, size: int, what: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if arr.shape != (size,):
-        raise ValueError(f'{what} must be {size} numbers, got shape {arr.shape}')
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f'{what} must be finite')
-    return arr

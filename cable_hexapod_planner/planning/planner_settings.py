@@ -8,8 +8,7 @@ points themselves are exactly on M (the conditioned manifold lifts lambda explic
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 from .. import settings
 from ..atlas.atlas import AtlasParameters
@@ -20,9 +19,10 @@ COST_NAMES = tuple(c for c in ROWS['cost'].choices if c)
 
 
 @dataclass(frozen=True)
-class PlannerSettings:
+class PlannerSettings(settings.RowFields):
     """Settings of one planner; every field is the row planner.<field> of :mod:`..settings`."""
 
+    SECTION = 'planner'
     strategy: str = ROWS['strategy'].default
     cost: str = ROWS['cost'].default
     chart_radius: float = ROWS['chart_radius'].default
@@ -37,18 +37,6 @@ class PlannerSettings:
     max_rotation_step: float = ROWS['max_rotation_step'].default
     max_translation_step: float = ROWS['max_translation_step'].default
     smoothing: bool = ROWS['smoothing'].default
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            ROWS[f.name].check(getattr(self, f.name))
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, object]) -> PlannerSettings:
-        """Read settings from a dict (the ``planner`` section of a config); reject unknown keys."""
-        unknown = sorted(set(values) - {f.name for f in fields(cls)})
-        if unknown:
-            raise ValueError(f"unknown planner setting(s): {', '.join(unknown)}")
-        return replace(cls(), **dict(values))
 
     def atlas_parameters(self) -> AtlasParameters:
         """Return the continuation part of these settings."""

@@ -30,7 +30,7 @@ state is the implicit point at time 0, so the segment before the first point hol
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,7 +38,7 @@ from .cable_path import CablePath
 from ..model.feasibility import evaluate, MARGIN_NAMES, tension_margins
 from ..model.orientation import matrix_to_quaternion, quaternion_to_matrix
 from ..model.robot import HexapodRobot, N_CABLES
-from ..settings import section, TRAJECTORY
+from ..settings import RowFields, section, TRAJECTORY
 
 #: cable-length steps at or below this [m] count as repeated samples and are dropped
 DUPLICATE_TOLERANCE = 1e-12
@@ -54,21 +54,13 @@ _ROWS = section(TRAJECTORY, 'trajectory')
 
 
 @dataclass(frozen=True)
-class TrajectoryLimits:
+class TrajectoryLimits(RowFields):
     """Winch limits and the time of the first point: the rows trajectory.<field> of settings."""
 
+    SECTION = 'trajectory'
     max_speed: float = _ROWS['max_speed'].default
     max_acceleration: float = _ROWS['max_acceleration'].default
     start_time: float = _ROWS['start_time'].default
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            _ROWS[f.name].check(getattr(self, f.name))
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        """Return the field names: the parameters trajectory.<name>."""
-        return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)

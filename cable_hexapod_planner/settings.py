@@ -235,15 +235,48 @@ PLANNER = _rows(
     Setting('planner.smoothing', 'bool', True, 'shortcut smoothing of found paths'),
 )
 
+DYNAMICS = _rows(
+    Setting('dynamics.mass', 'floats', None, 'mass m of the moving platform with its load',
+            'kg', low=0.0, low_open=True, sizes=(1,)),
+    Setting('dynamics.center_of_mass', 'floats', None,
+            'centre of mass c in the platform frame', _M, sizes=(3,)),
+    Setting('dynamics.inertia', 'floats', None,
+            'inertia I_c about the centre of mass, platform axes, row-major 3 x 3 (symmetric, '
+            "positive definite, a rigid body's)", 'kg m^2', sizes=(9,)),
+)
+
 TRAJECTORY = _rows(
-    Setting('trajectory.max_speed', 'float', 0.1, 'largest cable speed of every winch', 'm/s',
-            low=0.0, high=100.0, low_open=True),
-    Setting('trajectory.max_acceleration', 'float', 0.25,
-            'largest cable acceleration of every winch', 'm/s^2',
-            low=0.0, high=1000.0, low_open=True),
+    Setting('trajectory.time_scaling', 'str', 'time_optimal',
+            'timing of a found path: time-optimal with the inertial wrench (TOPP-RA) or '
+            'quasi-static (winch limits only, the inertia ignored)',
+            choices=('time_optimal', 'quasi_static')),
+    Setting('trajectory.max_speed', 'floats', 0.1,
+            'largest cable speed, one for every winch or one per winch', 'm/s',
+            low=0.0, high=100.0, low_open=True, sizes=(1, 6)),
+    Setting('trajectory.max_acceleration', 'floats', 0.5,
+            'largest cable acceleration, one for every winch or one per winch', 'm/s^2',
+            low=0.0, high=1000.0, low_open=True, sizes=(1, 6)),
     Setting('trajectory.start_time', 'float', 0.1,
             'time_from_start of the first point (the start pose, held)', _S,
             low=0.0, high=60.0, low_open=True),
+    Setting('trajectory.smoothing_window', 'float', 0.04,
+            'support of the kernel smoothing the optimal s(t) into a continuous acceleration',
+            _S, low=0.0, high=1.0, low_open=True),
+    Setting('trajectory.knot_interval', 'float', 0.01,
+            'largest time between published points of a time-optimal trajectory (at most '
+            'smoothing_window / 4)', _S, low=0.0, high=0.25, low_open=True),
+    Setting('trajectory.safety', 'float', 0.02,
+            'share of every limit the time-optimal timing keeps in reserve (of a tension: of '
+            'its static margin)', '-', low=0.0, high=0.5, low_open=True, high_open=True),
+    Setting('trajectory.max_duration', 'float', 600.0,
+            'longest time-optimal motion accepted (longer: the platform is too heavy for the '
+            'limits)', _S, low=0.0, high=86400.0, low_open=True),
+    Setting('trajectory.corridor_translation', 'float', 5e-4,
+            'largest distance of the timed (spline) path from the verified path', _M,
+            low=0.0, high=0.01, low_open=True),
+    Setting('trajectory.corridor_rotation', 'float', 5e-3,
+            'largest rotation of the timed (spline) path from the verified path', 'rad',
+            low=0.0, high=0.1, low_open=True),
     Setting('trajectory.joint_names', 'names', tuple(f'winch_{i + 1}' for i in range(6)),
             'the six winch joint names, in cable order', sizes=(6,), read_only=True),
     Setting('trajectory.publish', 'bool', True,
@@ -263,7 +296,8 @@ NODE = _rows(
 )
 
 #: every row, by name (queries.* stands for the named queries)
-SETTINGS: dict[str, Setting] = {**GEOMETRY, QUERY.name: QUERY, **PLANNER, **TRAJECTORY, **NODE}
+SETTINGS: dict[str, Setting] = {**GEOMETRY, QUERY.name: QUERY, **PLANNER, **DYNAMICS,
+                                **TRAJECTORY, **NODE}
 
 
 def row(name: str) -> Setting:

@@ -11,6 +11,7 @@ from ..planning.status import ExitCode
 SECTIONS = (('robot geometry, limits, wrench, constraint and queries',
              [*settings.GEOMETRY.values(), settings.QUERY]),
             ('planner', list(settings.PLANNER.values())),
+            ('platform dynamics', list(settings.DYNAMICS.values())),
             ('trajectory', list(settings.TRAJECTORY.values())),
             ('node and rerun', list(settings.NODE.values())))
 

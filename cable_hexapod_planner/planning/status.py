@@ -1,8 +1,9 @@
 """
 Every way a planning request can end, and what each ending means to a caller, in one place.
 
-:class:`PlanStatus` is what the planner decides; :class:`ServiceStatus` adds what a server of
-requests decides around it (busy, a wrong frame, a trajectory the safety check refused, ...).
+:class:`PlanStatus` is what the planner decides; :class:`TimingStatus` how the timing of a
+found path ended; :class:`ServiceStatus` adds what a server of requests decides around them
+(busy, a wrong frame, a trajectory the independent check refused, ...).
 Each status has a severity (the ROS diagnostic level) and an exit code (the command line and
 the client), read from :data:`OUTCOMES` and nowhere else.
 """
@@ -26,6 +27,17 @@ class PlanStatus(str, Enum):
     GOAL_OFF_CONSTRAINT = 'goal_off_constraint'
     INVALID_REQUEST = 'invalid_request'
     VERIFICATION_FAILED = 'verification_failed'
+
+
+class TimingStatus(str, Enum):
+    """How the timing of a found path ended (planning/timing.py); only TIMED has a trajectory."""
+
+    TIMED = 'timed'
+    TIMING_INFEASIBLE = 'timing_infeasible'     # a limit violated at rest, or not controllable
+    TIMING_TOO_SLOW = 'timing_too_slow'         # cannot move, or longer than max_duration
+    TIMING_OUTSIDE_CORRIDOR = 'timing_outside_corridor'     # the spline leaves the corridor
+    TIMING_NOT_CONVERGED = 'timing_not_converged'   # the smoothed timing still oversteps
+    TIMING_INVALID = 'timing_invalid'           # the path cannot be timed (e.g. one pose)
 
 
 class ServiceStatus(str, Enum):
@@ -71,6 +83,12 @@ OUTCOMES: dict[str, tuple[Severity, ExitCode]] = {
     PlanStatus.GOAL_OFF_CONSTRAINT: (_ERROR, _BAD),
     PlanStatus.INVALID_REQUEST: (_ERROR, _BAD),
     PlanStatus.VERIFICATION_FAILED: (_ERROR, _NOT_FOUND),
+    TimingStatus.TIMED: (_OK, _FOUND),
+    TimingStatus.TIMING_INFEASIBLE: (_ERROR, _NOT_FOUND),
+    TimingStatus.TIMING_TOO_SLOW: (_ERROR, _NOT_FOUND),
+    TimingStatus.TIMING_OUTSIDE_CORRIDOR: (_ERROR, _NOT_FOUND),
+    TimingStatus.TIMING_NOT_CONVERGED: (_ERROR, _NOT_FOUND),
+    TimingStatus.TIMING_INVALID: (_ERROR, _NOT_FOUND),
     ServiceStatus.PLANNING: (_OK, _NOT_FOUND),
     ServiceStatus.BUSY: (_WARN, _NOT_FOUND),
     ServiceStatus.WRONG_FRAME: (_ERROR, _BAD),

@@ -1,0 +1,216 @@
+"""
+A C2 geometric path through the planner's verified samples, with analytic derivatives.
+
+The planner's path is a polyline in the constraint parameters lambda (Eq. 14), samples at most
+delta apart, each verified against Eqs. 1-9.  Timing needs first and second derivatives along
+the path, so the poses are interpolated by a not-a-knot cubic spline of (p, tau) = Omega(lambda)
+over the chord length s of lambda (periodic components unwrapped; the position parameters of a
+free-flying path divided by the platform radius rho, so 1 rad weighs like rho metres).  The
+spline passes through every verified sample; between samples it deviates from the lambda-linear
+path by :attr:`PoseSpline.deviation` (measured at construction and held to the corridor by the
+timing).
+
+Angular velocity.  For R = Rz(phi) Ry(theta) Rz(sigma - phi), omega = E(tau) tau' with
+E = [e_z - n, e_phi, n], n = R e_z = (c_phi s_theta, s_phi s_theta, c_theta) and
+e_phi = (-s_phi, c_phi, 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .cable_path import CablePath
+from ..model.constraints import ParametricConstraint
+from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.robot import cross, HexapodRobot, ModelError
+
+#: chord steps at or below this count as repeated samples and are dropped
+DUPLICATE_STEP = 1e-12
+#: the constraint parameters must reproduce the path's poses this closely [m, rad]
+PARAMS_TOLERANCE = 1e-7
+#: points per sample interval at which the deviation from the verified polyline is measured
+DEVIATION_POINTS = 7
+_LENGTH_PARAMS = ('x', 'y', 'z')
+
+
+def angular_velocity_map(tau: np.ndarray) -> np.ndarray:
+    """Return E(tau) (..., 3, 3) with omega = E tau' (F1): columns e_z - n, e_phi, n."""
+    tau = np.asarray(tau, float)
+    cf, sf = np.cos(tau[..., 0]), np.sin(tau[..., 0])
+    ct, st = np.cos(tau[..., 1]), np.sin(tau[..., 1])
+    out = np.zeros(tau.shape[:-1] + (3, 3))
+    n = np.stack([cf * st, sf * st, ct], -1)
+    out[..., :, 0] = -n
+    out[..., 2, 0] += 1.0
+    out[..., 0, 1], out[..., 1, 1] = -sf, cf
+    out[..., :, 2] = n
+    return out
+
+
+def angular_velocity_map_rate(tau: np.ndarray, dtau: np.ndarray) -> np.ndarray:
+    """Return dE/ds (..., 3, 3) along tau(s) with tau' = dtau."""
+    tau = np.asarray(tau, float)
+    dtau = np.asarray(dtau, float)
+    cf, sf = np.cos(tau[..., 0]), np.sin(tau[..., 0])
+    ct, st = np.cos(tau[..., 1]), np.sin(tau[..., 1])
+    dphi, dtheta = dtau[..., 0], dtau[..., 1]
+    dn = np.stack([-sf * st * dphi + cf * ct * dtheta, cf * st * dphi + sf * ct * dtheta,
+                   -st * dtheta], -1)
+    out = np.zeros(tau.shape[:-1] + (3, 3))
+    out[..., :, 0] = -dn
+    out[..., 0, 1], out[..., 1, 1] = -cf * dphi, -sf * dphi
+    out[..., :, 2] = dn
+    return out
+
+
+@dataclass(frozen=True)
+class PoseJet:
+    """
+    A pose and its first two derivatives along the path parameter s (F1, SI).
+
+    dp = dp/ds, ddp = d2p/ds2; w = angular velocity per unit s (omega = w s'), dw = dw/ds, so
+    alpha = w s'' + dw s'^2.
+    """
+
+    s: np.ndarray
+    p: np.ndarray
+    rot: np.ndarray
+    dp: np.ndarray
+    ddp: np.ndarray
+    w: np.ndarray
+    dw: np.ndarray
+
+
+@dataclass(frozen=True)
+class CableJet:
+    """
+    Cable lengths and their s-derivatives at a pose jet (..., 6), with the unit vectors.
+
+    d_i = p + R b_i - a_i, d_i' = p' + w x R b_i, d_i'' = p'' + w' x R b_i + w x (w x R b_i);
+    L' = u . d', L'' = u . d'' + (|d'|^2 - L'^2) / L (Eqs. 1-2 differentiated).
+    """
+
+    lengths: np.ndarray
+    dl: np.ndarray
+    ddl: np.ndarray
+    unit_vectors: np.ndarray
+
+
+def cable_jet(robot: HexapodRobot, jet: PoseJet) -> CableJet:
+    """Return L, dL/ds, d2L/ds2 and u_i of a pose jet (CableJet)."""
+    rb = robot.platform_anchors @ np.swapaxes(jet.rot, -1, -2)  # (..., 6, 3)
+    d = jet.p[..., None, :] + rb - robot.base_anchors
+    length = np.linalg.norm(d, axis=-1)
+    u = d / length[..., None]
+    w = jet.w[..., None, :]
+    d1 = jet.dp[..., None, :] + cross(w, rb)
+    d2 = jet.ddp[..., None, :] + cross(jet.dw[..., None, :], rb) + cross(w, cross(w, rb))
+    dl = np.einsum('...ij,...ij->...i', u, d1)
+    ddl = (np.einsum('...ij,...ij->...i', u, d2)
+           + (np.einsum('...ij,...ij->...i', d1, d1) - dl * dl) / length)
+    return CableJet(length, dl, ddl, u)
+
+
+class PoseSpline:
+    """Cubic spline s -> (p(s), tau(s)) through poses (module docstring); s in [0, length]."""
+
+    def __init__(self, s: np.ndarray, positions: np.ndarray, angles: np.ndarray) -> None:
+        s = np.asarray(s, float)
+        positions = np.asarray(positions, float)
+        angles = np.asarray(angles, float)
+        if (s.ndim != 1 or len(s) < 2 or positions.shape != (len(s), 3)
+                or angles.shape != (len(s), 3)):
+            raise ModelError('a pose spline needs N >= 2 parameters, positions (N, 3) and '
+                             'tilt-and-torsion angles (N, 3)')
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(positions))
+                and np.all(np.isfinite(angles))):
+            raise ModelError('a pose spline needs finite samples')
+        if np.any(np.diff(s) <= 0.0):
+            raise ModelError('pose spline parameters must be strictly increasing')
+        self.knots = s
+        self.knot_positions = positions
+        self.knot_angles = angles
+        self._spline = CubicSpline(s, np.concatenate([positions, angles], axis=1), axis=0)
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
+        #: largest distance [m] and rotation [rad] from the verified lambda-linear path
+        self.deviation: tuple[float, float] = (0.0, 0.0)
+        #: sample index (into the source CablePath) of each knot
+        self.sample_indices = np.arange(len(s))
+
+    @classmethod
+    def from_cable_path(cls, path: CablePath, constraint: ParametricConstraint,
+                        rho: float) -> 'PoseSpline':
+        """
+        Return the spline through a planned path; ``rho`` is the platform radius [m].
+
+        ModelError if the path's parameters do not reproduce its poses.
+        """
+        params = np.asarray(path.params, float)
+        if params.ndim != 2 or params.shape[1] != constraint.dim or len(params) != len(path):
+            raise ModelError("the path's parameters do not match the constraint")
+        lam = params.copy()
+        periodic = np.asarray(constraint.param_periodic, bool)
+        lam[:, periodic] = np.unwrap(lam[:, periodic], axis=0)
+        p, tau = constraint.pose(lam)
+        err_p = float(np.abs(p - path.positions).max())
+        err_r = float(so3_distance(tilt_torsion_to_matrix(tau), path.rotations).max())
+        if max(err_p, err_r) > PARAMS_TOLERANCE:
+            raise ModelError("the path's parameters do not reproduce its poses (by "
+                             f'{err_p:.3g} m, {err_r:.3g} rad)')
+        scale = np.array([1.0 / rho if n in _LENGTH_PARAMS else 1.0
+                          for n in constraint.param_names])
+        steps = np.linalg.norm(np.diff(lam, axis=0) * scale, axis=1)
+        keep = np.r_[True, steps > DUPLICATE_STEP]
+        if len(keep) > 1 and not keep[-1]:
+            keep[np.flatnonzero(keep)[-1]] = False  # end exactly on the last sample
+            keep[-1] = True
+        idx = np.flatnonzero(keep)
+        if len(idx) < 2:
+            raise ModelError('the path has a single pose: nothing to time')
+        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(lam[idx], axis=0) * scale, axis=1))]
+        spline = cls(s, p[idx], tau[idx])
+        spline.sample_indices = idx
+        spline.deviation = spline._deviation_from_polyline(constraint, lam[idx])
+        return spline
+
+    def _deviation_from_polyline(self, constraint: ParametricConstraint,
+                                 lam: np.ndarray) -> tuple[float, float]:
+        """Return the largest position and rotation difference to Omega(lambda-linear)."""
+        frac = np.arange(1, DEVIATION_POINTS + 1) / (DEVIATION_POINTS + 1)
+        s0, ds = self.knots[:-1, None], np.diff(self.knots)[:, None]
+        s = (s0 + frac * ds).ravel()
+        lam_lin = lam[:-1, None, :] + frac[None, :, None] * np.diff(lam, axis=0)[:, None, :]
+        p_lin, tau_lin = constraint.pose(lam_lin.reshape(-1, lam.shape[1]))
+        p, rot = self.pose(s)
+        dp = float(np.linalg.norm(p - p_lin, axis=-1).max())
+        dr = float(so3_distance(rot, tilt_torsion_to_matrix(tau_lin)).max())
+        return dp, dr
+
+    @property
+    def length(self) -> float:
+        """Return s at the end of the path."""
+        return float(self.knots[-1])
+
+    def _clip(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(s, float), 0.0, self.length)
+
+    def pose(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return (p (..., 3), R (..., 3, 3)) at s (clipped to the path)."""
+        y = self._spline(self._clip(s))
+        return y[..., :3], tilt_torsion_to_matrix(y[..., 3:])
+
+    def jet(self, s: np.ndarray) -> PoseJet:
+        """Return the pose, dp/ds, d2p/ds2, w and dw/ds at s (clipped to the path)."""
+        s = self._clip(s)
+        y, y1, y2 = self._spline(s), self._d1(s), self._d2(s)
+        tau, dtau, ddtau = y[..., 3:], y1[..., 3:], y2[..., 3:]
+        e = angular_velocity_map(tau)
+        w = (e @ dtau[..., None])[..., 0]
+        dw = ((e @ ddtau[..., None])[..., 0]
+              + (angular_velocity_map_rate(tau, dtau) @ dtau[..., None])[..., 0])
+        return PoseJet(s, y[..., :3], tilt_torsion_to_matrix(tau), y1[..., :3], y2[..., :3],
+                       w, dw)

@@ -28,6 +28,19 @@
       # the paper's E = 1e4 I with moments in N mm, i.e. 1e10 on the moments in SI
       matrix_diagonal: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+10, 1.0e+10, 1.0e+10]
       load_point: [0.03, 0.014, -0.021]
+    dynamics:
+      # Sec. V-A: a load of 1 N at p_m, so its mass is 1 N / g and its centre of mass p_m
+      mass: 0.10197
+      center_of_mass: [0.03, 0.014, -0.021]
+      # estimate (not in the paper): the load as a solid sphere of radius 10 mm, 2/5 m r^2
+      inertia: [4.1e-6, 0.0, 0.0,
+                0.0, 4.1e-6, 0.0,
+                0.0, 0.0, 4.1e-6]
+    trajectory:
+      time_scaling: time_optimal
+      # estimates (not in the paper; Robot 1 is not built): Robot 2's winch class
+      max_speed: 0.1
+      max_acceleration: 0.5
     constraint:
       type: slice
       position: [0.0, 0.0, 0.35]

@@ -28,6 +28,20 @@
       # the paper's E = 1e4 I with moments in N mm, i.e. 1e10 on the moments in SI
       matrix_diagonal: [1.0e+4, 1.0e+4, 1.0e+4, 1.0e+10, 1.0e+10, 1.0e+10]
       load_point: [0.0, 0.0, 0.0]
+    dynamics:
+      # Sec. V-B: "The platform weight is of 0.6 kg, with its center of mass located in P"
+      mass: 0.6
+      center_of_mass: [0.0, 0.0, 0.0]
+      # estimate (not in the paper): a uniform disc of radius 0.10 m (the anchors sit at 89 mm)
+      # of 0.6 kg, I_xx = I_yy = m r^2 / 4, I_zz = m r^2 / 2, row-major in the platform frame
+      inertia: [1.5e-3, 0.0, 0.0,
+                0.0, 1.5e-3, 0.0,
+                0.0, 0.0, 3.0e-3]
+    trajectory:
+      time_scaling: time_optimal
+      # estimates (not in the paper): small servo winches, a 15 mm spool at about 60 rpm
+      max_speed: 0.1
+      max_acceleration: 0.5
     constraint:
       type: sphere
       sphere_center: [0.0, 0.0, 0.306]

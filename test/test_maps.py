@@ -3,16 +3,19 @@ The ``map`` subcommand and cable_hexapod_planner.viz.map_figure (Figs. 7 and 8).
 
 Classes, sizes, bad input.
 
-path.json fixtures are made at test time: one by the planner itself, others from hand-made
-parameter curves through CablePath (the same code that writes the planner's path.json).
+path.json fixtures are made at test time: one by the planner itself (planned, timed and
+checked), others from hand-made parameter curves through CablePath (the same code that writes
+the planner's path.json) with a made-up timing for drawing the envelope against time.
 """
 import json
 from pathlib import Path
 
 from cable_hexapod_planner.cli import main as cli
 from cable_hexapod_planner.files import path_document
-from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.files.params_file import load_config, read_parameters
+from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.model import cspace
+from cable_hexapod_planner.model.dynamics import PlatformDynamics
 from cable_hexapod_planner.model.feasibility import evaluate, margin_group
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
@@ -20,6 +23,8 @@ from cable_hexapod_planner.planning.cable_path import CablePath
 from cable_hexapod_planner.planning.planner import Planner, PlanResult
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.status import PlanStatus
+from cable_hexapod_planner.planning.timing import time_and_check
+from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
 from cable_hexapod_planner.viz import map_figure, polylines
 import matplotlib.image as mpimg
 import numpy as np
@@ -52,17 +57,32 @@ def _tight_lengths(tmp_path):
                            lambda p: p['limits'].__setitem__('length_max', 0.52))
 
 
-def _path_doc(cfg, params, atlas=None):
-    """Return a path.json dict along constraint parameters params (N, 2), as cmd_plan writes it."""
+def _path_doc(cfg, params, atlas=None, timed=True):
+    """
+    Return a path.json dict along constraint parameters params (N, 2), as plan writes it.
+
+    With a made-up trajectory (one sample every 10 ms, the envelope at rest in motion too):
+    these curves may leave the C-space, so only the drawing is tested with them.
+    """
     params = np.asarray(params, float)
     p, tau = cfg.constraint.pose(params)
     rotations = tilt_torsion_to_matrix(tau)
     path = CablePath.from_feasibility(cfg.robot, params, np.array(p), rotations,
                                       evaluate(cfg.robot, np.array(p), rotations))
     extra = {} if atlas is None else {'atlas': atlas}
-    return path_document.plan_document(
+    doc = path_document.plan_document(
         PlanResult(PlanStatus.FOUND, 'test fixture', path, 1.0), start=params[0].tolist(),
         goal=params[-1].tolist(), constraint=list(cfg.constraint.param_names), **extra)
+    if timed:
+        t = 0.1 + 0.01 * np.arange(len(path))
+        doc['trajectory'] = {
+            'time_from_start': t.tolist(), 'cable_lengths': path.cable_lengths.tolist(),
+            'cable_speeds': np.gradient(path.cable_lengths, t, axis=0).tolist(),
+            'tensions': path.f0.tolist(), 'tension_min': path.tension_min.tolist(),
+            'tension_max': path.tension_max.tolist(),
+            'quasi_static_tension_min': path.tension_min.tolist(),
+            'quasi_static_tension_max': path.tension_max.tolist()}
+    return doc
 
 
 def _write(path, doc):
@@ -77,8 +97,12 @@ def planned_q1_q2(tmp_path_factory):
     planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
     result = planner.plan(ConstraintParams(cfg.queries['q1']), ConstraintParams(cfg.queries['q2']))
     assert result.success, result.message
+    params = read_parameters(shipped_config_path('robot2_sphere'))
+    timed = time_and_check(cfg.robot, PlatformDynamics.from_parameters(params), result.path,
+                           cfg.constraint, TrajectoryLimits.from_parameters(params))
+    assert timed.ok, timed.message
     doc = path_document.plan_document(
-        result, atlas=planner.atlas_summary(), start=cfg.queries['q1'].tolist(),
+        result, timed, atlas=planner.atlas_summary(), start=cfg.queries['q1'].tolist(),
         goal=cfg.queries['q2'].tolist(), constraint=list(cfg.constraint.param_names))
     return _write(tmp_path_factory.mktemp('plan') / 'q1_q2.json', doc)
 
@@ -213,6 +237,21 @@ def test_map_without_path_and_explicit_envelope_name(tmp_path, planned_q1_q2, ca
                             '--envelope', tmp_path / 'env.png', '--size', 900, 500], capsys)
     assert code == 0, err
     assert _shape(tmp_path / 'm.png') == (500, 900) and _shape(tmp_path / 'env.png') == (500, 900)
+    assert 'at rest' in text and 'in motion' in text
+
+
+def test_the_envelope_needs_a_timed_trajectory(tmp_path, capsys):
+    cfg = load_config(shipped_config_path('robot2_sphere'))
+    t = np.linspace(0.0, 1.0, 30)[:, None]
+    untimed = _write(tmp_path / 'u.json', _path_doc(cfg, (1 - t) * cfg.queries['q1']
+                                                    + t * cfg.queries['q2'], timed=False))
+    args = ['map', '--config', shipped_config_path('robot2_sphere'), '--resolution', 40,
+            '--path', untimed, '--out', tmp_path / 'm.png']
+    code, text, err = _run(args, capsys)
+    assert code == 0 and 'no tension envelope' in text, err
+    assert not (tmp_path / 'm_envelope.png').exists()
+    code, _, err = _run(args + ['--envelope', tmp_path / 'e.png'], capsys)
+    assert code == 2 and 'has no timed trajectory' in err
 
 
 def test_several_paths_are_legs_of_one_query(tmp_path, capsys):

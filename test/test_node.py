@@ -15,10 +15,10 @@ from cable_hexapod_planner.model.constraints import SliceConstraint, SphereConst
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import matrix_to_quaternion, tilt_torsion_to_matrix
 from cable_hexapod_planner.model.parameters import flatten
-from cable_hexapod_planner.planning.trajectory import TrajectoryCheck
+from cable_hexapod_planner.planning import timing
+from cable_hexapod_planner.planning.trajectory_check import TrajectoryCheck
 from cable_hexapod_planner.ros import conversions as conv
 from cable_hexapod_planner.ros import node as node_module
-from cable_hexapod_planner.ros import plan_requests
 from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
@@ -246,7 +246,12 @@ BAD_PARAMETERS = [
     ('trajectory.stream_rate', -5.0, 'trajectory.stream_rate must be in'),
     ('frame_id', '', 'frame_id must be a non-empty name'),
     ('rerun.mode', 'spawn', 'rerun.mode must be one of'),
-    ('trajectory.max_speed', 'fast', "trajectory.max_speed must be in (0, 100], got 'fast'"),
+    ('trajectory.max_speed', 'fast', "trajectory.max_speed must be numeric, got 'fast'"),
+    ('trajectory.max_acceleration', [0.5] * 5, 'must have 1 or 6 numbers, got 5'),
+    ('trajectory.time_scaling', 'fast', 'trajectory.time_scaling must be one of'),
+    ('dynamics.mass', -1.0, 'dynamics.mass must be > 0'),
+    ('dynamics.inertia', [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 3.0],
+     "dynamics.inertia is not a rigid body's"),
 ]
 
 
@@ -338,7 +343,7 @@ def test_runtime_parameter_changes():
                 and 'trajectory.max_speed' in answer.results[0].reason)
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=0.05).to_parameter_msg()]))
-        assert answer.results[0].successful and node._settings.limits.max_speed == 0.05
+        assert answer.results[0].successful and node._settings.limits.max_speed == (0.05,) * 6
         # geometry: the model is rebuilt and the atlas and the last goal are dropped
         assert node.set_parameters([Parameter('limits.tension_max', value=6.0)])[0].successful
         assert node._planner.atlas is not atlas and len(node._planner.atlas) == 0
@@ -372,6 +377,11 @@ def test_round_trip_publishes_path_trajectory_and_status():
                 and traj['stamp'] == (0, 0))
         assert traj['times'][0] > 0 and np.all(np.diff(traj['times']) > 0)
         assert np.all(traj['velocities'][-1] == 0)
+        # time-optimal: accelerations (the controller's quintic), at rest at both ends
+        assert np.all(np.isfinite(traj['accelerations']))
+        assert np.all(traj['accelerations'][[0, -1]] == 0)
+        assert values['time_scaling'] == 'time_optimal'
+        assert float(values['min_dynamic_tension_margin']) > 0
         from cable_hexapod_planner.model.orientation import quaternion_to_matrix
         lengths = evaluate(h.node._planner.robot, positions, quaternion_to_matrix(quats)).lengths
         np.testing.assert_allclose(traj['positions'], lengths, atol=1e-9)
@@ -406,12 +416,41 @@ def test_publishing_can_be_switched_off():
 
 def test_a_failed_safety_check_publishes_nothing(monkeypatch):
     with harness() as h:
-        monkeypatch.setattr(plan_requests, 'check_trajectory',
-                            lambda *a: TrajectoryCheck(False, 'peak cable speed too high'))
+        monkeypatch.setattr(timing, 'check_trajectory',
+                            lambda *a, **k: TrajectoryCheck(False, 'peak cable speed too high'))
         path, (status, message, _, level) = h.plan(
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
         assert status == 'trajectory_rejected' and level == conv.ERROR
         assert 'peak cable speed too high' in message and not path.poses
+        time.sleep(0.3)
+        assert not h.trajectories and not h.paths
+
+
+def test_todays_timing_is_refused_where_the_inertia_breaks_it():
+    """quasi_static on q2 -> q3: replayed with the inertial wrench, a cable goes slack."""
+    with harness('trajectory.time_scaling:=quasi_static') as h:
+        _, (status, message, values, _) = h.plan(
+            request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        assert status == 'found' and values['time_scaling'] == 'quasi_static', message
+        assert h.wait(lambda: h.trajectories, 5.0)
+        arrays = conv.joint_trajectory_to_arrays(h.trajectories[-1])
+        assert np.all(np.isnan(arrays['accelerations']))      # cubic, as today
+        path, (status, message, values, level) = h.plan(
+            request(None, pose_of(CFG.queries['q3'])))
+        assert status == 'trajectory_rejected' and level == conv.ERROR and not path.poses
+        assert values['worst_limit'].startswith('tension_low') and 'nothing published' in message
+        assert float(values['worst_margin']) < 0
+        time.sleep(0.3)
+        assert len(h.trajectories) == 1
+
+
+def test_a_platform_too_heavy_for_the_limits_is_reported_and_nothing_moves():
+    """6 t need 23 s from q1 to q2 with these cables; allowed are 10 s."""
+    with harness('dynamics.mass:=6000.0', 'trajectory.max_duration:=10.0') as h:
+        path, (status, message, values, level) = h.plan(
+            request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        assert status == 'timing_too_slow' and level == conv.ERROR and not path.poses
+        assert 'trajectory.max_duration' in message and values['limiting_constraint'] in message
         time.sleep(0.3)
         assert not h.trajectories and not h.paths
 

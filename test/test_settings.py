@@ -80,8 +80,29 @@ def test_planner_settings_are_the_planner_rows():
 def test_trajectory_limits_are_their_rows():
     rows = settings.section(settings.TRAJECTORY, 'trajectory')
     limits = TrajectoryLimits()
+    assert set(TrajectoryLimits.names()) <= set(rows)
     for name in TrajectoryLimits.names():
-        assert getattr(limits, name) == rows[name].default
+        value = getattr(limits, name)
+        if rows[name].kind == 'floats':     # one number for every winch, kept per winch
+            assert value == (rows[name].default,) * 6, name
+        else:
+            assert value == rows[name].default, name
+    assert limits.time_scaling == 'time_optimal'
+    assert settings.row('trajectory.time_scaling').choices == ('time_optimal', 'quasi_static')
+
+
+def test_the_shipped_configs_carry_the_dynamics_and_the_winch_limits():
+    from cable_hexapod_planner.files.params_file import read_parameters
+    from cable_hexapod_planner.model.dynamics import PARAMETERS, PlatformDynamics
+
+    for name in ('robot1_slice', 'robot2_sphere'):
+        params = read_parameters(shipped_config_path(name))
+        for key in PARAMETERS + ('trajectory.max_speed', 'trajectory.max_acceleration',
+                                 'trajectory.time_scaling'):
+            assert key in params, (name, key)
+            settings.check(key, params[key])
+        PlatformDynamics.from_parameters(params)
+        TrajectoryLimits.from_parameters(params)
 
 
 def test_ros_descriptors_carry_the_ranges_of_the_rows():
@@ -95,6 +116,7 @@ def test_ros_descriptors_carry_the_ranges_of_the_rows():
     assert descriptor('limits.tension_min').dynamic_typing
     assert descriptor('rerun.mode').read_only and not descriptor('planner.strategy').read_only
     assert descriptor('trajectory.max_speed').description.endswith('[m/s]')
+    assert descriptor('trajectory.max_speed').dynamic_typing   # one number or one per winch
 
 
 def test_command_line_options_come_from_the_rows(capsys):

@@ -1,11 +1,14 @@
 """Rerun output: a saved .rrd read back with rerun.chunk.RrdReader holds what the viewer needs."""
 from pathlib import Path
 
-from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.files.params_file import load_config, read_parameters
+from cable_hexapod_planner.files.params_file import shipped_config_path
+from cable_hexapod_planner.model.dynamics import PlatformDynamics
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.trajectory import time_cable_path, TrajectoryLimits
+from cable_hexapod_planner.planning.timing import time_and_check
+from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
 from cable_hexapod_planner.viz.rerun_recording import Visualizer
 import numpy as np
 import pytest
@@ -63,14 +66,16 @@ def recording(two_legs, tmp_path_factory):
     path = tmp_path_factory.mktemp('rrd') / 'plans.rrd'
     viz = Visualizer.create('save', str(path))
     viz.log_robot(cfg.robot, cfg.constraint)
-    trajectories = []
+    params = read_parameters(shipped_config_path('robot2_sphere'))
+    body, limits = PlatformDynamics.from_parameters(params), TrajectoryLimits()
+    checks = []
     for cable_path, atlas in legs:
-        traj = time_cable_path(cable_path, TrajectoryLimits())
-        viz.log_plan(cfg.robot, cable_path, traj.time_from_start, atlas, cfg.constraint,
-                     traj.indices)
-        trajectories.append(traj)
+        timed = time_and_check(cfg.robot, body, cable_path, cfg.constraint, limits)
+        assert timed.ok, timed.message
+        viz.log_plan(cfg.robot, cable_path, atlas, cfg.constraint, timed.check.replay)
+        checks.append(timed.check)
     viz.close()
-    return path, read_rrd(path), trajectories
+    return path, read_rrd(path), checks
 
 
 def test_static_scene(recording):
@@ -99,29 +104,39 @@ def test_platform_and_cables_move_along_the_timeline(recording):
                               ('/world/wrench/w0', 'Arrows3D:vectors')):
         assert component in ents[entity]['components'], entity
         assert {'time', 'sample'} <= ents[entity]['timelines'], entity
-    frames = sum(len(t) for t in trajectories)
-    assert ents['/world/platform']['rows'] == frames  # short paths: every sample is a frame
+    frames = sum(min(len(c.replay.knot_index), 400) for c in trajectories)
+    assert ents['/world/platform']['rows'] == frames  # at most 400 knots per plan are frames
     cables = column(ents['/world/cables'], 'LineStrips3D:strips')
     assert all(len(strips) == 6 for strips in cables)
     assert 'LineStrips3D:colors' in ents['/world/cables']['components']  # tension margin colours
 
 
-def test_series_are_the_fig7_inset(recording, two_legs):
-    _, ents, trajectories = recording
-    _, _, legs = two_legs
+def _scalars(entry):
+    return np.array([v[0] for v in column(entry, 'Scalars:scalars')])
+
+
+def test_series_are_the_fig7_inset_at_rest_and_in_motion(recording):
+    _, ents, checks = recording
+    knots = sum(len(c.replay.knot_index) for c in checks)
     for i in range(1, 7):
-        length = ents[f'/plots/cable_length/cable_{i}']
-        assert 'Scalars:scalars' in length['components']
-        assert length['rows'] == sum(len(t) for t in trajectories)
-        for name in ('f0', 'min', 'max'):
-            assert 'Scalars:scalars' in ents[f'/plots/tension/cable_{i}/{name}']['components']
-    values = np.array([v[0] for v in column(ents['/plots/cable_length/cable_1'],
-                                            'Scalars:scalars')])
-    first = legs[0][0].cable_lengths[trajectories[0].indices, 0]
-    np.testing.assert_allclose(np.sort(values[:len(first)]), np.sort(first))
-    lows = np.array([v[0] for v in column(ents['/plots/tension/cable_1/min'], 'Scalars:scalars')])
-    highs = np.array([v[0] for v in column(ents['/plots/tension/cable_1/max'], 'Scalars:scalars')])
+        for entity in ([f'/plots/cable_length/cable_{i}', f'/plots/cable_speed/cable_{i}']
+                       + [f'/plots/tension/cable_{i}/{name}'
+                          for name in ('f0', 'min', 'max', 'f', 'dynamic_min', 'dynamic_max')]):
+            assert 'Scalars:scalars' in ents[entity]['components'], entity
+            assert ents[entity]['rows'] == knots, entity
+    first = checks[0].replay
+    k = first.knot_index
+    n = len(k)
+    np.testing.assert_allclose(_scalars(ents['/plots/cable_length/cable_1'])[:n],
+                               first.lengths[k, 0])
+    np.testing.assert_allclose(_scalars(ents['/plots/cable_speed/cable_1'])[:n],
+                               first.speeds[k, 0])
+    np.testing.assert_allclose(_scalars(ents['/plots/tension/cable_1/f'])[:n],
+                               first.dynamic.tensions[k, 0])
+    lows, highs = (_scalars(ents[f'/plots/tension/cable_1/{n}']) for n in ('min', 'max'))
     assert np.all(lows < highs)
+    f, f0 = (_scalars(ents[f'/plots/tension/cable_1/{n}']) for n in ('f', 'f0'))
+    assert np.abs(f - f0).max() > 1e-3          # the inertia shows in motion
     assert '/plots/tension/limits/min' in ents and '/plots/tension/limits/max' in ents
 
 
@@ -144,7 +159,7 @@ def test_plans_follow_each_other_in_time(two_legs, tmp_path):
     viz.log_robot(cfg.robot, cfg.constraint)
     ends = []
     for cable_path, atlas in legs:
-        viz.log_plan(cfg.robot, cable_path, None, atlas, cfg.constraint)  # path parameter as time
+        viz.log_plan(cfg.robot, cable_path, atlas, cfg.constraint)  # path parameter as time
         ends.append((viz.time_offset, viz.sample_offset))
     viz.close()
     assert ends[1][0] > ends[0][0] > 0
@@ -174,7 +189,7 @@ def test_connect_mode_sends_to_a_grpc_server(two_legs):
         cfg, _, legs = two_legs
         viz = Visualizer.create('connect', url=url)
         viz.log_robot(cfg.robot, cfg.constraint)
-        viz.log_plan(cfg.robot, legs[0][0], None, legs[0][1], cfg.constraint)
+        viz.log_plan(cfg.robot, legs[0][0], legs[0][1], cfg.constraint)
         assert viz.close() == ''
     finally:
         server.disconnect()

@@ -1,7 +1,7 @@
 """
-``map``: a C-space map of a 2-parameter constraint and the tension envelope along paths.
+``map``: a C-space map of a 2-parameter constraint and the tension envelope of timed paths.
 
-The map is drawn as in Figs. 7 and 8.
+The map is drawn as in Figs. 7 and 8; the envelope against time, at rest and in motion.
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description='Draw the wrench-feasible C-space of a 2-parameter constraint (phi x theta on '
                     'a slice, alpha1 x alpha2 on the sphere) as in Figs. 7 and 8: feasible green, '
                     'some tension out of range blue, some cable length out of range orange, '
-                    'det J = 0 red.  With --path, also the tension envelope and cable lengths '
-                    'along the path(s).  Exit 0 on success, 2 on bad input.')
+                    'det J = 0 red.  With --path, also the tension envelope against time along '
+                    'the timed trajectories of the path(s), quasi-static (f0 -/+ v) and dynamic '
+                    '(f -/+ v in motion) side by side.  Exit 0 on success, 2 on bad input.')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--resolution', type=int, default=600, metavar='N',
                         help='grid columns (default 600); rows N/2 unless --rows')
@@ -51,7 +52,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help='map file (.png, .pdf or .svg)')
     parser.add_argument('--envelope', metavar='ENVELOPE_PNG',
                         help='tension envelope file (default with --path: '
-                             '<out stem>_envelope<suffix>)')
+                             '<out stem>_envelope<suffix>, when every path has a timed '
+                             'trajectory)')
     parser.add_argument('--size', nargs=2, type=int, default=[1200, 760],
                         metavar=('WIDTH', 'HEIGHT'),
                         help='pixel size of each figure at 100 dpi (default 1200 760)')
@@ -130,13 +132,21 @@ def run(args: argparse.Namespace) -> int:
     shares = ', '.join(f'{name} {100.0 * n / total:.1f} %' for name, n in counts.items())
     print(f'{out}: {columns} x {rows} grid classified in {t_grid:.2f} s, '
           f'drawn in {t_total:.2f} s ({shares})')
+    untimed = [str(d.source) for d in paths if d.trajectory is None]
+    if envelope is not None and untimed and not args.envelope:
+        print(f'no tension envelope: {untimed[0]} has no timed trajectory')
+        envelope = None
     if envelope is not None:
         map_figure.draw_envelope(paths, envelope,
-                                 title=f'{config_path.name}: tension envelope and cable lengths '
+                                 title=f'{config_path.name}: tension envelope against time '
                                        f'along {query}',
                                  robot=cfg.robot, leg_names=legs, size=size)
-        lo = min(float(np.min(d.tension_min)) for d in paths)
-        hi = max(float(np.max(d.tension_max)) for d in paths)
-        print(f'{envelope}: tensions in [{lo:.4g}, {hi:.4g}] N '
-              f'along {sum(len(d.s) for d in paths)} samples')
+        trajs = [d.trajectory for d in paths]
+        ranges = [(min(float(np.min(getattr(t, lo))) for t in trajs),
+                   max(float(np.max(getattr(t, hi))) for t in trajs))
+                  for lo, hi in (('quasi_static_min', 'quasi_static_max'),
+                                 ('tension_min', 'tension_max'))]
+        duration = sum(float(t.times[-1] - t.times[0]) for t in trajs)
+        print(f'{envelope}: tensions in [{ranges[0][0]:.4g}, {ranges[0][1]:.4g}] N at rest, '
+              f'[{ranges[1][0]:.4g}, {ranges[1][1]:.4g}] N in motion, over {duration:.2f} s')
     return ExitCode.SUCCESS

@@ -1,4 +1,4 @@
-"""``plan``: a wrench-feasible path between two poses, written as path.json."""
+"""``plan``: a wrench-feasible path between two poses, timed and checked, written as path.json."""
 
 from __future__ import annotations
 
@@ -12,25 +12,32 @@ import numpy as np
 from .pose_tokens import HELP as POSE_HELP
 from .pose_tokens import parse_waypoint
 from .. import settings
-from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
+from ..files.params_file import DEFAULT_CONFIG, read_parameters, shipped_config_path
 from ..files.path_document import plan_document, write_document
-from ..model.parameters import PlannerConfig
+from ..model.dynamics import PlatformDynamics, weight_mismatch
+from ..model.parameters import config_from_parameters, PlannerConfig
 from ..model.pose_parameters import (CONSTRAINT_CHOICES, constraint_variant, ConstraintParams,
                                      convert_params, waypoint_params)
 from ..planning.planner import Planner, PlanResult
 from ..planning.planner_settings import PlannerSettings
 from ..planning.status import exit_code
+from ..planning.timing import time_and_check, TimedPath
+from ..planning.trajectory import TrajectoryLimits
 
-#: options that set one planner setting each (their type, choices and help come from its row)
+#: options that set one setting each (their type, choices and help come from its row)
 SETTING_OPTIONS = {'--strategy': 'planner.strategy', '--max-charts': 'planner.max_charts',
-                   '--timeout': 'planner.timeout'}
+                   '--timeout': 'planner.timeout', '--time-scaling': 'trajectory.time_scaling'}
+#: the sections -p may set: the planner, the platform's dynamics and the timing
+OVERRIDABLE = ('planner', 'dynamics', 'trajectory')
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        'plan', help='plan a wrench-feasible path',
-        description='Plan a wrench-feasible path (exit 0 found, 1 not found: no path, budget or '
-                    'timeout, 2 bad input).')
+        'plan', help='plan a wrench-feasible path and time it',
+        description='Plan a wrench-feasible path, time it (trajectory.time_scaling) and check '
+                    "the timed trajectory with the platform's inertia (exit 0 found and "
+                    'verified, 1 not found: no path, budget, timeout, or a timing that failed '
+                    'or was rejected, 2 bad input).')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--start', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
     parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
@@ -41,8 +48,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--no-smoothing', action='store_true',
                         help='keep the chart path as found (planner.smoothing false)')
     parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
-                        help='any planner.* setting, as ROS writes it (e.g. '
-                             '-p planner.margin_floor:=0.01); `settings` lists them')
+                        help='any planner.*, dynamics.* or trajectory.* timing setting, as ROS '
+                             'writes it (e.g. -p planner.margin_floor:=0.01, '
+                             '-p trajectory.max_speed:=[0.1,0.1,0.1,0.1,0.1,0.2]); `settings` '
+                             'lists them')
     parser.add_argument('--constraint', choices=CONSTRAINT_CHOICES,
                         help="plan on the config's constraint (default) or a variant of it")
     parser.add_argument('--output', type=Path, help='write path.json here')
@@ -78,28 +87,52 @@ def setting_value(r: settings.Setting, text: str) -> Any:
             return int(text) if r.kind == 'int' else float(text)
         except ValueError:
             return text
+    if r.kind == 'floats':
+        items = text.strip().removeprefix('[').removesuffix(']').split(',')
+        try:
+            values = [float(x) for x in items]
+        except ValueError:
+            return text
+        return values[0] if len(values) == 1 and '[' not in text else values
     return text
 
 
-def planner_overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """Planner settings given on the command line, by short name."""
+def _overridable(name: str) -> bool:
+    section, _, short = name.partition('.')
+    if section == 'trajectory':
+        return short in TrajectoryLimits.names()
+    return section in OVERRIDABLE and name in settings.SETTINGS
+
+
+def command_line_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """Return the settings given on the command line (-p and the options), by full name."""
     out = {}
     for item in args.param:
         name, sep, text = item.partition(':=')
-        if not sep or not name.startswith('planner.') or name not in settings.SETTINGS:
-            raise ValueError(f'-p {item}: give planner.NAME:=VALUE with NAME one of '
-                             f"{', '.join(settings.section(settings.PLANNER, 'planner'))}")
+        if not sep or not _overridable(name):
+            known = ', '.join(n for n in settings.SETTINGS if _overridable(n))
+            raise ValueError(f'-p {item}: give NAME:=VALUE with NAME one of {known}')
         r = settings.row(name)
         value = setting_value(r, text)
         r.check(value)
-        out[r.short_name] = value
+        out[name] = value
     for name in SETTING_OPTIONS.values():
         short = settings.row(name).short_name
         if getattr(args, short) is not None:
-            out[short] = getattr(args, short)
+            out[name] = getattr(args, short)
     if args.no_smoothing:
-        out['smoothing'] = False
+        out['planner.smoothing'] = False
     return out
+
+
+def planner_overrides(values: dict[str, Any]) -> dict[str, Any]:
+    """Return the planner settings among ``values`` (full names), by short name."""
+    return {n.split('.', 1)[1]: v for n, v in values.items() if n.startswith('planner.')}
+
+
+def timing_settings(params: dict[str, Any]) -> tuple[PlatformDynamics, TrajectoryLimits]:
+    """Return the platform's dynamics and the timing of flat parameters (ValueError if bad)."""
+    return PlatformDynamics.from_parameters(params), TrajectoryLimits.from_parameters(params)
 
 
 def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: dict,
@@ -120,22 +153,33 @@ def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: d
 
 
 def run(args: argparse.Namespace) -> int:
-    config = load_config(args.config or shipped_config_path())
+    source = Path(args.config) if args.config else shipped_config_path()
+    overrides = command_line_settings(args)
+    params = {**read_parameters(source), **overrides}
+    config = config_from_parameters(params, source=source)
+    body, limits = timing_settings(params)
+    mismatch = weight_mismatch(body, config.robot.ellipsoid)
+    if mismatch:
+        print(f'warning: {mismatch}', file=sys.stderr)
     start, goal = (waypoint_params(config.constraint, parse_waypoint(tokens, config.queries))
                    for tokens in (args.start, args.goal))
-    planner, start, goal = planner_for(config, args.constraint, planner_overrides(args),
+    planner, start, goal = planner_for(config, args.constraint, planner_overrides(overrides),
                                        start, goal)
     progress = _progress_line if sys.stderr.isatty() else None
     result = planner.plan(ConstraintParams(start), ConstraintParams(goal), progress=progress)
     if progress is not None:
         print('\r\033[K', end='', file=sys.stderr)
     _report(result)
+    timed = None
+    if result.success:
+        timed = time_and_check(config.robot, body, result.path, planner.constraint, limits)
+        _report_timing(timed)
     if args.output is not None:
         extra = {'atlas': planner.atlas_summary()} if args.atlas else {}
         write_document(args.output, plan_document(
-            result, start=start.tolist(), goal=goal.tolist(),
+            result, timed, start=start.tolist(), goal=goal.tolist(),
             constraint=list(planner.constraint.param_names), config=str(config.source), **extra))
-    return int(exit_code(result.status))
+    return int(exit_code(result.status if timed is None else timed.status))
 
 
 def _progress_line(charts: int, best: float) -> None:
@@ -151,3 +195,15 @@ def _report(result: PlanResult) -> None:
     if result.path is not None:
         print(f'cost {result.cost:.4f}, {len(result.path)} samples, min tension margin '
               f'{result.path.min_tension_margin:.4f} N')
+
+
+def _report_timing(timed: TimedPath) -> None:
+    print(f'trajectory: {timed.status} — {timed.message}')
+    traj = timed.trajectory
+    if traj is not None:
+        check = timed.check
+        print(f'{len(traj)} points, {traj.duration:.3f} s ({timed.limits.time_scaling}), peak '
+              f'cable speed {check.peak_speed:.4f} m/s, acceleration '
+              f'{check.peak_acceleration:.4f} m/s^2, min dynamic tension margin '
+              f'{check.min_tension_margin:.4g} N; timed in '
+              f"{1e3 * timed.timing.stats.get('seconds', float('nan')):.0f} ms")

@@ -4,14 +4,21 @@ path.json, the planner's output document: written and read here and nowhere else
 Fields (SI units, base frame, quaternions x y z w): ``format_version``, ``status``,
 ``message``, ``cost`` (null when none), ``stats``, ``poses`` (position, orientation),
 ``params`` (the constraint's lambda), ``cable_lengths``, ``f0``, ``tension_min`` and
-``tension_max`` (= f0 -/+ v, the envelope of Fig. 7), ``path_parameter``; what the caller adds
-(``start``, ``goal``, ``constraint`` (parameter names), ``config``, ``atlas``).  A document
-without ``format_version`` is read as version 1 (the same fields).
+``tension_max`` (= f0 -/+ v, the envelope of Fig. 7), ``path_parameter``; with the timing of a
+found path ``timing`` (status, message, time_scaling, limiting_constraint, stats), ``check``
+(the independent check: ok, reason, the worst sample, peaks) and, only when the check passed,
+``trajectory`` (at the published knots: ``time_from_start``, ``cable_lengths``,
+``cable_speeds``, ``cable_accelerations`` (null when quasi-static), ``poses``, the dynamic
+tensions ``tensions`` f with ``tension_min`` f - v and ``tension_max`` f + v, and ``f0`` with
+``quasi_static_tension_min`` f0 - v and ``quasi_static_tension_max`` f0 + v at the same poses,
+all as the check replayed the trajectory); what the caller adds (``start``, ``goal``,
+``constraint`` (parameter names), ``config``, ``atlas``).  A document without
+``format_version`` is read as version 1 (the same fields).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import json
 from pathlib import Path
 from typing import Any
@@ -23,6 +30,7 @@ from ..model.orientation import quaternion_to_matrix, so3_distance, tilt_torsion
 from ..model.robot import N_CABLES
 from ..planning.cable_path import CablePath
 from ..planning.planner import PlanResult
+from ..planning.timing import TimedPath
 
 FORMAT_VERSION = 1
 #: tolerance [m, rad] of the check that a path.json's poses lie on the config's constraint
@@ -51,11 +59,53 @@ def header(status: str, message: str, cost: float) -> dict[str, Any]:
             'cost': float(cost) if np.isfinite(cost) else None}
 
 
-def plan_document(result: PlanResult, **extra: Any) -> dict[str, Any]:
-    """Return the document of a planner's result, with the caller's fields (start, goal, ...)."""
+def timing_fields(timed: TimedPath) -> dict[str, Any]:
+    """Return ``timing``, ``check`` and (verified only) ``trajectory`` of a timed path."""
+    timing, check = timed.timing, timed.check
+    out: dict[str, Any] = {'timing': {
+        'status': timed.status, 'message': timed.message,
+        'time_scaling': timed.limits.time_scaling,
+        'limiting_constraint': timing.limiting_constraint or None,
+        'path_parameter': _number(timing.path_parameter), 'stats': timing.stats}}
+    if check is not None:
+        out['check'] = {f.name: _number(getattr(check, f.name)) for f in fields(check)
+                        if f.name != 'replay'}
+    traj = timed.trajectory
+    if traj is None:
+        return out
+    k, dyn = check.replay.knot_index, check.replay.dynamic
+    accelerations = None if traj.accelerations is None else traj.accelerations.tolist()
+    out['trajectory'] = {
+        'time_from_start': traj.time_from_start.tolist(),
+        'cable_lengths': traj.lengths.tolist(), 'cable_speeds': traj.velocities.tolist(),
+        'cable_accelerations': accelerations,
+        'poses': poses_field(traj.positions, traj.quaternions),
+        'tensions': dyn.tensions[k].tolist(), 'tension_min': dyn.tension_min[k].tolist(),
+        'tension_max': dyn.tension_max[k].tolist(), 'f0': dyn.f0[k].tolist(),
+        'quasi_static_tension_min': (dyn.f0[k] - dyn.v[k]).tolist(),
+        'quasi_static_tension_max': (dyn.f0[k] + dyn.v[k]).tolist()}
+    return out
+
+
+def _number(value: Any) -> Any:
+    """Return a float as JSON allows it (NaN and infinities as null), other values as they are."""
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    return value
+
+
+def plan_document(result: PlanResult, timed: TimedPath | None = None,
+                  **extra: Any) -> dict[str, Any]:
+    """
+    Return the document of a planner's result, with the caller's fields (start, goal, ...).
+
+    ``timed``: the timing and check of the found path (:func:`timing_fields`).
+    """
     doc = header(result.status.value, result.message, result.cost)
     doc['stats'] = result.stats
     doc.update(path_fields(result.path))
+    if timed is not None:
+        doc.update(timing_fields(timed))
     doc.update(extra)
     return doc
 
@@ -90,6 +140,40 @@ class PathDoc:
     goal: np.ndarray            # (2,)
     status: str
     atlas: dict | None          # params (C, 2), edges (E, 2), expanded (C,), border (C,)
+    trajectory: 'TrajectoryDoc | None' = None
+
+
+@dataclass(frozen=True)
+class TrajectoryDoc:
+    """The timed trajectory of a path.json at its M knots, for the envelope against time."""
+
+    times: np.ndarray               # (M,) time_from_start [s]
+    cable_lengths: np.ndarray       # (M, 6) [m]
+    cable_speeds: np.ndarray        # (M, 6) [m/s]
+    tensions: np.ndarray            # (M, 6) f [N]
+    tension_min: np.ndarray         # (M, 6) f - v
+    tension_max: np.ndarray         # (M, 6) f + v
+    quasi_static_min: np.ndarray    # (M, 6) f0 - v
+    quasi_static_max: np.ndarray    # (M, 6) f0 + v
+
+
+def _trajectory(doc: dict, name: str) -> TrajectoryDoc | None:
+    """Return the ``trajectory`` of a document (None without one); ValueError if malformed."""
+    raw = doc.get('trajectory')
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise ValueError(f"{name}: 'trajectory' must be an object")
+    where = f'{name} trajectory'
+    times = _field(raw, 'time_from_start', (), where)
+    m = len(times)
+    if m < 1 or np.any(np.diff(times) <= 0.0):
+        raise ValueError(f"{where}: 'time_from_start' must be increasing")
+    arrays = [_field(raw, key, (N_CABLES,), where, m)
+              for key in ('cable_lengths', 'cable_speeds', 'tensions', 'tension_min',
+                          'tension_max', 'quasi_static_tension_min',
+                          'quasi_static_tension_max')]
+    return TrajectoryDoc(times, *arrays)
 
 
 def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str,
@@ -188,4 +272,5 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
                 raise ValueError(f'{name}: atlas {key!r} must have one flag per chart ({m})')
             flags[key] = val
         atlas = {'params': centres, 'edges': edges.astype(int), **flags}
-    return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas)
+    return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas,
+                   _trajectory(doc, name))

@@ -25,6 +25,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..planning.status import Severity, severity
+from ..planning.trajectory import TimedTrajectory
 
 #: DiagnosticStatus levels (the message defines them as bytes)
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -109,13 +110,15 @@ def path_msg_to_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 # -- winch trajectories ----------------------------------------------------------------------
-def trajectory_to_joint_trajectory(traj: Any, joint_names: Sequence[str]) -> JointTrajectory:
+def trajectory_to_joint_trajectory(traj: TimedTrajectory,
+                                   joint_names: Sequence[str]) -> JointTrajectory:
     """
     Return the JointTrajectory of a TimedTrajectory.
 
-    Positions = cable lengths [m], velocities [m/s].  header.stamp is 0 ("start now"),
-    time_from_start strictly increasing from > 0, the last velocity 0; accelerations are left
-    empty (the controller then uses cubic splines).
+    Positions = cable lengths [m], velocities [m/s] and, when the trajectory has them,
+    accelerations [m/s^2] (the controller then interpolates quintic splines, cubic ones
+    otherwise).  header.stamp is 0 ("start now"), time_from_start strictly increasing from > 0,
+    velocities and accelerations 0 at the last point.
     """
     names = list(joint_names)
     if len(names) != traj.lengths.shape[1]:
@@ -123,28 +126,34 @@ def trajectory_to_joint_trajectory(traj: Any, joint_names: Sequence[str]) -> Joi
     msg = JointTrajectory()
     msg.header.stamp = Time(sec=0, nanosec=0)
     msg.joint_names = names
+    accelerations = (traj.accelerations if traj.accelerations is not None
+                     else [()] * len(traj))
     msg.points = [
         JointTrajectoryPoint(positions=[float(v) for v in pos], velocities=[float(v) for v in vel],
+                             accelerations=[float(v) for v in acc],
                              time_from_start=duration_msg(t))
-        for t, pos, vel in zip(traj.time_from_start, traj.lengths, traj.velocities)
+        for t, pos, vel, acc in zip(traj.time_from_start, traj.lengths, traj.velocities,
+                                    accelerations)
     ]
     return msg
 
 
 def joint_trajectory_to_arrays(msg: JointTrajectory) -> dict[str, Any]:
-    """joint_names, times (N,) [s], positions (N, J), velocities (N, J) (NaN where missing)."""
+    """
+    Return the arrays of a JointTrajectory (NaN where a point lacks them).
+
+    joint_names, stamp, times (N,) [s], positions, velocities and accelerations (N, J).
+    """
     n, j = len(msg.points), len(msg.joint_names)
-    positions = np.full((n, j), np.nan)
-    velocities = np.full((n, j), np.nan)
+    out = {key: np.full((n, j), np.nan) for key in ('positions', 'velocities', 'accelerations')}
     for k, point in enumerate(msg.points):
-        if len(point.positions) == j:
-            positions[k] = point.positions
-        if len(point.velocities) == j:
-            velocities[k] = point.velocities
+        for key, arr in out.items():
+            if len(getattr(point, key)) == j:
+                arr[k] = getattr(point, key)
     return {'joint_names': list(msg.joint_names),
             'stamp': (msg.header.stamp.sec, msg.header.stamp.nanosec),
             'times': np.array([duration_to_seconds(p.time_from_start) for p in msg.points]),
-            'positions': positions, 'velocities': velocities}
+            **out}
 
 
 def lengths_to_float64_multiarray(lengths: Sequence[float]) -> Float64MultiArray:

@@ -10,9 +10,10 @@ with rerun saving to ``--rrd``, in its own process; DDS discovery stays on this 
 ROS_LOG_DIR a temporary folder).  From this process, a client plans each leg through
 ``~/plan_path`` -- the first from its named start, the next ones with an empty start (the end
 of the previous plan) -- and prints one row per leg: status, planning seconds, charts created,
-path cost, minimum tension margin along the path, trajectory duration.  Then it stops the node
-(SIGINT), which closes the .rrd.  Exit code 0 when every leg was found and the node shut down
-cleanly, 1 otherwise, 2 on bad arguments.
+path cost, minimum tension margin along the path (at rest), trajectory duration (as
+trajectory.time_scaling times it) and the minimum tension margin in motion (the check's).
+Then it stops the node (SIGINT), which closes the .rrd.  Exit code 0 when every leg was found
+and the node shut down cleanly, 1 otherwise, 2 on bad arguments.
 """
 
 from __future__ import annotations
@@ -60,14 +61,14 @@ def stop_process(proc: subprocess.Popen, timeout: float = 20.0) -> int:
 
 def format_table(rows: list[dict]) -> str:
     head = ['leg', 'status', 'seconds', 'charts', 'cost', 'min tension margin [N]',
-            'trajectory [s]', 'round trip [s]']
+            'trajectory [s]', 'in motion [N]', 'round trip [s]']
 
     def num(value: float, fmt: str) -> str:
         return format(value, fmt) if isinstance(value, float) and math.isfinite(value) else '-'
 
     body = [[r['leg'], r['status'], num(r['seconds'], '.3f'), str(r['charts']),
              num(r['cost'], '.4f'), num(r['margin'], '.4f'), num(r['duration'], '.2f'),
-             num(r['round_trip'], '.2f')]
+             num(r['dynamic_margin'], '.4g'), num(r['round_trip'], '.2f')]
             for r in rows]
     widths = [max(len(line[k]) for line in [head] + body) for k in range(len(head))]
     return '\n'.join('  '.join(c.ljust(w) for c, w in zip(line, widths)).rstrip()
@@ -100,7 +101,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
                 rows.append({'leg': f'{a} -> {b}', 'status': 'client_timeout',
                              'seconds': float('nan'), 'charts': '-', 'cost': float('nan'),
                              'margin': float('nan'), 'duration': float('nan'),
-                             'round_trip': timeout})
+                             'dynamic_margin': float('nan'), 'round_trip': timeout})
                 previous_found = False
                 continue
             rows.append({'leg': f'{a} -> {b}', 'status': result.status,
@@ -109,6 +110,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
                          'cost': result.number('cost'),
                          'margin': result.number('min_tension_margin'),
                          'duration': result.number('trajectory_duration'),
+                         'dynamic_margin': result.number('min_dynamic_tension_margin'),
                          'round_trip': result.seconds, 'message': result.message})
             previous_found = result.found
         return rows, ''

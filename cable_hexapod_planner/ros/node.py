@@ -36,31 +36,43 @@ Interface (names relative to the node; ``~`` is ``<namespace>/cable_hexapod_plan
     robot's name), and values ``status`` (the error code:
     a PlanStatus value -- found, no_path, budget_exceeded, timeout, cancelled,
     start_infeasible, goal_infeasible, start_off_constraint, goal_off_constraint,
-    invalid_request, verification_failed -- or busy, wrong_frame, no_previous_goal,
+    invalid_request, verification_failed -- a TimingStatus value of a found path that could not
+    be timed -- timing_infeasible, timing_too_slow, timing_outside_corridor,
+    timing_not_converged, timing_invalid -- or busy, wrong_frame, no_previous_goal,
     trajectory_rejected, internal_error), ``planning_time`` [s], ``charts`` (created by this
-    request), ``cost`` (the planner's metric), ``min_tension_margin`` [N]; also
-    ``charts_expanded``, ``charts_total``, ``strategy``, ``samples``, ``trajectory_points``,
-    ``trajectory_duration`` [s], ``peak_speed``, ``peak_acceleration`` and ``request_stamp``
-    (the goal's header.stamp, echoed so that a caller finds its own answer).  While planning:
+    request), ``cost`` (the planner's metric), ``min_tension_margin`` [N] (quasi-static, of the
+    path); also ``charts_expanded``, ``charts_total``, ``strategy``, ``samples``,
+    ``time_scaling``, ``timing_time`` [s], ``timing_iterations``, ``trajectory_points``,
+    ``trajectory_duration`` [s], ``peak_speed``, ``peak_acceleration``,
+    ``min_dynamic_tension_margin`` [N] (of f -/+ v in motion, from the check), ``check_samples``,
+    ``limiting_constraint`` (a failed timing), ``worst_limit``, ``worst_time``, ``worst_margin``
+    (a rejected trajectory) and ``request_stamp`` (the goal's header.stamp, echoed so that a
+    caller finds its own answer).  While planning:
     progress statuses (level OK) with ``status`` = planning, ``charts``, ``distance_to_goal``
     and ``elapsed``.
 ``~/path`` (nav_msgs/Path, reliable, transient local, depth 1): the last successful plan.
 ``winch_controller/joint_trajectory`` (trajectory_msgs/JointTrajectory)
     After a successful plan (``trajectory.publish``): joint_names the six winches,
-    positions the cable lengths [m], velocities [m/s] (0 at the last point), time_from_start
-    strictly increasing from ``trajectory.start_time`` > 0 (the first point is the start pose),
-    header.stamp 0; no cable exceeds ``trajectory.max_speed`` or ``max_acceleration``.
+    positions the cable lengths [m], velocities [m/s] and accelerations [m/s^2] (time-optimal:
+    the controller interpolates quintic splines; quasi-static: no accelerations, cubic), 0 at
+    both ends, time_from_start strictly increasing from ``trajectory.start_time`` > 0 (the
+    first point is the start pose), header.stamp 0; timed as ``trajectory.time_scaling`` asks
+    (default time_optimal: the shortest motion whose dynamic tensions f -/+ v stay inside the
+    tension limits and whose winches stay within ``trajectory.max_speed`` and
+    ``max_acceleration``).
 ``winch_controller/commands`` (std_msgs/Float64MultiArray)
-    With ``trajectory.stream_rate`` > 0 Hz: the six lengths [m] sampled along the trajectory.
+    With ``trajectory.stream_rate`` > 0 Hz: the six lengths [m] of the same trajectory, sampled
+    as the controller interpolates it.
 
-Safety: before anything is published the timed trajectory is checked independently
-(:func:`...planning.trajectory.check_trajectory`); a failure publishes nothing and reports
-``trajectory_rejected`` with the reason.
+Safety: before anything is published the timed trajectory is checked independently and
+densely, with the platform's inertia (:func:`...planning.trajectory_check.check_trajectory`);
+a failure publishes nothing and reports ``trajectory_rejected`` with the worst sample, a timing
+that cannot be found reports its timing_* status with the limiting constraint.
 
 Parameters: the flat names of a config file (robot.*, limits.*, wrench.*, constraint.*,
-queries.*, planner.*; every one is a row of :mod:`...settings`) plus
-``frame_id``, ``trajectory.{joint_names, max_speed, max_acceleration, start_time, publish,
-stream_rate}`` and ``rerun.{mode, path, url}``.  Each is validated by a callback registered
+queries.*, planner.*, dynamics.*; every one is a row of :mod:`...settings`) plus
+``frame_id``, ``trajectory.*`` (the winch limits, the timing, publishing) and
+``rerun.{mode, path, url}``.  Each is validated by a callback registered
 before declaring, so a bad file fails at start with the reason; at runtime a rejected change
 returns the reason.  Planner settings may change at runtime; a change of geometry (robot,
 limits, wrench, constraint) rebuilds the model and drops the kept atlas and the last goal.
@@ -97,6 +109,7 @@ from . import interface as names
 from .parameters import (build_configuration, check_parameter, declared_defaults, descriptor,
                          NodeConfiguration, ParameterError)
 from .plan_requests import Outcome, plan_request, refused
+from ..model.dynamics import weight_mismatch
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner
 from ..planning.status import ServiceStatus
@@ -219,6 +232,9 @@ class CableHexapodPlannerNode(Node):
                 self._viz.log_robot(config.robot, config.constraint)
         elif configuration.planner != previous.planner:
             self._planner.update_settings(configuration.planner)
+        mismatch = weight_mismatch(configuration.node.body, config.robot.ellipsoid)
+        if mismatch:
+            self.get_logger().warning(f'dynamics: {mismatch}')
         self._configuration = configuration
         self._configure_stream(configuration.node.stream_rate)
 
@@ -280,7 +296,7 @@ class CableHexapodPlannerNode(Node):
             return
         traj, t0 = stream
         t = time.monotonic() - t0
-        lengths, _ = traj.sample(t)
+        lengths = traj.sample(t)[0]
         self._commands_pub.publish(conv.lengths_to_float64_multiarray(lengths))
         if t >= traj.duration and self._stream is stream:
             self._stream = None
@@ -347,9 +363,8 @@ class CableHexapodPlannerNode(Node):
         if self._viz is None:
             return
         try:
-            traj = outcome.trajectory
-            self._viz.log_plan(planner.robot, outcome.result.path, traj.time_from_start,
-                               planner.atlas_summary(), planner.constraint, traj.indices)
+            self._viz.log_plan(planner.robot, outcome.result.path, planner.atlas_summary(),
+                               planner.constraint, outcome.timed.check.replay)
         except Exception:  # noqa: BLE001 - drawing must never break planning
             self.get_logger().warning('rerun logging failed:\n' + traceback.format_exc())
 

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, read_parameters, shipped_config_path
+from ..model.dynamics import PlatformDynamics
 from ..model.parameters import config_from_parameters, PlannerConfig
 from ..planning.planner_settings import PlannerSettings
 from ..planning.trajectory import TrajectoryLimits
@@ -32,11 +33,12 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class NodeSettings:
-    """The node's own parameters (frame, winches, publishing, streaming)."""
+    """The node's own parameters (frame, winches, timing and the platform's dynamics)."""
 
     frame_id: str
     joint_names: tuple[str, ...]
     limits: TrajectoryLimits
+    body: PlatformDynamics
     publish: bool
     stream_rate: float
 
@@ -57,7 +59,8 @@ def descriptor(name: str) -> ParameterDescriptor:
     r = settings.row(name)
     text = f'{r.description} [{r.unit}]' if r.unit else r.description
     out = ParameterDescriptor(description=text, additional_constraints=r.rule(),
-                              read_only=r.read_only, dynamic_typing=r.default is None)
+                              read_only=r.read_only,
+                              dynamic_typing=r.default is None or r.kind == 'floats')
     if r.kind == 'float' and r.low is not None and r.high is not None:
         out.floating_point_range = [FloatingPointRange(from_value=float(r.low),
                                                        to_value=float(r.high), step=0.0)]
@@ -70,15 +73,16 @@ def declared_defaults(overrides: set[str]) -> dict[str, Any]:
     """
     Name -> default of every parameter to declare, given the names of the overrides.
 
-    Geometry and queries default to the shipped config, unless the overrides define a robot
-    of their own (its anchors: then every geometry value must come from them, nothing is mixed
-    in from the default robot), a wrench matrix, or other queries or another constraint.
-    Planner settings default to the shipped config's, the rest to their rows.
+    Geometry, dynamics and queries default to the shipped config, unless the overrides define a
+    robot of their own (its anchors: then every geometry and dynamics value must come from
+    them, nothing is mixed in from the default robot), a wrench matrix, or other queries or
+    another constraint.  Planner and trajectory settings default to the shipped config's, the
+    rest to their rows.
     """
     shipped = read_parameters(shipped_config_path(DEFAULT_CONFIG))
     if {'robot.base_anchors', 'robot.platform_anchors'} & overrides:
         shipped = {k: v for k, v in shipped.items()
-                   if not k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
+                   if not k.startswith(GEOMETRY_PREFIXES + ('queries.', 'dynamics.'))}
     if {'wrench.matrix', 'wrench.matrix_diagonal'} & overrides:
         shipped.pop('wrench.matrix', None)
         shipped.pop('wrench.matrix_diagonal', None)
@@ -121,8 +125,8 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
                                          if k.startswith(GEOMETRY_PREFIXES + ('queries.',))})
         planner = PlannerSettings.from_mapping(
             {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('planner.')})
-        limits = TrajectoryLimits(**{n: values[f'trajectory.{n}']
-                                     for n in TrajectoryLimits.names()})
+        limits = TrajectoryLimits.from_parameters(values)
+        body = PlatformDynamics.from_parameters(values)
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
     rerun = {n: values[f'rerun.{n}'] for n in settings.section(settings.NODE, 'rerun')}
@@ -132,6 +136,7 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
         raise ParameterError('rerun.url must be set when rerun.mode is connect')
     node = NodeSettings(frame_id=values['frame_id'],
                         joint_names=tuple(values['trajectory.joint_names']), limits=limits,
+                        body=body,
                         publish=values['trajectory.publish'],
                         stream_rate=values['trajectory.stream_rate'])
     geometry = tuple(sorted((k, _frozen(v)) for k, v in values.items()

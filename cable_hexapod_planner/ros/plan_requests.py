@@ -1,9 +1,9 @@
 """
 One GetPlan request, from the message to a verified, timed answer (no node, no publishing).
 
-The request's checks (tolerance, frames, the empty start), the planner, the timing of the found
-path and the independent safety check of the timed trajectory; the node publishes what this
-returns only when the status is ``found``.
+The request's checks (tolerance, frames, the empty start), the planner, then the timing of the
+found path and its independent check (:func:`...planning.timing.time_and_check`, the flow that
+``plan`` shares); the node publishes what this returns only when the status is ``found``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ from .parameters import NodeSettings
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner, PlanResult
 from ..planning.status import PlanStatus, ServiceStatus
-from ..planning.trajectory import check_trajectory, time_cable_path, TimedTrajectory
+from ..planning.timing import time_and_check, TimedPath
+from ..planning.trajectory import TimedTrajectory
 
 
 @dataclass
@@ -32,7 +33,7 @@ class Outcome:
     What one request ends with.
 
     A status value, its message and values, the answer path, and (found only) the verified
-    timed trajectory and the planned path.
+    timed trajectory, the planned path and the timing with its check.
     """
 
     status: str
@@ -41,6 +42,7 @@ class Outcome:
     path: Path
     trajectory: TimedTrajectory | None = None
     result: PlanResult | None = None
+    timed: TimedPath | None = None
 
 
 def refused(status: str, message: str, frame_id: str, **values: Any) -> Outcome:
@@ -97,15 +99,13 @@ def plan_request(request: GetPlan.Request, planner: Planner, settings: NodeSetti
               'strategy': stats.get('strategy', planner.settings.strategy)}
     if not result.success:
         return refused(result.status.value, result.message, frame, **values)
-    traj = time_cable_path(result.path, settings.limits)
-    check = check_trajectory(planner.robot, traj, settings.limits)
-    values.update(samples=len(result.path), trajectory_points=len(traj),
-                  trajectory_duration=traj.duration, peak_speed=check.peak_speed,
-                  peak_acceleration=check.peak_acceleration)
-    if not check.ok:
-        return refused(ServiceStatus.TRAJECTORY_REJECTED.value,
-                       f'the timed trajectory failed the safety check: {check.reason}; '
-                       f'nothing published', frame, **values)
+    timed = time_and_check(planner.robot, settings.body, result.path, planner.constraint,
+                           settings.limits)
+    values.update(samples=len(result.path), **timed.values())
+    if not timed.ok:
+        return refused(timed.status, f'{timed.message}; nothing published', frame, **values)
+    traj = timed.trajectory
     values['request_time'] = time.monotonic() - t_request
     path = conv.path_to_msg(traj.positions, traj.quaternions, frame, now())
-    return Outcome(PlanStatus.FOUND.value, result.message, values, path, traj, result)
+    return Outcome(PlanStatus.FOUND.value, f'{result.message}; {timed.message}', values, path,
+                   traj, result, timed)

@@ -1,5 +1,5 @@
 """
-Matplotlib figures of C-space maps and tension envelopes along paths (Figs. 7 and 8).
+Matplotlib figures of C-space maps (Figs. 7 and 8) and tension envelopes against time.
 
 With rerun_recording.py the only drawing code.  Matplotlib is imported inside the functions,
 so the package imports without it.
@@ -263,40 +263,54 @@ def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robo
                   leg_names: Sequence[tuple[str, str]] = (),
                   size: tuple[int, int] = (1200, 760)) -> Path:
     """
-    Draw the tension envelope and the cable lengths along the paths, with limits.
+    Draw the tension envelope against time, quasi-static and dynamic side by side.
 
-    The envelope is f0 -/+ v per cable, as in the inset of Fig. 7.
+    Along the timed trajectories of the paths (legs one after the other): left the envelope
+    f0 -/+ v of K at rest (Fig. 7's inset), right f -/+ v in motion (the dynamic tensions of
+    the checked trajectory), both with the tension limits; below the cable lengths and speeds.
+    ValueError if a path has no trajectory.
     """
     import matplotlib as mpl
     from matplotlib.lines import Line2D
 
+    missing = [str(d.source) for d in paths if d.trajectory is None]
+    if missing:
+        raise ValueError(f'{missing[0]} has no timed trajectory (plan it again: plan --output '
+                         'writes one when the timing passes its check)')
     fig = _figure(size)
-    ax_t, ax_l = fig.subplots(2, 1, sharex=True)
+    axes = fig.subplots(2, 2, sharex=True)
+    (ax_qs, ax_dyn), (ax_len, ax_speed) = axes
+    ax_dyn.sharey(ax_qs)
     colours = mpl.colormaps['tab10'].colors
     offset = 0.0
     joints = []
     for n, doc in enumerate(paths):
-        s = doc.s - doc.s[0] + offset
+        traj = doc.trajectory
+        t = traj.times - traj.times[0] + offset
         for i in range(N_CABLES):
             c = colours[i]
             label = f'cable {i + 1}' if n == 0 else None
-            ax_t.fill_between(s, doc.tension_min[:, i], doc.tension_max[:, i], color=c, alpha=0.18,
-                              lw=0)
-            ax_t.plot(s, doc.tension_min[:, i], color=c, lw=1.1, label=label)
-            ax_t.plot(s, doc.tension_max[:, i], color=c, lw=1.1, ls='--')
-            ax_l.plot(s, doc.cable_lengths[:, i], color=c, lw=1.3, label=label)
+            for ax, lo, hi in ((ax_qs, traj.quasi_static_min, traj.quasi_static_max),
+                               (ax_dyn, traj.tension_min, traj.tension_max)):
+                ax.fill_between(t, lo[:, i], hi[:, i], color=c, alpha=0.18, lw=0)
+                ax.plot(t, lo[:, i], color=c, lw=1.1, label=label)
+                ax.plot(t, hi[:, i], color=c, lw=1.1, ls='--')
+            ax_len.plot(t, traj.cable_lengths[:, i], color=c, lw=1.3, label=label)
+            ax_speed.plot(t, traj.cable_speeds[:, i], color=c, lw=1.3)
         if n:
             joints.append((offset, leg_names[n][0] if n < len(leg_names) else ''))
-        offset = s[-1]
-    for ax, lo, hi in ((ax_t, robot.tension_min, robot.tension_max),
-                       (ax_l, robot.length_min, robot.length_max)):
-        unit = 'N' if ax is ax_t else 'm'
-        for limits, what in ((lo, 'min'), (hi, 'max')):
-            for v in np.unique(limits):
+        offset = t[-1]
+    limits = ((ax_qs, robot.tension_min, robot.tension_max, 'N'),
+              (ax_dyn, robot.tension_min, robot.tension_max, 'N'),
+              (ax_len, robot.length_min, robot.length_max, 'm'))
+    for ax, lo, hi, unit in limits:
+        for values, what in ((lo, 'min'), (hi, 'max')):
+            for v in np.unique(values):
                 ax.axhline(v, color='black', lw=1.2, ls='-', zorder=1)
                 ax.annotate(f'{what} {v:g} {unit}', (0.0, v), xycoords=('axes fraction', 'data'),
                             xytext=(4, 3 if what == 'min' else -11), textcoords='offset points',
                             fontsize=8)
+    for ax in axes.ravel():
         for x, name in joints:
             ax.axvline(x, color='grey', lw=0.8, ls=':')
             ax.annotate(_query_label(name), (x, 0.5), xycoords=('data', 'axes fraction'),
@@ -304,18 +318,23 @@ def draw_envelope(paths: Sequence[PathDoc], out: str | Path, *, title: str, robo
         ax.grid(alpha=0.3)
         ax.margins(x=0)
     t_lo, t_hi = float(robot.tension_min.min()), float(robot.tension_max.max())
-    data_t = np.concatenate([np.r_[d.tension_min.ravel(), d.tension_max.ravel()] for d in paths])
-    span = max(t_hi, float(data_t.max())) - min(t_lo, float(data_t.min()))
-    ax_t.set_ylim(min(t_lo, float(data_t.min())) - 0.05 * span,
-                  max(t_hi, float(data_t.max())) + 0.05 * span)
-    ax_t.set_ylabel('tension [N]\nf0 \u2212 v (solid), f0 + v (dashed)')
-    ax_l.set_ylabel('cable length [m]')
-    ax_l.set_xlabel('path parameter s (rotation [rad] + translation / \u03c1)')
-    ax_t.set_title(title, fontsize=11)
-    ax_t.legend(loc='upper left', bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False)
-    ax_l.legend(loc='upper left', bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False,
-                handles=ax_l.get_legend_handles_labels()[0]
-                + [Line2D([], [], color='black', lw=1.2, label='limits')])
+    data = np.concatenate([np.r_[d.trajectory.quasi_static_min.ravel(),
+                                 d.trajectory.quasi_static_max.ravel(),
+                                 d.trajectory.tension_min.ravel(),
+                                 d.trajectory.tension_max.ravel()] for d in paths])
+    lo, hi = min(t_lo, float(data.min())), max(t_hi, float(data.max()))
+    ax_qs.set_ylim(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+    ax_qs.set_ylabel('tension [N]\n\u2212 v (solid), + v (dashed)')
+    ax_qs.set_title('quasi-static: f0 \u2213 v (K at rest)', fontsize=10)
+    ax_dyn.set_title('dynamic: f \u2213 v, f = J\u207b\u00b9 (w0 + w_inertial)', fontsize=10)
+    ax_len.set_ylabel('cable length [m]')
+    ax_speed.set_ylabel('cable speed [m/s]')
+    for ax in (ax_len, ax_speed):
+        ax.set_xlabel('time [s]')
+    fig.suptitle(title, fontsize=11)
+    ax_dyn.legend(loc='upper left', bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False,
+                  handles=ax_dyn.get_legend_handles_labels()[0]
+                  + [Line2D([], [], color='black', lw=1.2, label='limits')])
     return _save(fig, out, size)
 
 

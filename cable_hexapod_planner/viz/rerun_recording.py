@@ -17,10 +17,11 @@ static
   plots/tension/limits/*      Scalars, f_min and f_max (one row per plan start and end)
 
 per plan, on the timelines ``time`` (trajectory time [s], plans one after the other) and
-``sample`` (sample index, cumulative over plans)
+``sample`` (knot index, cumulative over plans), at the knots of the checked trajectory (the
+poses the cables impose, as the check replayed them)
   world/platform              Transform3D, the platform moving along the path
-  world/cables                LineStrips3D A_i -> p + R B_i, coloured by tension margin
-                              (red: at a tension limit, green: a quarter of the range away)
+  world/cables                LineStrips3D A_i -> p + R B_i, coloured by the dynamic tension
+                              margin (red: at a tension limit, green: a quarter of the range away)
   world/wrench                Transform3D, the load point (K translates with it, parallel to base)
   world/wrench/w0             Arrows3D, the centre force of K
   world/path                  LineStrips3D, the planned path of the platform origin
@@ -28,21 +29,26 @@ per plan, on the timelines ``time`` (trajectory time [s], plans one after the ot
   atlas/params/centres, atlas/params/edges        the same in the first two constraint params
                               (colours: expanded blue, open orange, border grey)
   plots/cable_length/cable_<i>                    Scalars [m]
-  plots/tension/cable_<i>/{f0,min,max}            Scalars [N]: the envelope f0 - v, f0 + v (Fig. 7)
+  plots/cable_speed/cable_<i>                     Scalars [m/s]
+  plots/tension/cable_<i>/{f0,min,max}            Scalars [N]: the quasi-static envelope f0 - v,
+                                                  f0 + v (Fig. 7) at the same poses
+  plots/tension/cable_<i>/{f,dynamic_min,dynamic_max}  Scalars [N]: the dynamic tensions f and
+                                                  their envelope f - v, f + v in motion
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import rerun as rr
 
 from ..model.constraints import SphereConstraint
-from ..model.feasibility import margin_group
 from ..model.orientation import matrix_to_quaternion
 from ..model.robot import HexapodRobot, N_CABLES
 from ..planning.cable_path import CablePath
+from ..planning.trajectory_check import Replay
 
 APPLICATION_ID = 'cable_hexapod_planner'
 MODES = ('off', 'save', 'connect')
@@ -63,6 +69,50 @@ def _margin_colors(margin: np.ndarray, scale: float) -> np.ndarray:
     green = np.where(t < 0.5, 2.0 * t, 1.0)
     rgb = np.stack([red, green, np.full_like(t, 0.15)], axis=-1)
     return (255 * rgb).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class _Motion:
+    """The frames of one plan on the timeline: times, poses, lengths, speeds and tensions."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    rotations: np.ndarray
+    lengths: np.ndarray
+    speeds: np.ndarray | None
+    tensions: np.ndarray
+    tension_min: np.ndarray
+    tension_max: np.ndarray
+    f0: np.ndarray
+    v: np.ndarray
+
+    @classmethod
+    def of_replay(cls, replay: Replay) -> '_Motion':
+        """Return the checked trajectory at its knots (tensions in motion)."""
+        k, dyn = replay.knot_index, replay.dynamic
+        return cls(replay.times[k], replay.positions[k], replay.rotations[k],
+                   replay.lengths[k], replay.speeds[k], dyn.tensions[k], dyn.tension_min[k],
+                   dyn.tension_max[k], dyn.f0[k], dyn.v[k])
+
+    @classmethod
+    def of_path(cls, path: CablePath) -> '_Motion':
+        """Return the path's samples, the path parameter as time (quasi-static tensions)."""
+        v = path.tension_max - path.f0
+        return cls(path.s, path.positions, path.rotations, path.cable_lengths, None, path.f0,
+                   path.tension_min, path.tension_max, path.f0, v)
+
+    def series(self, i: int) -> list[tuple[str, np.ndarray]]:
+        """Return the (entity, values) of cable i's time series."""
+        out = [(f'plots/cable_length/cable_{i + 1}', self.lengths[:, i]),
+               (f'plots/tension/cable_{i + 1}/f0', self.f0[:, i]),
+               (f'plots/tension/cable_{i + 1}/min', self.f0[:, i] - self.v[:, i]),
+               (f'plots/tension/cable_{i + 1}/max', self.f0[:, i] + self.v[:, i])]
+        if self.speeds is not None:
+            out += [(f'plots/cable_speed/cable_{i + 1}', self.speeds[:, i]),
+                    (f'plots/tension/cable_{i + 1}/f', self.tensions[:, i]),
+                    (f'plots/tension/cable_{i + 1}/dynamic_min', self.tension_min[:, i]),
+                    (f'plots/tension/cable_{i + 1}/dynamic_max', self.tension_max[:, i])]
+        return out
 
 
 class Visualizer:
@@ -161,39 +211,35 @@ class Visualizer:
                     static=True)
 
     # -- one plan ----------------------------------------------------------------------------
-    def log_plan(self, robot: HexapodRobot, path: CablePath, times: np.ndarray | None = None,
-                 atlas: dict | None = None, constraint: Any = None,
-                 indices: np.ndarray | None = None) -> None:
+    def log_plan(self, robot: HexapodRobot, path: CablePath, atlas: dict | None = None,
+                 constraint: Any = None, replay: Replay | None = None) -> None:
         """
-        Log a found path: platform, cables, load point, series and the atlas, after earlier plans.
+        Log a found path after earlier plans: the path, the atlas, the motion and its series.
 
-        ``times`` (M,) with ``indices`` (M,) into the path's samples: the trajectory timing;
-        without them the path parameter s is the time axis.
+        ``replay``: the checked trajectory (trajectory_check.Replay) -- the platform moves on
+        the ``time`` timeline at its knots, with the cable speeds and the tensions in motion
+        (f, f -/+ v) beside the quasi-static envelope (f0 -/+ v).  Without it the path's samples
+        are the frames, the path parameter s the time axis and the tensions quasi-static.
         """
         rec = self.rec
-        if indices is None:
-            indices = np.arange(len(path))
-        indices = np.asarray(indices, int)
-        if times is None:
-            times = path.s[indices] - path.s[indices[0]]
-        times = np.asarray(times, float) - float(times[0]) + self.time_offset
-        samples = self.sample_offset + np.arange(len(indices))
-        pos = path.positions[indices]
-        rot = path.rotations[indices]
-        quat = path.quaternions[indices]
+        motion = _Motion.of_replay(replay) if replay is not None else _Motion.of_path(path)
+        times = motion.times - motion.times[0] + self.time_offset
+        samples = self.sample_offset + np.arange(len(times))
 
         # atlas and path, at the start of the plan
         rec.set_time('time', duration=float(times[0]))
         rec.set_time('sample', sequence=int(samples[0]))
-        rec.log('world/path', rr.LineStrips3D([pos], colors=(20, 160, 20), radii=0.0015))
+        rec.log('world/path', rr.LineStrips3D([path.positions], colors=(20, 160, 20),
+                                              radii=0.0015))
         if atlas is not None:
             self._log_atlas(atlas, constraint)
 
         # the motion: platform pose, cables, load point
-        frames = np.unique(np.linspace(0, len(indices) - 1,
-                                       min(len(indices), MAX_FRAMES)).astype(int))
-        tension = np.minimum(margin_group(path.margins, 'tension_low'),
-                             margin_group(path.margins, 'tension_high'))[indices]
+        pos, rot = motion.positions, motion.rotations
+        quat = matrix_to_quaternion(rot)
+        frames = np.unique(np.linspace(0, len(times) - 1, min(len(times), MAX_FRAMES)).astype(int))
+        tension = np.minimum(motion.tension_min - robot.tension_min,
+                             robot.tension_max - motion.tension_max)
         colors = _margin_colors(tension,
                                 0.25 * float(np.min(robot.tension_max - robot.tension_min)))
         tips = pos[:, None, :] + np.einsum('nij,kj->nki', rot, robot.platform_anchors)
@@ -213,12 +259,8 @@ class Visualizer:
         # time series (columns: one call per series)
         index = [rr.TimeColumn('time', duration=times), rr.TimeColumn('sample', sequence=samples)]
         for i in range(N_CABLES):
-            rec.send_columns(f'plots/cable_length/cable_{i + 1}', indexes=index,
-                             columns=rr.Scalars.columns(scalars=path.cable_lengths[indices, i]))
-            for name, arr in (('f0', path.f0), ('min', path.tension_min),
-                              ('max', path.tension_max)):
-                rec.send_columns(f'plots/tension/cable_{i + 1}/{name}', indexes=index,
-                                 columns=rr.Scalars.columns(scalars=arr[indices, i]))
+            for entity, arr in motion.series(i):
+                rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=arr))
         ends = [rr.TimeColumn('time', duration=times[[0, -1]]),
                 rr.TimeColumn('sample', sequence=samples[[0, -1]])]
         rec.send_columns('plots/tension/limits/min', indexes=ends,

@@ -100,3 +100,59 @@ def test_constraint_variants_plan_the_table_one_rows():
         assert proc.returncode == 0, (variant, proc.stdout, proc.stderr)
     proc = plan('--start', 'q2', '--goal', 'q3', '--constraint', 'slice')
     assert proc.returncode == 2 and 'no slice' in proc.stderr
+
+
+def test_path_json_holds_the_verified_time_optimal_trajectory(tmp_path):
+    out = tmp_path / 'path.json'
+    proc = plan('--start', 'q1', '--goal', 'q2', '--output', str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert 'trajectory: timed' in proc.stdout
+    doc = json.loads(out.read_text())
+    assert doc['timing']['status'] == 'timed' and doc['timing']['time_scaling'] == 'time_optimal'
+    assert doc['check']['ok'] and doc['check']['samples'] > 1000
+    traj = doc['trajectory']
+    t = np.array(traj['time_from_start'])
+    assert t[0] > 0 and np.all(np.diff(t) > 0)
+    pos = np.array([p['position'] for p in traj['poses']])
+    quat = np.array([p['orientation'] for p in traj['poses']])
+    ev = evaluate(ROBOT2.robot, pos, quaternion_to_matrix(quat))
+    np.testing.assert_allclose(traj['cable_lengths'], ev.lengths, atol=1e-9)  # metres, IK
+    speeds, acc = np.array(traj['cable_speeds']), np.array(traj['cable_accelerations'])
+    assert np.abs(speeds).max() <= 0.1 + 1e-9 and np.abs(acc).max() <= 0.5 + 1e-9
+    assert not np.any(speeds[[0, -1]]) and not np.any(acc[[0, -1]])  # rest to rest
+    lo, hi = np.array(traj['tension_min']), np.array(traj['tension_max'])
+    assert lo.min() > ROBOT2.robot.tension_min.max() and hi.max() < ROBOT2.robot.tension_max.min()
+    np.testing.assert_allclose(traj['quasi_static_tension_min'], ev.f0 - ev.v, atol=1e-9)
+
+
+def test_a_platform_too_heavy_exits_1_and_writes_no_trajectory(tmp_path):
+    out = tmp_path / 'heavy.json'
+    proc = plan('--start', 'q1', '--goal', 'q2', '-p', 'dynamics.mass:=6000',
+                '-p', 'trajectory.max_duration:=10', '--output', str(out))
+    assert proc.returncode == 1, proc.stderr
+    assert 'timing_too_slow' in proc.stdout and 'warning: dynamics.mass weighs' in proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc['status'] == 'found' and doc['poses']            # the path itself is planned
+    assert doc['timing']['status'] == 'timing_too_slow' and 'trajectory' not in doc
+    assert doc['timing']['limiting_constraint'].startswith('tension_')
+
+
+def test_todays_timing_is_refused_on_the_main_leg(tmp_path):
+    out = tmp_path / 'qs.json'
+    proc = plan('--start', 'q2', '--goal', 'q3', '--time-scaling', 'quasi_static',
+                '--output', str(out))
+    assert proc.returncode == 1, proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc['timing']['status'] == 'trajectory_rejected' and 'trajectory' not in doc
+    check = doc['check']
+    assert check['worst_limit'].startswith('tension_low') and check['worst_margin'] < 0
+
+
+@pytest.mark.parametrize('param, fragment', [
+    ('dynamics.mass:=-1', 'dynamics.mass must be > 0'),
+    ('trajectory.max_speed:=[0.1,0.1]', 'trajectory.max_speed must have 1 or 6 numbers, got 2'),
+    ('trajectory.joint_names:=a', 'give NAME:=VALUE with NAME one of'),
+])
+def test_bad_timing_settings_exit_2(param, fragment):
+    proc = plan('--start', 'q1', '--goal', 'q2', '-p', param)
+    assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr

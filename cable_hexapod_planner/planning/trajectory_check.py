@@ -238,10 +238,9 @@ def replay(robot: HexapodRobot, body: PlatformDynamics, traj: TimedTrajectory,
     ts = sample_times(t, rate)
     lengths, speeds, accelerations = hermite(t, traj.lengths, traj.velocities,
                                              traj.accelerations, ts)
-    inside = np.clip(ts, t[0], t[-1])
     if len(t) > 1:
-        ref_p = CubicSpline(t, traj.positions, axis=0, bc_type='clamped')(inside)
-        ref_rot = RotationSpline(t, Rotation.from_matrix(traj.rotations))(inside).as_matrix()
+        ref_p = CubicSpline(t, traj.positions, axis=0, bc_type='clamped')(ts)
+        ref_rot = RotationSpline(t, Rotation.from_matrix(traj.rotations))(ts).as_matrix()
     else:
         ref_p, ref_rot = traj.positions[[0] * len(ts)], traj.rotations[[0] * len(ts)]
     ik_error = np.abs(evaluate(robot, ref_p, ref_rot).lengths - lengths)

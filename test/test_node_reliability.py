@@ -149,7 +149,7 @@ def test_a_parameter_file_ros_cannot_read_exits_2_with_one_line(tmp_path, capsys
     ('limits.length_min:=[0.2,0.2,0.2]', 'limits.length_min must have 1 or 6 numbers, got 3'),
     ('robot.platform_anchors:=[' + ','.join(['0.0'] * 18) + ']', 'platform radius is 0'),
     ('limits.length_min:=[0,0.0,0.2,0.2,0.2,0.2]', 'mixes integers and reals'),
-    ('trajectory.max_speed:=fast', "trajectory.max_speed must be in (0, 100], got 'fast'"),
+    ('trajectory.max_speed:=fast', "trajectory.max_speed must be numeric, got 'fast'"),
     ('oops', 'give NAME:=VALUE'),
 ])
 def test_a_bad_command_line_value_exits_2_with_one_line(capsys, override, fragment):

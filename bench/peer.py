@@ -1,4 +1,5 @@
-"""The planner beside a sampling peer, in one run: Greedy Best-First, A* and OMPL's RRTConnect.
+"""
+The planner beside a sampling peer, in one run: Greedy Best-First, A* and OMPL's RRTConnect.
 
     .venv/bin/pip install -r requirements-bench.txt      # OMPL (benchmark only)
     .venv/bin/python bench/peer.py [--repeats N] [--astar-6d-cap S] [--json FILE] [--only IDS]
@@ -25,18 +26,18 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import statistics
 import sys
 import time
-from pathlib import Path
 
+from cable_hexapod_planner.cli.plan import planner_for
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model import kernels
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 import numpy as np
-
-from cable_hexapod_planner import kernels
-from cable_hexapod_planner.cmd_plan import planner_for
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
 
 #: id -> (config, start, goal, constraint variant, kind); starts and goals are query names or
 #: constraint parameters of the config's constraint
@@ -71,6 +72,7 @@ def _planner(row: tuple, strategy: str, timeout: float):
 
 def run_ours(row: tuple, strategy: str, timeout: float) -> dict:
     planner, start, goal = _planner(row, strategy, timeout)
+    start, goal = ConstraintParams(start), ConstraintParams(goal)
     if row[4] == 'kept':  # build the atlas first, then time the query answered from it
         planner.plan(start, goal)
     t0 = time.perf_counter()

@@ -1,4 +1,5 @@
-"""How the atlas's cost grows: time per chart and memory against atlas size and dimension.
+"""
+How the atlas's cost grows: time per chart and memory against atlas size and dimension.
 
     .venv/bin/python bench/scaling.py [--radii 0.25,0.125,0.06,0.03,0.025] [--json FILE]
 
@@ -17,11 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import resource
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -34,9 +35,10 @@ def _rss_mb() -> float:
 
 
 def measure(kind: str, value: float) -> dict:
-    """One configuration, in this process."""
-    from cable_hexapod_planner.cmd_plan import planner_for
-    from cable_hexapod_planner.config import load_config, shipped_config_path
+    """Measure one configuration, in this process."""
+    from cable_hexapod_planner.cli.plan import planner_for
+    from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+    from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 
     if kind == 'size':
         config = load_config(shipped_config_path('robot1_slice'))
@@ -48,11 +50,11 @@ def measure(kind: str, value: float) -> dict:
         settings = {'strategy': 'bfs', 'max_charts': 400, 'timeout': 3600.0}
         start, goal, variant = config.queries['q2'], config.queries['q3'], DIMENSION_ROWS[value]
     warm, s, g = planner_for(config, variant, {**settings, 'max_charts': 5}, start, goal)
-    warm.plan(s, g)
+    warm.plan(ConstraintParams(s), ConstraintParams(g))
     planner, s, g = planner_for(config, variant, settings, start, goal)
     rss0 = _rss_mb()
     t0 = time.perf_counter()
-    result = planner.plan(s, g)
+    result = planner.plan(ConstraintParams(s), ConstraintParams(g))
     seconds = time.perf_counter() - t0
     atlas = planner.atlas
     charts = len(atlas)

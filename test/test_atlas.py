@@ -1,4 +1,5 @@
-"""Henderson's atlas (Sec. IV) on analytic manifolds with known answers.
+"""
+Henderson's atlas (Sec. IV) on analytic manifolds with known answers.
 
 * Coverage without holes: a breadth-first search for a goal that is not on M charts the whole
   connected component and must say so (NO_PATH, component exhausted); then every sampled point
@@ -13,24 +14,28 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import functools
 import zlib
-from dataclasses import dataclass
 
+from analytic_manifolds import (AngleCircle, atlas_parameters, Circle, Hyperboloid, ParallelPlanes,
+                                Plane, random_sphere_points, Sphere, Torus, WavyTorus)
+from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
+from cable_hexapod_planner.atlas.chart import tangent_cosine
+from cable_hexapod_planner.planning.costs import EuclideanCost
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.planning.search import (best_first_search, SearchLimits, SearchStatus,
+                                                   Strategy)
 import numpy as np
 import pytest
-
-from analytic_manifolds import (AngleCircle, Circle, Hyperboloid, ParallelPlanes, Plane, Sphere,
-                                Torus, WavyTorus, random_sphere_points)
-from cable_hexapod_planner.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.chart import tangent_cosine
-from cable_hexapod_planner.costs import EuclideanCost
-from cable_hexapod_planner.search import SearchLimits, SearchStatus, Strategy, best_first_search
 
 #: largest amount [fraction of r] by which a covered point may lie outside every covering
 #: chart's polytope: the bisector planes of two charts live in two different tangent spaces,
 #: so they meet only up to curvature terms (about 2 % of r measured for the unit sphere, r = 0.3)
 POLYTOPE_LEAK = 0.03
+#: the hyperboloid's sheet, more curved than the unit sphere at r = 0.3, leaks more: up to 3.5 % of
+#: r over 40 random samplings of 1500 points (so a fixed seed must not decide the bound)
+LEAKS = {'hyperboloid_sheet': 0.045}
 
 
 # -- helpers -------------------------------------------------------------------------------------
@@ -44,7 +49,7 @@ class Exhaustion:
 
 def exhaust(manifold, start, **params) -> Exhaustion:
     """Breadth-first search for a goal off M: charts the whole component of ``start``."""
-    atlas = Atlas(manifold, AtlasParameters(**params))
+    atlas = Atlas(manifold, atlas_parameters(**params))
     chart = atlas.add_chart(np.asarray(start, float))
     goal = np.full(manifold.ambient_dim, 7.0)          # on none of the fixtures
     assert np.max(np.abs(manifold.F(goal))) > 1.0
@@ -86,12 +91,16 @@ def _plane_samples(n, rng):
 # chart count: (lower bound, upper bound) or None)
 def _sphere2(r):
     def make():
-        return Sphere(2), [0.0, 0.0, 1.0], dict(radius=r, epsilon=r)
+        return Sphere(2), [0.0, 0.0, 1.0], {'radius': r, 'epsilon': r}
     return make
 
 
 def _cap_count(r):
-    """Charts needed at least to cover the unit 2-sphere: 4 pi / area of the cap over a disk of r."""
+    """
+    Charts needed at least to cover the unit 2-sphere.
+
+    That is 4 pi / area of the cap over a disk of r.
+    """
     return 4.0 * np.pi / (2.0 * np.pi * (1.0 - np.sqrt(1.0 - r * r)))
 
 
@@ -101,32 +110,40 @@ def _s3_count(r):
     return np.pi / (a - np.sin(a) * np.cos(a))
 
 
-ANGLE_CIRCLE_LENGTH = float(np.trapezoid(np.sqrt(1 + np.sin(np.linspace(-np.pi, np.pi, 20001)) ** 2),
-                                         np.linspace(-np.pi, np.pi, 20001)))
+ANGLE_CIRCLE_LENGTH = float(np.trapezoid(
+    np.sqrt(1 + np.sin(np.linspace(-np.pi, np.pi, 20001)) ** 2),
+    np.linspace(-np.pi, np.pi, 20001)))
 
 CASES = {
     'sphere_r0.3': (_sphere2(0.3), lambda m, n, rng: random_sphere_points(2, n, rng),
                     (_cap_count(0.3), 4.0 * 4 * np.pi / (np.pi * 0.09))),
     'sphere_r0.15': (_sphere2(0.15), lambda m, n, rng: random_sphere_points(2, n, rng),
                      (_cap_count(0.15), 4.0 * 4 * np.pi / (np.pi * 0.0225))),
-    'torus': (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0), dict(radius=0.2, epsilon=0.2)),
+    'torus': (lambda: (Torus(1.0, 0.5), Torus(1.0, 0.5).point(0.0, 0.0),
+                       {'radius': 0.2, 'epsilon': 0.2}),
               _torus_samples,
-              (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04), 5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
-    's3': (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+              (4 * np.pi ** 2 * 0.5 / (2 * np.pi * 0.04),
+               5 * 4 * np.pi ** 2 * 0.5 / (np.pi * 0.04))),
+    's3': (lambda: (Sphere(3), [0.0, 0.0, 0.0, 1.0], {'radius': 0.3, 'epsilon': 0.3}),
            lambda m, n, rng: random_sphere_points(3, n, rng),
            (_s3_count(0.3), 8.0 * _s3_count(0.3))),
-    'angle_circle': (lambda: (AngleCircle(), [0.0, 1.0], dict(radius=0.3, epsilon=0.3)),
+    'angle_circle': (lambda: (AngleCircle(), [0.0, 1.0], {'radius': 0.3, 'epsilon': 0.3}),
                      lambda m, n, rng: _angle_circle_samples(n, rng),
                      (ANGLE_CIRCLE_LENGTH / (2 * np.arcsin(0.3)), 3 * ANGLE_CIRCLE_LENGTH / 0.3)),
-    'circle': (lambda: (Circle(), [1.0, 0.0], dict(radius=0.3, epsilon=0.3)),
+    'circle': (lambda: (Circle(), [1.0, 0.0], {'radius': 0.3, 'epsilon': 0.3}),
                lambda m, n, rng: random_sphere_points(1, n, rng),
                (np.pi / np.arcsin(0.3), 3 * 2 * np.pi / 0.3)),
-    'wavy_torus': (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0), dict(radius=0.3, epsilon=0.3)),
-                   _wavy_samples, (4 * np.pi ** 2 / (2 * np.pi * 0.09), 4 * 4 * np.pi ** 2 / (np.pi * 0.09))),
-    'hyperboloid_sheet': (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1), dict(radius=0.3, epsilon=0.3)),
+    'wavy_torus': (lambda: (WavyTorus(), WavyTorus().point(3.0, -3.0),
+                            {'radius': 0.3, 'epsilon': 0.3}),
+                   _wavy_samples,
+                   (4 * np.pi ** 2 / (2 * np.pi * 0.09), 4 * 4 * np.pi ** 2 / (np.pi * 0.09))),
+    'hyperboloid_sheet': (lambda: (Hyperboloid(), Hyperboloid.point(0.0, 0.0, 1),
+                                   {'radius': 0.3, 'epsilon': 0.3}),
                           _hyperboloid_samples, None),
-    'bounded_plane': (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0], dict(radius=0.3, epsilon=0.3)),
-                      lambda m, n, rng: _plane_samples(n, rng), (4.0 / (np.pi * 0.09), 4 * 4.0 / (np.pi * 0.09))),
+    'bounded_plane': (lambda: (Plane(half_width=1.0), [0.0, 0.0, 0.0],
+                               {'radius': 0.3, 'epsilon': 0.3}),
+                      lambda m, n, rng: _plane_samples(n, rng),
+                      (4.0 / (np.pi * 0.09), 4 * 4.0 / (np.pi * 0.09))),
 }
 
 
@@ -145,11 +162,16 @@ def chart_arrays(atlas):
 def polytope_excess(chart, u):
     """How far u lies outside the chart's polytope (<= 0 inside)."""
     d = chart.domain
-    return float(max(np.max(np.abs(u)) - d.half_width, np.max(d.normals @ u - d.offsets, initial=-np.inf)))
+    return float(max(np.max(np.abs(u)) - d.half_width,
+                     np.max(d.normals @ u - d.offsets, initial=-np.inf)))
 
 
 def coverage(atlas, points):
-    """For every point: (covered by some chart's ball, smallest polytope excess / r among those)."""
+    """
+    For every point: is it covered, and how far outside the polytopes.
+
+    Returns (covered by some chart's ball, smallest polytope excess / r among those).
+    """
     m, p = atlas.manifold, atlas.params
     centers, bases = chart_arrays(atlas)
     covered, excess = [], []
@@ -157,7 +179,8 @@ def coverage(atlas, points):
         diff = m.difference(x[None, :], centers)
         u = np.einsum('cij,ci->cj', bases, diff)
         normal = diff - np.einsum('cij,cj->ci', bases, u)
-        ok = (np.linalg.norm(u, axis=1) <= p.radius) & (np.linalg.norm(normal, axis=1) <= p.epsilon)
+        ok = ((np.linalg.norm(u, axis=1) <= p.radius)
+              & (np.linalg.norm(normal, axis=1) <= p.epsilon))
         ids = np.flatnonzero(ok)
         covered.append(ids.size > 0)
         best = min((polytope_excess(atlas.charts[i], u[i]) for i in ids), default=np.inf)
@@ -176,10 +199,11 @@ def closed(chart) -> bool:
 def compatible(atlas, a, b) -> bool:
     m, eps = atlas.manifold, atlas.params.epsilon
     return (tangent_cosine(a.basis, b.basis) >= np.cos(atlas.params.max_tangent_angle)
-            and a.distance_to_tangent(m, b.center) <= eps and b.distance_to_tangent(m, a.center) <= eps)
+            and a.distance_to_tangent(m, b.center) <= eps
+            and b.distance_to_tangent(m, a.center) <= eps)
 
 
-# -- coverage of full atlases ----------------------------------------------------------------------
+# -- coverage of full atlases ---------------------------------------------------------------------
 
 @pytest.mark.parametrize('name', list(CASES))
 def test_breadth_first_exhaustion_reports_the_component_exhausted(name):
@@ -197,7 +221,8 @@ def test_full_atlas_covers_the_manifold_without_holes(name):
     assert np.max(np.abs([manifold.F(x) for x in points])) < 1e-9
     covered, excess = coverage(ex.atlas, points)
     assert covered.all(), f"{(~covered).sum()} of {len(points)} samples over no chart's ball"
-    assert excess.max() <= POLYTOPE_LEAK, f'worst polytope excess {excess.max():.4f} r'
+    leak = LEAKS.get(name, POLYTOPE_LEAK)
+    assert excess.max() <= leak, f'worst polytope excess {excess.max():.4f} r'
 
 
 @pytest.mark.parametrize('name', list(CASES))
@@ -205,7 +230,8 @@ def test_every_chart_of_a_full_atlas_is_closed(name):
     atlas = exhausted(name).atlas
     assert all(c.expanded for c in atlas.charts)
     still_open = [c.index for c in atlas.charts if not closed(c)]
-    assert not still_open, f'charts marked expanded with vertices outside the ball: {still_open[:10]}'
+    assert not still_open, ('charts marked expanded with vertices outside the ball: '
+                            f'{still_open[:10]}')
 
 
 @pytest.mark.parametrize('name', list(CASES))
@@ -266,7 +292,7 @@ def test_bounded_sheet_stays_on_its_sheet_and_has_border_charts():
 
 def _near_points(manifold, center, r, rng, count=20):
     """Points of M near ``center``: psi of random tangent coordinates inside the ball."""
-    atlas = Atlas(manifold, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, epsilon=r))
     chart = atlas.add_chart(center)
     out = []
     for _ in range(count):
@@ -310,7 +336,7 @@ def test_psi_and_phi_are_inverse_near_the_centre(name, manifold, center):
 
 def test_periodic_points_across_the_wrap_have_small_tangent_coordinates():
     m = AngleCircle()
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(np.array([np.pi - 0.05, np.cos(np.pi - 0.05)]))
     other = np.array([-np.pi + 0.05, np.cos(-np.pi + 0.05)])       # 0.1 rad away across +-pi
     assert np.allclose(m.difference(other, chart.center), [0.1, 0.0], atol=1e-12)
@@ -322,7 +348,7 @@ def test_periodic_points_across_the_wrap_have_small_tangent_coordinates():
 def test_plane_chart_maps_are_exact():
     m = Plane(normal=(1.0, -2.0, 0.5), offset=0.7)
     c = m.normal * m.offset
-    atlas = Atlas(m, AtlasParameters(radius=0.4, epsilon=0.01))
+    atlas = Atlas(m, atlas_parameters(radius=0.4, epsilon=0.01))
     chart = atlas.add_chart(c)
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -349,7 +375,7 @@ def test_projection_beyond_the_sphere_reports_non_convergence(u):
     assert proj.converged is False
     assert proj.residual > 1e-10 or not np.isfinite(proj.residual)
     # through the chart (with its step guard) as well
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(center)
     assert chart.psi(m, u, 1e-10, 30).converged is False
 
@@ -388,9 +414,11 @@ def test_tangent_cosine_is_the_cosine_of_the_largest_principal_angle():
 
 def test_difference_wraps_periodic_coordinates_only():
     m = WavyTorus()
-    d = m.difference(np.array([np.pi - 0.1, -np.pi + 0.1, 5.0]), np.array([-np.pi + 0.1, np.pi - 0.1, -5.0]))
+    d = m.difference(np.array([np.pi - 0.1, -np.pi + 0.1, 5.0]),
+                     np.array([-np.pi + 0.1, np.pi - 0.1, -5.0]))
     assert np.allclose(d, [-0.2, 0.2, 10.0])
-    assert np.allclose(m.normalize(np.array([3 * np.pi, -3 * np.pi - 0.5, 9.0])), [-np.pi, np.pi - 0.5, 9.0])
+    assert np.allclose(m.normalize(np.array([3 * np.pi, -3 * np.pi - 0.5, 9.0])),
+                       [-np.pi, np.pi - 0.5, 9.0])
 
 
 # -- parameters ----------------------------------------------------------------------------------
@@ -409,9 +437,14 @@ def test_atlas_parameters_reject_out_of_range_values_naming_them(name, value):
         AtlasParameters(**{name: value})
 
 
-def test_atlas_parameters_defaults_are_the_papers():
-    p = AtlasParameters()
-    assert p.radius == 0.15 and p.epsilon == 0.15
+def test_atlas_parameters_defaults_are_the_planner_settings():
+    """One truth: the atlas's defaults are the rows planner.chart_radius, ... of settings.py."""
+    p, planner = AtlasParameters(), PlannerSettings()
+    assert (p.radius, p.epsilon, p.max_tangent_angle, p.newton_tolerance,
+            p.newton_max_iterations) == (planner.chart_radius, planner.epsilon,
+                                         planner.max_tangent_angle, planner.newton_tolerance,
+                                         planner.newton_max_iterations)
+    assert planner.atlas_parameters() == p
     AtlasParameters(radius=1e-6, epsilon=10.0, max_tangent_angle=1.5, newton_tolerance=1e-3,
                     newton_max_iterations=1, step_halvings=0, max_attempts_per_chart=1)
 
@@ -420,7 +453,7 @@ def test_atlas_parameters_defaults_are_the_papers():
 
 def test_adding_a_neighbour_clips_both_domains_at_the_bisector():
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     a = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     xb = np.array([np.sin(0.25), 0.0, np.cos(0.25)])
     b = atlas.add_chart(xb)
@@ -434,7 +467,7 @@ def test_adding_a_neighbour_clips_both_domains_at_the_bisector():
 
 def test_parallel_sheets_within_two_radii_are_not_linked():
     m = ParallelPlanes(gap=0.2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.1))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.1))
     top = atlas.add_chart(np.array([0.0, 0.0, 0.1]))
     bottom = atlas.add_chart(np.array([0.05, 0.0, -0.1]))
     assert not top.neighbours and not bottom.neighbours
@@ -447,7 +480,7 @@ def test_parallel_sheets_within_two_radii_are_not_linked():
 def test_step_shrinks_when_the_tangent_space_turns_too_far():
     m = Sphere(2)
     # a step of 0.6 turns the tangent space by asin(0.6) = 0.64 rad > 0.5: halved to 0.3
-    atlas = Atlas(m, AtlasParameters(radius=0.6, epsilon=1.0, max_tangent_angle=0.5))
+    atlas = Atlas(m, atlas_parameters(radius=0.6, epsilon=1.0, max_tangent_angle=0.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert np.linalg.norm(chart.phi(m, new.center)) == pytest.approx(0.3)
@@ -457,7 +490,7 @@ def test_step_shrinks_when_the_tangent_space_turns_too_far():
 def test_step_shrinks_when_the_new_centre_is_too_far_from_the_tangent_plane():
     m = Sphere(2)
     # at |u| = 0.6 the sphere is 0.2 below the tangent plane, at 0.3 only 0.046 < epsilon = 0.05
-    atlas = Atlas(m, AtlasParameters(radius=0.6, epsilon=0.05, max_tangent_angle=1.5))
+    atlas = Atlas(m, atlas_parameters(radius=0.6, epsilon=0.05, max_tangent_angle=1.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert np.linalg.norm(chart.phi(m, new.center)) == pytest.approx(0.3)
@@ -467,7 +500,7 @@ def test_step_shrinks_when_the_new_centre_is_too_far_from_the_tangent_plane():
 def test_step_shrinks_when_the_projection_fails():
     m = Sphere(2)
     # |u| = 1.5 has no point of the unit sphere over it: the projection fails, 0.75 works
-    atlas = Atlas(m, AtlasParameters(radius=1.5, epsilon=1.5, max_tangent_angle=1.5))
+    atlas = Atlas(m, atlas_parameters(radius=1.5, epsilon=1.5, max_tangent_angle=1.5))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     new = atlas.expand_once(chart)
     assert atlas.failed_projections >= 1
@@ -478,7 +511,7 @@ def test_charts_at_the_search_box_stay_inside_it_and_are_border():
     m = Plane(half_width=1.0)
     basis = np.eye(3)[:, :2]
     for start in ([0.9, 0.9, 0.0], [1.0, 1.0, 0.0], [1.0, -0.2, 0.0]):
-        atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+        atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
         chart = atlas.add_chart(np.array(start), basis=basis)
         created = atlas.expand(chart)
         assert chart.border and chart.expanded and closed(chart)
@@ -488,13 +521,16 @@ def test_charts_at_the_search_box_stay_inside_it_and_are_border():
 
 
 def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border():
-    """A search box the expansion cannot enter (z >= 0.99999 around the north pole, invisible to
-    the linearised box at the pole): every step down to r / 2^step_halvings leaves the box, so
-    every direction is given up, the chart closes as a border chart and the component is the
-    single chart."""
+    """
+    A search box the expansion cannot enter.
+
+    The box is z >= 0.99999 around the north pole, invisible to the linearised box at the
+    pole: every step down to r / 2^step_halvings leaves the box, so every direction is given
+    up, the chart closes as a border chart and the component is the single chart.
+    """
     m = Sphere(2)
     m.lower = np.array([-np.inf, -np.inf, 0.99999])
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, step_halvings=4))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, step_halvings=4))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     first = atlas.expand_once(chart)
     assert first is None and chart.border
@@ -509,7 +545,7 @@ def test_a_direction_that_fails_at_every_step_is_cut_off_and_the_chart_is_border
 
 def test_expand_once_grows_toward_the_given_direction():
     m = Plane()
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(np.zeros(3), basis=np.eye(3)[:, :2])
     # after a few expansions the domain has many vertices; each step goes to the best aligned one
     for toward in ([1.0, 0.2], [-0.3, 1.0], [-1.0, -1.0], [0.7, -0.2]):
@@ -530,7 +566,7 @@ def test_expand_once_grows_toward_the_given_direction():
 def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k):
     m = Sphere(k)
     r = 0.3
-    atlas = Atlas(m, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(m, atlas_parameters(radius=r, epsilon=r))
     x0 = np.zeros(k + 1)
     x0[-1] = 1.0
     chart = atlas.add_chart(x0)
@@ -555,17 +591,18 @@ def test_one_chart_of_a_k_sphere_expands_until_closed_and_its_ball_is_covered(k)
 
 
 def test_expansion_guard_does_not_claim_an_open_chart_closed():
-    """``max_attempts_per_chart`` stops an expansion early; the chart is then flagged incomplete
-    (not closed), and a search that runs out of charts says so instead of calling the
-    component 'exhausted'."""
+    """
+    ``max_attempts_per_chart`` stops an expansion early.
+
+    The chart is then flagged incomplete (not closed), and a search that runs out of charts
+    says so instead of calling the component 'exhausted'.
+    """
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     chart = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(chart)
     assert chart.incomplete and not closed(chart)
-    from cable_hexapod_planner.costs import EuclideanCost
-    from cable_hexapod_planner.search import SearchLimits, SearchStatus, Strategy, best_first_search
-    fresh = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
+    fresh = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3, max_attempts_per_chart=1))
     start = fresh.add_chart(np.array([0.0, 0.0, 1.0]))
     out = best_first_search(fresh, start, np.array([0.0, 0.0, 5.0]), EuclideanCost(lambda x: x),
                             Strategy.BFS, SearchLimits())
@@ -575,14 +612,14 @@ def test_expansion_guard_does_not_claim_an_open_chart_closed():
 # -- the spatial index ---------------------------------------------------------------------------
 
 def brute_nearby(atlas, x, distance):
-    """A scan of every chart centre (no index)."""
+    """Scan every chart centre (no index)."""
     centers = np.array([c.center for c in atlas.charts])
     gaps = np.linalg.norm(atlas.manifold.difference(centers, x), axis=1)
     return {int(i) for i in np.flatnonzero(gaps < distance)}
 
 
 def _random_atlas(manifold, points, r):
-    atlas = Atlas(manifold, AtlasParameters(radius=r, epsilon=r))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, epsilon=r))
     for x in points:
         atlas.add_chart(x)
     return atlas
@@ -605,7 +642,8 @@ def _nearby_cases():
                            random_sphere_points(5, 200, rng)),
         'angle_circle_random': (_random_atlas(circ, np.c_[th, np.cos(th)], 0.1),
                                 np.array([[a, np.cos(a)] for a in
-                                          np.r_[rng.uniform(-np.pi, np.pi, 50), np.pi - rng.uniform(0, 0.2, 30),
+                                          np.r_[rng.uniform(-np.pi, np.pi, 50),
+                                                np.pi - rng.uniform(0, 0.2, 30),
                                                 -np.pi + rng.uniform(0, 0.2, 30)]])),
     }
 
@@ -615,7 +653,8 @@ def nearby_cases():
     return _nearby_cases()
 
 
-@pytest.mark.parametrize('case', ['sphere_full', 'wavy_torus_full', 'sphere5_random', 'angle_circle_random'])
+@pytest.mark.parametrize('case', ['sphere_full', 'wavy_torus_full', 'sphere5_random',
+                                  'angle_circle_random'])
 def test_nearby_equals_a_brute_force_scan(nearby_cases, case):
     atlas, queries = nearby_cases[case]
     r = atlas.params.radius
@@ -656,9 +695,12 @@ def test_chart_covering_is_the_nearest_covering_chart():
 
 @pytest.mark.parametrize('factor', [3.0, 5.0])
 def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
-    """``Atlas.nearby(x, distance)`` promises the charts within ``distance``; the grid only looks
-    at the 3^d cells around x (cells 2 r wide), so larger distances must widen the search (or be
-    refused) rather than silently drop charts."""
+    """
+    ``Atlas.nearby(x, distance)`` promises the charts within ``distance``.
+
+    The grid only looks at the 3^d cells around x (cells 2 r wide), so larger distances must
+    widen the search (or be refused) rather than silently drop charts.
+    """
     atlas, queries = nearby_cases['sphere_full']
     d = factor * atlas.params.radius
     for x in queries[:50]:
@@ -671,10 +713,13 @@ def test_nearby_is_exact_beyond_two_radii_too(nearby_cases, factor):
 
 @pytest.mark.parametrize('cell', [0.2, 0.6, 2.5, 3.0, 4.0, 7.0])
 def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
-    """SpatialIndex directly: one periodic and two plain coordinates, cells from small to wider
-    than half the period (one or two cells around the circle)."""
-    from cable_hexapod_planner.spatial_index import SpatialIndex
-    from cable_hexapod_planner.manifold import wrap_angles
+    """
+    Test SpatialIndex directly: one periodic and two plain coordinates.
+
+    Cells from small to wider than half the period (one or two cells around the circle).
+    """
+    from cable_hexapod_planner.atlas.spatial_index import SpatialIndex
+    from cable_hexapod_planner.manifold.manifold import wrap_angles
 
     periodic = np.array([True, False, False, True])
     index = SpatialIndex(np.array([0, 1, 3]), periodic, cell)
@@ -692,9 +737,9 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
 
 
 def test_a_stop_while_clipping_a_chart_in_marks_the_atlas_inconsistent():
-    from cable_hexapod_planner.atlas import AtlasInterrupted
+    from cable_hexapod_planner.atlas.atlas import AtlasInterrupted
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     first = atlas.add_chart(np.array([0.0, 0.0, 1.0]))
     atlas.expand(first)
     assert atlas.consistent and len(atlas) > 1

@@ -1,23 +1,28 @@
-"""Atlases saved to and loaded from files: a matching file answers queries with no new chart;
-a file built for another robot, limits, wrench, constraint or settings is refused with the
-reason, and so is a corrupt one."""
+"""
+Atlases saved to and loaded from files.
+
+A matching file answers queries with no new chart; a file built for another robot, limits,
+wrench, constraint or settings is refused with the reason, and so is a corrupt one.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import io
 
+from cable_hexapod_planner.atlas.atlas_store import AtlasFileError
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.constraints import SphereConstraint
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.model.robot import HexapodRobot, WrenchEllipsoid
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
+from cable_hexapod_planner.planning.status import PlanStatus
 import numpy as np
 import pytest
 
-from cable_hexapod_planner.atlas_store import AtlasFileError
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.constraints import SphereConstraint
-from cable_hexapod_planner.planner import Planner, PlannerSettings, PlanStatus
-from cable_hexapod_planner.robot import HexapodRobot, WrenchEllipsoid
-
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
-Q1, Q2, Q3 = (ROBOT2.queries[q] for q in ('q1', 'q2', 'q3'))
+Q1, Q2, Q3 = (ConstraintParams(ROBOT2.queries[q]) for q in ('q1', 'q2', 'q3'))
 
 
 def planner(robot=None, constraint=None, **settings) -> Planner:
@@ -62,18 +67,18 @@ def _robot(**changes) -> HexapodRobot:
 
 ell = ROBOT2.robot.ellipsoid
 MISMATCHES = {
-    'robot geometry differs: base_anchors': dict(
-        robot=_robot(base_anchors=ROBOT2.robot.base_anchors * 1.01)),
-    'limits differ: tension_max': dict(robot=_robot(tension_max=6.0)),
-    'wrench differs: center': dict(robot=_robot(ellipsoid=WrenchEllipsoid(
-        ell.center * 1.1, ell.matrix, ell.load_point))),
-    'pose constraint differs: radius': dict(constraint=SphereConstraint(
-        ROBOT2.constraint.center, 0.131)),
-    'pose constraint differs: free_torsion': dict(constraint=SphereConstraint(
-        ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True)),
-    'atlas setting differs: radius': dict(chart_radius=0.2),
-    'manifold setting differs: margin_floor': dict(margin_floor=2e-3),
-    'manifold setting differs: slack_weight': dict(slack_weight=0.3),
+    'other robot geometry: robot.base_anchors': {
+        'robot': _robot(base_anchors=ROBOT2.robot.base_anchors * 1.01)},
+    'other limits: limits.tension_max': {'robot': _robot(tension_max=6.0)},
+    'other wrench: wrench.center': {'robot': _robot(ellipsoid=WrenchEllipsoid(
+        ell.center * 1.1, ell.matrix, ell.load_point))},
+    'other pose constraint: radius': {'constraint': SphereConstraint(
+        ROBOT2.constraint.center, 0.131)},
+    'other pose constraint: free_torsion': {'constraint': SphereConstraint(
+        ROBOT2.constraint.center, ROBOT2.constraint.radius, free_torsion=True)},
+    'other atlas settings: planner.chart_radius': {'chart_radius': 0.2},
+    'other manifold settings: planner.margin_floor': {'margin_floor': 2e-3},
+    'other manifold settings: planner.slack_weight': {'slack_weight': 0.3},
 }
 
 
@@ -82,7 +87,8 @@ def test_a_file_built_for_something_else_is_refused_with_the_reason(saved, reaso
     _, path = saved
     q = planner(**MISMATCHES[reason])
     torsion = [0.0] * (q.constraint.dim - 2)  # sigma = 0 where the constraint frees it
-    assert q.plan(np.r_[Q1, torsion], np.r_[Q2, torsion]).success
+    assert q.plan(ConstraintParams(np.r_[Q1.values, torsion]),
+                  ConstraintParams(np.r_[Q2.values, torsion])).success
     before = q.atlas
     with pytest.raises(AtlasFileError, match=reason):
         q.load_atlas(path)

@@ -1,4 +1,5 @@
-"""Packaging: a wheel carries the configs; colcon builds and tests the package.
+"""
+Packaging: a wheel carries the configs; colcon builds and tests the package.
 
 test_colcon_build_and_test: the package builds and tests under colcon in a
 fresh workspace.
@@ -10,24 +11,17 @@ quick smoke tests, never this file again) and ``colcon test-result
 --verbose``, which must report tests and no failures.
 """
 import os
+from pathlib import Path
 import re
 import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'cable_hexapod_planner'
 BIN = Path(sys.executable).parent
 COLCON = BIN / 'colcon'
-# set in the environment of the nested colcon run so it never recurses
-GUARD = 'CABLE_HEXAPOD_PLANNER_IN_COLCON_TEST'
-
-pytestmark = pytest.mark.skipif(
-    bool(os.environ.get(GUARD)), reason='already inside test_colcon.py')
 
 COPY_IGNORE = shutil.ignore_patterns(
     '.git', '.venv', 'build', 'install', 'log', '*.egg-info', '__pycache__',
@@ -58,7 +52,6 @@ def test_colcon_build_and_test(tmp_path):
     for var in ('AMENT_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'PYTHONPATH',
                 'CMAKE_PREFIX_PATH', 'PYTEST_ADDOPTS'):
         env.pop(var, None)
-    env[GUARD] = '1'
     env['COLCON_HOME'] = str(tmp_path / 'colcon_home')  # no user defaults
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'OFF'
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
@@ -79,7 +72,8 @@ def test_colcon_build_and_test(tmp_path):
     assert (share / PACKAGE / 'config' / 'robot2_sphere.yaml').is_file()
     site = install / 'lib' / f'python{sys.version_info[0]}.{sys.version_info[1]}' / 'site-packages'
     assert (site / PACKAGE / 'config' / 'robot2_sphere.yaml').is_file()
-    assert (site / PACKAGE / 'config.py').is_file()
+    for sub in _subpackages():
+        assert (site / PACKAGE / sub / '__init__.py').is_file(), sub
 
     test = _run([COLCON, 'test', *handlers, '--pytest-args', '-m', 'colcon_smoke'],
                 ws, env, timeout=600)
@@ -99,6 +93,11 @@ def test_colcon_build_and_test(tmp_path):
     assert tests > 0, report
 
 
+def _subpackages():
+    """Return the code subpackages of the source tree (model, manifold, ...)."""
+    return sorted(p.parent.name for p in (ROOT / PACKAGE).glob('*/__init__.py'))
+
+
 def test_wheel_ships_configs(tmp_path):
     """A non-editable install (a wheel) has the YAMLs as package data and in share/."""
     import zipfile
@@ -116,5 +115,6 @@ def test_wheel_ships_configs(tmp_path):
     for name in configs:
         assert f'{PACKAGE}/config/{name}' in names, sorted(names)
         assert f'{data}/data/share/{PACKAGE}/config/{name}' in names, sorted(names)
-    assert f'{PACKAGE}/config.py' in names
-    assert f'{PACKAGE}/config/__init__.py' not in names, 'config/__init__.py would shadow config.py'
+    for sub in _subpackages():
+        assert f'{PACKAGE}/{sub}/__init__.py' in names, sub
+    assert f'{PACKAGE}/config/__init__.py' not in names, 'config/ holds data only'

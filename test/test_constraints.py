@@ -1,16 +1,16 @@
 """Pose constraints of Eqs. 14-16."""
 
-import numpy as np
-import pytest
-
-from cable_hexapod_planner.constraints import (
+from cable_hexapod_planner.model.constraints import (
     FixedCoordinates,
     FreeConstraint,
     ImplicitConstraint,
     SliceConstraint,
     SphereConstraint,
 )
-from cable_hexapod_planner.orientation import so3_distance, tilt_torsion_to_matrix, wrap_angle
+from cable_hexapod_planner.model.orientation import (so3_distance, tilt_torsion_to_matrix,
+                                                     wrap_angle)
+import numpy as np
+import pytest
 
 SIGMA = 17 * np.pi / 90
 SLICE = SliceConstraint([0.0, 0.0, 0.35], SIGMA)
@@ -18,10 +18,10 @@ SPHERE = SphereConstraint([0.0, 0.0, 0.306], 0.13)
 SPHERE_FREE = SphereConstraint([0.0, 0.0, 0.306], 0.13, free_torsion=True)
 FREE = FreeConstraint()
 PARAMS = {
-    "slice": (SLICE, [[-2.3, 1.6], [1.7, 1.7], [0.0, 0.0], [2.0, 0.0], [0.4, np.pi]]),
-    "sphere": (SPHERE, [[0.55, np.pi / 2], [0.55, 0.75], [2.63, 0.75], [-1.0, -0.3]]),
-    "sphere_free": (SPHERE_FREE, [[0.55, np.pi / 2, 0.2], [2.63, 0.75, -1.0], [-1.0, -0.3, 3.0]]),
-    "free": (FREE, [[0.01, -0.02, 0.35, 0.3, 1.1, -0.4]]),
+    'slice': (SLICE, [[-2.3, 1.6], [1.7, 1.7], [0.0, 0.0], [2.0, 0.0], [0.4, np.pi]]),
+    'sphere': (SPHERE, [[0.55, np.pi / 2], [0.55, 0.75], [2.63, 0.75], [-1.0, -0.3]]),
+    'sphere_free': (SPHERE_FREE, [[0.55, np.pi / 2, 0.2], [2.63, 0.75, -1.0], [-1.0, -0.3, 3.0]]),
+    'free': (FREE, [[0.01, -0.02, 0.35, 0.3, 1.1, -0.4]]),
 }
 CASES = [(c, np.array(lam)) for c, lams in PARAMS.values() for lam in lams]
 
@@ -31,7 +31,7 @@ def _same_params(constraint, a, b):
     np.testing.assert_allclose(d, 0.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("constraint, lam", CASES)
+@pytest.mark.parametrize('constraint, lam', CASES)
 def test_pose_jacobian_matches_finite_differences(constraint, lam):
     h = 1e-6
     jac = constraint.pose_jacobian(lam)
@@ -43,19 +43,20 @@ def test_pose_jacobian_matches_finite_differences(constraint, lam):
         np.testing.assert_allclose(jac[:, k], fd, atol=1e-8)
 
 
-@pytest.mark.parametrize("constraint, lam", CASES)
+@pytest.mark.parametrize('constraint, lam', CASES)
 def test_params_from_pose_round_trip(constraint, lam):
     p, tau = constraint.pose(lam)
     back = constraint.params_from_pose(p, tau)
     p2, tau2 = constraint.pose(back)
     np.testing.assert_allclose(p2, p, atol=1e-12)
     assert so3_distance(tilt_torsion_to_matrix(tau2), tilt_torsion_to_matrix(tau)) < 1e-9
-    if 1e-6 < lam[1] < np.pi - 1e-6 or constraint is FREE:  # away from the representation singularities
+    # away from the representation singularities
+    if 1e-6 < lam[1] < np.pi - 1e-6 or constraint is FREE:
         _same_params(constraint, back, lam)
 
 
 def test_metadata():
-    assert SLICE.param_names == ("phi", "theta") and list(SLICE.param_periodic) == [True, False]
+    assert SLICE.param_names == ('phi', 'theta') and list(SLICE.param_periodic) == [True, False]
     assert (SLICE.param_lower[1], SLICE.param_upper[1]) == (0.0, np.pi)
     assert SPHERE.dim == 2 and SPHERE_FREE.dim == 3 and FREE.dim == 6
     assert list(SPHERE_FREE.param_periodic) == [True, False, True]
@@ -67,16 +68,18 @@ def test_slice_double_cover_and_other_representations():
     lam = np.array([-2.3, 1.6])
     p, (phi, theta, sigma) = SLICE.pose(lam)
     _same_params(SLICE, SLICE.params_from_pose(p, [phi + np.pi, -theta, sigma]), lam)
-    _same_params(SLICE, SLICE.params_from_pose(p, [phi + 2 * np.pi, theta, sigma - 2 * np.pi]), lam)
+    _same_params(SLICE, SLICE.params_from_pose(p, [phi + 2 * np.pi, theta, sigma - 2 * np.pi]),
+                 lam)
     # on theta = pi only 2 phi - sigma matters: (phi + d, pi, sigma + 2 d) is the same rotation
     back = SLICE.params_from_pose(p, [0.4 + 0.3, np.pi, SIGMA + 0.6])
-    assert so3_distance(tilt_torsion_to_matrix(SLICE.pose(back)[1]), tilt_torsion_to_matrix([0.4, np.pi, SIGMA])) < 1e-9
+    assert so3_distance(tilt_torsion_to_matrix(SLICE.pose(back)[1]),
+                        tilt_torsion_to_matrix([0.4, np.pi, SIGMA])) < 1e-9
     # on theta = 0 every azimuth is the same pose
     _same_params(SLICE, SLICE.params_from_pose(p, [2.0, 0.0, SIGMA]), np.array([2.0, 0.0]))
 
 
 @pytest.mark.parametrize(
-    "constraint, p, tau",
+    'constraint, p, tau',
     [(SLICE, [0.0, 0.0, 0.36], [0.1, 0.2, SIGMA]),
      (SLICE, [0.0, 0.0, 0.35], [0.1, 0.2, SIGMA + 0.01]),
      (SPHERE, [0.0, 0.0, 0.306 - 0.14], [0.0, 0.0, 0.0]),
@@ -85,7 +88,7 @@ def test_slice_double_cover_and_other_representations():
      (SPHERE_FREE, [0.13, 0.0, 0.306], [-np.pi, np.pi / 2 - 0.01, 0.3])],
 )
 def test_params_from_pose_rejects_off_constraint(constraint, p, tau):
-    with pytest.raises(ValueError, match="off the"):
+    with pytest.raises(ValueError, match='off the'):
         constraint.params_from_pose(np.array(p), np.array(tau))
 
 
@@ -103,14 +106,16 @@ def test_sphere_pose_is_tangent_with_the_platform_facing_the_centre():
 
 
 def test_fixed_coordinates_slice_written_implicitly():
-    fixed = FixedCoordinates(["x", "y", "z", "sigma"], [0.0, 0.0, 0.35, SIGMA])
+    fixed = FixedCoordinates(['x', 'y', 'z', 'sigma'], [0.0, 0.0, 0.35, SIGMA])
     p, tau = SLICE.pose([0.3, 1.2])
     np.testing.assert_allclose(fixed.residual(p, tau), 0.0, atol=1e-15)
-    np.testing.assert_allclose(fixed.residual(p, tau + [0, 0, 2 * np.pi]), 0.0, atol=1e-14)  # wrapped
+    # wrapped
+    np.testing.assert_allclose(fixed.residual(p, tau + [0, 0, 2 * np.pi]), 0.0, atol=1e-14)
     x = np.r_[p, tau] + np.array([0.01, -0.02, 0.03, 0.4, 0.5, 0.06])
     h = 1e-6
     fd = np.column_stack([
-        (fixed.residual((x + e)[:3], (x + e)[3:]) - fixed.residual((x - e)[:3], (x - e)[3:])) / (2 * h)
+        (fixed.residual((x + e)[:3], (x + e)[3:])
+         - fixed.residual((x - e)[:3], (x - e)[3:])) / (2 * h)
         for e in h * np.eye(6)
     ])
     np.testing.assert_allclose(fixed.jacobian(x[:3], x[3:]), fd, atol=1e-9)
@@ -127,15 +132,15 @@ def test_generic_implicit_constraint():
 
 
 def test_bad_parameters_raise():
-    with pytest.raises(ValueError, match="2 components"):
+    with pytest.raises(ValueError, match='2 components'):
         SLICE.pose([0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match='finite'):
         SPHERE.pose([np.nan, 0.2])
-    with pytest.raises(ValueError, match="radius"):
+    with pytest.raises(ValueError, match='radius'):
         SphereConstraint([0, 0, 0], -1.0)
 
 
-@pytest.mark.parametrize("constraint", [
+@pytest.mark.parametrize('constraint', [
     SliceConstraint(np.array([0.0, 0.0, 0.35]), 0.6),
     SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13),
     SphereConstraint(np.array([0.0, 0.0, 0.306]), 0.13, free_torsion=True),
@@ -146,7 +151,8 @@ def test_pose_and_jacobian_are_vectorised(constraint):
     lam = np.random.default_rng(3).uniform(-1.0, 1.0, (4, 3, constraint.dim))
     p, tau = constraint.pose(lam)
     jac = constraint.pose_jacobian(lam)
-    assert p.shape == (4, 3, 3) and tau.shape == (4, 3, 3) and jac.shape == (4, 3, 6, constraint.dim)
+    assert (p.shape == (4, 3, 3) and tau.shape == (4, 3, 3)
+            and jac.shape == (4, 3, 6, constraint.dim))
     for idx in np.ndindex(4, 3):
         p1, tau1 = constraint.pose(lam[idx])
         assert np.allclose(p[idx], p1, atol=1e-15) and np.allclose(tau[idx], tau1, atol=1e-15)

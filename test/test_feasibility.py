@@ -2,25 +2,24 @@
 
 import warnings
 
-import numpy as np
-import pytest
-
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import (
-    MARGIN_GROUPS,
-    MARGIN_NAMES,
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import (
     binding_constraint,
     evaluate,
     evaluate_tilt_torsion,
     margin_group,
+    MARGIN_GROUPS,
+    MARGIN_NAMES,
     margins_with_jacobian,
     tension_margins,
 )
-from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
-from cable_hexapod_planner.robot import HexapodRobot, ModelError, WrenchEllipsoid
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.robot import HexapodRobot, ModelError, WrenchEllipsoid
+import numpy as np
+import pytest
 
-ROBOT1 = load_config(shipped_config_path("robot1_slice"))
-ROBOT2 = load_config(shipped_config_path("robot2_sphere"))
+ROBOT1 = load_config(shipped_config_path('robot1_slice'))
+ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 
 
 def _sample_poses(cfg, n=20, seed=0):
@@ -38,24 +37,25 @@ def _sample_poses(cfg, n=20, seed=0):
 
 
 @pytest.mark.parametrize(
-    "cfg, query, expected",
-    [(ROBOT1, "q_s", 0.0558), (ROBOT1, "q_g", 0.0252),
-     (ROBOT2, "q1", 1.537), (ROBOT2, "q2", 0.379), (ROBOT2, "q3", 0.438)],
+    'cfg, query, expected',
+    [(ROBOT1, 'q_s', 0.0558), (ROBOT1, 'q_g', 0.0252),
+     (ROBOT2, 'q1', 1.537), (ROBOT2, 'q2', 0.379), (ROBOT2, 'q3', 0.438)],
 )
 def test_paper_query_margins(cfg, query, expected):
     """Smallest tension margin at the paper's queries (E in SI with moments 1e10, g = 9.81)."""
     feas = evaluate_tilt_torsion(cfg.robot, *cfg.query_pose(query))
     assert feas.feasible
-    digits = len(str(expected).split(".")[1])
+    digits = len(str(expected).split('.')[1])
     assert round(float(tension_margins(feas.margins).min()), digits) == expected
 
 
 def test_paper_E_read_in_si_makes_the_slice_infeasible():
     """E = 1e4 I with moments in N m leaves no feasible pose on the Sec. V-A slice."""
     r = ROBOT1.robot
-    literal = HexapodRobot(r.base_anchors, r.platform_anchors, r.length_min, r.length_max, r.tension_min,
-                           r.tension_max, WrenchEllipsoid(r.ellipsoid.center, 1e4 * np.eye(6),
-                                                          r.ellipsoid.load_point))
+    literal = HexapodRobot(r.base_anchors, r.platform_anchors, r.length_min, r.length_max,
+                           r.tension_min, r.tension_max,
+                           WrenchEllipsoid(r.ellipsoid.center, 1e4 * np.eye(6),
+                                           r.ellipsoid.load_point))
     phi, theta = np.meshgrid(np.linspace(-np.pi, np.pi, 120), np.linspace(0, np.pi, 60))
     tau = np.stack([phi, theta, np.full_like(phi, ROBOT1.constraint.torsion)], -1)
     feas = evaluate_tilt_torsion(literal, ROBOT1.constraint.position, tau)
@@ -63,7 +63,7 @@ def test_paper_E_read_in_si_makes_the_slice_infeasible():
     assert evaluate_tilt_torsion(r, ROBOT1.constraint.position, tau).feasible.any()
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     p, tau = _sample_poses(cfg)
     rot = tilt_torsion_to_matrix(tau)
@@ -71,8 +71,8 @@ def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     e_o = cfg.robot.ellipsoid.matrix_in_base_frame(p, rot)
     b = np.swapaxes(feas.J, -1, -2) @ e_o @ feas.J
     v = feas.extreme_vectors
-    bv = np.einsum("nij,nkj->nki", b, v)  # bv[n, k] = B v_k
-    np.testing.assert_allclose(np.einsum("nki,nki->nk", v, bv), 1.0, rtol=1e-8)  # Eq. 5
+    bv = np.einsum('nij,nkj->nki', b, v)  # bv[n, k] = B v_k
+    np.testing.assert_allclose(np.einsum('nki,nki->nk', v, bv), 1.0, rtol=1e-8)  # Eq. 5
     scale = np.linalg.norm(b, axis=(1, 2))[:, None] * np.linalg.norm(v, axis=2)
     off = bv * (1 - np.eye(6))
     assert np.all(np.abs(off).max(axis=2) < 1e-10 * scale)  # Eq. 6
@@ -80,7 +80,7 @@ def test_extreme_vectors_satisfy_eqs_5_to_7(cfg):
     assert np.all(feas.v > 0)  # Eq. 7
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     rng = np.random.default_rng(3)
     p, tau = cfg.query_pose(next(iter(cfg.queries)))
@@ -92,7 +92,7 @@ def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     wrenches = w0[:, None] + l_o @ y  # on the boundary of K
     e_o = cfg.robot.ellipsoid.matrix_in_base_frame(p, rot)
     dw = wrenches - w0[:, None]
-    np.testing.assert_allclose(np.einsum("in,ij,jn->n", dw, e_o, dw), 1.0, rtol=1e-8)
+    np.testing.assert_allclose(np.einsum('in,ij,jn->n', dw, e_o, dw), 1.0, rtol=1e-8)
     f = np.linalg.solve(feas.J, wrenches)
     dev = np.abs(f - feas.f0[:, None])
     assert np.all(dev <= feas.v[:, None] * (1 + 1e-9))
@@ -100,7 +100,8 @@ def test_boundary_of_K_maps_inside_f0_pm_v_and_attains_the_extremes(cfg):
     for i in range(6):
         w_i = w0 + feas.J @ feas.extreme_vectors[i]
         assert (w_i - w0) @ e_o @ (w_i - w0) == pytest.approx(1.0, rel=1e-8)
-        np.testing.assert_allclose(np.linalg.solve(feas.J, w_i)[i], feas.f0[i] + feas.v[i], rtol=1e-10)
+        np.testing.assert_allclose(np.linalg.solve(feas.J, w_i)[i], feas.f0[i] + feas.v[i],
+                                   rtol=1e-10)
 
 
 def test_margins_are_the_four_groups():
@@ -109,23 +110,25 @@ def test_margins_are_the_four_groups():
     feas = evaluate_tilt_torsion(cfg.robot, p, tau)
     r = cfg.robot
     expected = {
-        "tension_low": feas.f0 - feas.v - r.tension_min,
-        "tension_high": r.tension_max - feas.f0 - feas.v,
-        "length_low": feas.lengths - r.length_min,
-        "length_high": r.length_max - feas.lengths,
+        'tension_low': feas.f0 - feas.v - r.tension_min,
+        'tension_high': r.tension_max - feas.f0 - feas.v,
+        'length_low': feas.lengths - r.length_min,
+        'length_high': r.length_max - feas.lengths,
     }
     for group in MARGIN_GROUPS:
         np.testing.assert_allclose(margin_group(feas.margins, group), expected[group])
-    assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == "tension_high[1]"
+    assert len(MARGIN_NAMES) == 24 and MARGIN_NAMES[6] == 'tension_high[1]'
     np.testing.assert_array_equal(feas.feasible, np.all(feas.margins > 0, axis=-1))
     name, value = binding_constraint(feas.margins[0], r)
-    relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2, [r.length_max - r.length_min] * 2].ravel()
-    assert name == MARGIN_NAMES[int(np.argmin(relative))] and value == feas.margins[0][np.argmin(relative)]
+    relative = feas.margins[0] / np.r_[[r.tension_max - r.tension_min] * 2,
+                                       [r.length_max - r.length_min] * 2].ravel()
+    assert (name == MARGIN_NAMES[int(np.argmin(relative))]
+            and value == feas.margins[0][np.argmin(relative)])
 
 
 def test_cable_geometry_and_jacobian_columns():
     cfg = ROBOT1
-    p, tau = cfg.query_pose("q_s")
+    p, tau = cfg.query_pose('q_s')
     rot = tilt_torsion_to_matrix(tau)
     feas = evaluate(cfg.robot, p, rot)
     a, b = cfg.robot.base_anchors, cfg.robot.platform_anchors
@@ -134,7 +137,8 @@ def test_cable_geometry_and_jacobian_columns():
         np.testing.assert_allclose(feas.cable_vectors[i], d, atol=1e-15)
         assert feas.lengths[i] == pytest.approx(np.linalg.norm(d))
         np.testing.assert_allclose(feas.J[:, i], np.r_[d, np.cross(a[i], d)] / np.linalg.norm(d))
-    np.testing.assert_allclose(feas.J @ feas.f0, cfg.robot.ellipsoid.in_base_frame(p, rot)[0], atol=1e-12)
+    np.testing.assert_allclose(feas.J @ feas.f0, cfg.robot.ellipsoid.in_base_frame(p, rot)[0],
+                               atol=1e-12)
     assert feas.det_J == pytest.approx(np.linalg.det(feas.J))
 
 
@@ -148,11 +152,12 @@ def test_frame_transform_of_K():
     w0, l_o = ell.in_base_frame(p, rot)
     np.testing.assert_allclose(w0, np.r_[force, np.cross(r, force)], atol=1e-15)
     e_o = ell.matrix_in_base_frame(p, rot)
-    np.testing.assert_allclose(np.linalg.inv(l_o @ l_o.T), e_o, rtol=1e-6, atol=1e-6 * np.abs(e_o).max())
+    np.testing.assert_allclose(np.linalg.inv(l_o @ l_o.T), e_o, rtol=1e-6,
+                               atol=1e-6 * np.abs(e_o).max())
     # a pure moment perturbation is unchanged by the transport, a force one gains r x df
     df, dm = np.array([0.01, 0, 0]), np.array([0, 1e-5, 0])
     t = np.block([[np.eye(3), np.zeros((3, 3))], [np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]],
-                                                              [-r[1], r[0], 0]]), np.eye(3)]])
+                                                            [-r[1], r[0], 0]]), np.eye(3)]])
     dw3 = np.r_[df, dm]
     assert dw3 @ ell.matrix @ dw3 == pytest.approx((t @ dw3) @ e_o @ (t @ dw3), rel=1e-9)
     # vectorised over poses
@@ -178,23 +183,24 @@ def test_singular_jacobian_is_infeasible_without_warnings():
     cfg = ROBOT1
     p = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.35]])
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter('error')
         feas = evaluate(cfg.robot, p, np.stack([np.eye(3)] * 2))
     assert list(feas.nonsingular) == [False, True]
     assert not feas.feasible[0]
     assert np.all(tension_margins(feas.margins[0]) == -np.inf)
     assert np.all(np.isfinite(feas.margins[1]))
-    with pytest.raises(ModelError, match="singular"):
+    with pytest.raises(ModelError, match='singular'):
         margins_with_jacobian(cfg.robot, p[0], np.zeros(3))
 
 
-@pytest.mark.parametrize("cfg", [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
 def test_margins_with_jacobian_matches_finite_differences(cfg):
     p, tau = _sample_poses(cfg, n=3, seed=5)
     h = 1e-6
     for pi, ti in zip(p, tau):
         margins, jac = margins_with_jacobian(cfg.robot, pi, ti)
-        np.testing.assert_allclose(margins, evaluate_tilt_torsion(cfg.robot, pi, ti).margins, atol=1e-12)
+        np.testing.assert_allclose(margins, evaluate_tilt_torsion(cfg.robot, pi, ti).margins,
+                                   atol=1e-12)
         x = np.r_[pi, ti]
         fd = np.empty((24, 6))
         for k in range(6):

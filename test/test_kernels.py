@@ -1,20 +1,23 @@
 """The compiled model kernels: the margins, Jacobians and singularity test of feasibility.py."""
 
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.manifold.conditioned_manifold import ConditionedNavigationManifold
+from cable_hexapod_planner.model import kernels
+from cable_hexapod_planner.model.feasibility import evaluate, margins_with_jacobian_many
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 import numpy as np
 import pytest
-
-from cable_hexapod_planner import kernels
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate, margins_with_jacobian_many
-from cable_hexapod_planner.orientation import tilt_torsion_to_matrix
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
 
 
 def _poses(cfg, n=300, seed=3):
-    """Poses around the config's queries, feasible and not, plus two singular ones (platform in
-    the base plane: every u_i has u_z = 0)."""
+    """
+    Return poses around the config's queries, feasible and not, plus two singular ones.
+
+    The singular ones have the platform in the base plane: every u_i has u_z = 0.
+    """
     rng = np.random.default_rng(seed)
     p0, _ = cfg.query_pose(next(iter(cfg.queries)))
     p = p0 + rng.normal(scale=0.03, size=(n, 3))
@@ -73,10 +76,12 @@ def test_kernel_jacobian_matches_central_differences(cfg):
 
 
 def test_compiled_lift_is_the_graph_of_the_conditioned_manifold():
-    """kernels.lift_many assembles x = X(lam) and dX/dlam: F(x) = 0 and J_F dX/dlam = 0 with
-    the numpy model of conditioned_manifold, and dX/dlam matches central differences."""
-    from cable_hexapod_planner.conditioned_manifold import ConditionedNavigationManifold
+    """
+    Assemble x = X(lam) and dX/dlam in the compiled lift (conditioned_kernels.lift_many).
 
+    F(x) = 0 and J_F dX/dlam = 0 with the numpy model of conditioned_manifold, and dX/dlam
+    matches central differences.
+    """
     m = ConditionedNavigationManifold(ROBOT2.robot, ROBOT2.constraint)
     lams = np.array([ROBOT2.queries[q] for q in ('q1', 'q2', 'q3')])
     x, dx, ok = m.lift_many_with_jacobian(lams)

@@ -1,45 +1,36 @@
-"""The planner node inside one process (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF, see conftest.py).
+"""
+The planner node inside one process (ROS_AUTOMATIC_DISCOVERY_RANGE=OFF, see conftest.py).
 
 Each harness runs the node and a tester node in one MultiThreadedExecutor of a private
 context; the tester's service calls are polled, so the test thread never spins.
 """
 import math
-import threading
-import time
-from contextlib import contextmanager
 from pathlib import Path
+import time
 
+from cable_hexapod_planner.files.params_file import shipped_config_path
+from cable_hexapod_planner.model.constraints import SliceConstraint, SphereConstraint
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.parameters import flatten
+from cable_hexapod_planner.planning import timing
+from cable_hexapod_planner.planning.trajectory_check import TrajectoryCheck
+from cable_hexapod_planner.ros import conversions as conv
+from cable_hexapod_planner.ros import node as node_module
+from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError
+from nav_msgs.msg import Path as PathMsg
+from nav_msgs.srv import GetPlan
+from node_harness import CFG, harness, NODE, pose_of, raw_pose, request, ROBOT2
 import numpy as np
 import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 import yaml
 
-rclpy = pytest.importorskip('rclpy')
-
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from nav_msgs.srv import GetPlan  # noqa: E402
-from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
-
-from cable_hexapod_planner import node as node_module  # noqa: E402
-from cable_hexapod_planner import ros_conversions as conv  # noqa: E402
-from cable_hexapod_planner.config import flatten, load_config, shipped_config_path  # noqa: E402
-from cable_hexapod_planner.constraints import SliceConstraint, SphereConstraint  # noqa: E402
-from cable_hexapod_planner.feasibility import evaluate  # noqa: E402
-from cable_hexapod_planner.node import CableHexapodPlannerNode, ParameterError  # noqa: E402
-from cable_hexapod_planner.orientation import matrix_to_quaternion, tilt_torsion_to_matrix  # noqa: E402
-from cable_hexapod_planner.trajectory import TrajectoryCheck  # noqa: E402
-
-ROBOT2 = shipped_config_path('robot2_sphere')
 ROBOT1 = shipped_config_path('robot1_slice')
-CFG = load_config(ROBOT2)
-NODE = '/cable_hexapod_planner'
 #: feasible, but in another connected component of the sphere than q1..q3
 OTHER_COMPONENT = np.array([-0.5236, -0.8029])
 INFEASIBLE = np.array([0.55, 0.0])
@@ -49,116 +40,8 @@ SEPARATED_START = np.array([1.571, -0.541])
 SEPARATED_GOAL = np.array([-0.524, -0.541])
 #: wall-clock budget [s] of the long plan of the cancel test: a broken cancel ends as timeout
 LONG_PLAN_TIMEOUT = 20.0
-BAD_PARAMETER_ERRORS = (ParameterError, InvalidParameterValueException, InvalidParameterTypeException)
-
-
-def pose_of(params, frame='base'):
-    p, tau = CFG.constraint.pose(np.asarray(params, float))
-    return conv.pose_to_pose_stamped(p, matrix_to_quaternion(tilt_torsion_to_matrix(tau)), frame)
-
-
-def raw_pose(position, quaternion, frame='base'):
-    return conv.pose_to_pose_stamped(position, quaternion, frame)
-
-
-def request(start, goal, tolerance=0.0):
-    req = GetPlan.Request(tolerance=tolerance)
-    if start is not None:
-        req.start = start
-    req.goal = goal
-    return req
-
-
-_stamps = iter(range(1, 10 ** 9))
-
-
-class Harness:
-    """The planner node, a tester node with clients and recorders, one executor thread."""
-
-    def __init__(self, args=(), params_file=ROBOT2):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        cli = ['--ros-args'] + (['--params-file', str(params_file)] if params_file else [])
-        for arg in args:
-            cli += ['-p', arg]
-        try:
-            self.node = CableHexapodPlannerNode(context=self.context, cli_args=cli)
-        except BaseException:
-            rclpy.shutdown(context=self.context)
-            raise
-        self.tester = rclpy.create_node('tester', context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=8, context=self.context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.tester)
-        self.plan_client = self.tester.create_client(GetPlan, f'{NODE}/plan_path')
-        self.cancel_client = self.tester.create_client(Trigger, f'{NODE}/cancel')
-        self.statuses, self.trajectories, self.paths, self.commands = [], [], [], []
-        self.tester.create_subscription(DiagnosticArray, f'{NODE}/plan_status',
-                                        lambda m: self.statuses.append(m.status[0]), 100)
-        self.tester.create_subscription(JointTrajectory, 'winch_controller/joint_trajectory',
-                                        self.trajectories.append, 10)
-        self.tester.create_subscription(Float64MultiArray, 'winch_controller/commands',
-                                        self.commands.append, 1000)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.tester.create_subscription(PathMsg, f'{NODE}/path', self.paths.append, latched)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        assert self.wait(self.plan_client.service_is_ready, 10.0)
-        assert self.wait(lambda: self.tester.count_publishers(f'{NODE}/plan_status') > 0, 10.0)
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=10.0)
-        self.thread.join(10.0)  # spin() has returned before the context goes away
-        self.node.destroy_node()
-        self.tester.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-    @staticmethod
-    def wait(condition, timeout):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.01)
-        return True
-
-    def call_async(self, req, client=None):
-        stamp = next(_stamps)
-        req.goal.header.stamp.sec, req.goal.header.stamp.nanosec = stamp, 0
-        future = (client or self.plan_client).call_async(req)
-        future.stamp = conv.stamp_to_str(req.goal.header.stamp)
-        return future
-
-    def result(self, future, timeout=60.0):
-        """(path message, final status as (status, message, values)) of a call."""
-        assert self.wait(future.done, timeout), 'no answer from the plan service'
-        assert self.wait(lambda: self.final(future.stamp) is not None, 5.0), 'no final status'
-        return future.result().plan, self.final(future.stamp)
-
-    def final(self, stamp):
-        for entry in list(self.statuses):
-            values = conv.diagnostic_values(entry)
-            if values.get('request_stamp') == stamp and values['status'] != 'planning':
-                return values['status'], entry.message, values, entry.level
-        return None
-
-    def plan(self, req, timeout=60.0):
-        return self.result(self.call_async(req), timeout)
-
-    def call(self, client, req, timeout=10.0):
-        future = client.call_async(req)
-        assert self.wait(future.done, timeout)
-        return future.result()
-
-
-@contextmanager
-def harness(*args, params_file=ROBOT2):
-    h = Harness(args, params_file)
-    try:
-        yield h
-    finally:
-        h.close()
+BAD_PARAMETER_ERRORS = (ParameterError, InvalidParameterValueException,
+                        InvalidParameterTypeException)
 
 
 @pytest.fixture(scope='module')
@@ -175,7 +58,8 @@ def test_parameters_come_from_the_yaml_file():
         for name in ('robot.base_anchors', 'robot.platform_anchors', 'wrench.center',
                      'wrench.matrix_diagonal', 'constraint.sphere_center', 'queries.q1',
                      'queries.q3', 'limits.tension_max', 'planner.max_charts', 'planner.strategy'):
-            np.testing.assert_array_equal(np.asarray(h.node.get_parameter(name).value), flat[name], name)
+            np.testing.assert_array_equal(np.asarray(h.node.get_parameter(name).value), flat[name],
+                                          name)
         assert h.node.get_parameter('frame_id').value == 'base'
         assert len(h.node.get_parameter('trajectory.joint_names').value) == 6
         described = h.node.describe_parameters(['robot.base_anchors', 'trajectory.max_speed',
@@ -187,7 +71,8 @@ def test_parameters_come_from_the_yaml_file():
         # the parameter services answer other nodes
         client = h.tester.create_client(GetParameters, f'{NODE}/get_parameters')
         assert h.wait(client.service_is_ready, 5.0)
-        got = h.call(client, GetParameters.Request(names=['constraint.sphere_radius', 'wrench.matrix']))
+        got = h.call(client, GetParameters.Request(names=['constraint.sphere_radius',
+                                                          'wrench.matrix']))
         assert conv.parameter_value_to_python(got.values[0]) == pytest.approx(0.13)
         assert conv.parameter_value_to_python(got.values[1]) is None  # not given: unset
 
@@ -204,7 +89,7 @@ def test_other_config_and_defaults():
 
 
 def write_params(path, updates, base=ROBOT2):
-    """A params file: ``base`` with the flat ``updates`` (dotted names) applied."""
+    """Write a params file: ``base`` with the flat ``updates`` (dotted names) applied."""
     doc = yaml.safe_load(Path(base).read_text())
     params = doc['/**']['ros__parameters']
     for name, value in updates.items():
@@ -224,24 +109,31 @@ BAD_PARAMETERS = [
     ('limits.length_min', 0.7, 'limits.length_min must be < limits.length_max'),
     ('limits.tension_min', -1.0, 'limits.tension_min must be >= 0'),
     ('limits.tension_max', [1.0, 2.0], 'limits.tension_max must have 1 or 6 numbers'),
-    ('wrench.matrix_diagonal', [1.0, 1.0, 1.0, 1.0, 1.0, -1.0], 'wrench.matrix_diagonal must be > 0'),
+    ('wrench.matrix_diagonal', [1.0, 1.0, 1.0, 1.0, 1.0, -1.0],
+     'wrench.matrix_diagonal must be > 0'),
     ('wrench.matrix', [1.0] * 36, 'give exactly one of wrench.matrix and wrench.matrix_diagonal'),
     ('wrench.center', [0.0, 0.0, 1.0], 'wrench.center must have 6 numbers'),
     ('wrench.load_point', 'oops', 'wrench.load_point must be numeric'),
     ('constraint.type', 'cube', 'constraint.type must be one of'),
     ('constraint.sphere_radius', -0.1, 'constraint.sphere_radius must be > 0'),
     ('queries.q1', [0.5], 'queries.q1 must have 2 numbers'),
-    ('planner.strategy', 'dfs', 'unknown search strategy'),
+    ('planner.strategy', 'dfs', "planner.strategy must be one of 'astar', 'gbf', 'bfs'"),
     ('planner.max_charts', 0, 'max_charts'),
     ('planner.stratgy', 'astar', 'unknown parameter(s): planner.stratgy'),
-    ('trajectory.joint_names', ['a', 'b'], 'trajectory.joint_names must be 6 non-empty names'),
+    ('trajectory.joint_names', ['a', 'b'],
+     'trajectory.joint_names must be 6 distinct non-empty names'),
     ('trajectory.joint_names', ['a', 'a', 'b', 'c', 'd', 'e'], 'must be distinct'),
     ('trajectory.max_speed', -0.1, 'trajectory.max_speed must be in'),
     ('trajectory.max_acceleration', 0.0, 'trajectory.max_acceleration must be in'),
     ('trajectory.stream_rate', -5.0, 'trajectory.stream_rate must be in'),
     ('frame_id', '', 'frame_id must be a non-empty name'),
     ('rerun.mode', 'spawn', 'rerun.mode must be one of'),
-    ('trajectory.max_speed', 'fast', "expecting type 'DOUBLE'"),
+    ('trajectory.max_speed', 'fast', "trajectory.max_speed must be numeric, got 'fast'"),
+    ('trajectory.max_acceleration', [0.5] * 5, 'must have 1 or 6 numbers, got 5'),
+    ('trajectory.time_scaling', 'fast', 'trajectory.time_scaling must be one of'),
+    ('dynamics.mass', -1.0, 'dynamics.mass must be > 0'),
+    ('dynamics.inertia', [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 3.0],
+     "dynamics.inertia is not a rigid body's"),
 ]
 
 
@@ -270,7 +162,7 @@ def test_a_robot_of_its_own_needs_every_geometry_value(tmp_path):
 
 
 def test_bad_command_line_parameter_fails_too():
-    with pytest.raises(BAD_PARAMETER_ERRORS, match='unknown search strategy'):
+    with pytest.raises(BAD_PARAMETER_ERRORS, match='planner.strategy must be one of'):
         with harness('planner.strategy:=dfs'):
             pass
 
@@ -295,8 +187,8 @@ def test_namespace_remapping():
 
 
 def test_node_main_prints_the_reason_and_exits_2(capsys):
-    code = node_module.main(['cable-hexapod-planner-node', '--ros-args', '--params-file', str(ROBOT2),
-                             '-p', 'planner.strategy:=dfs'])
+    code = node_module.main(['cable-hexapod-planner-node', '--ros-args',
+                             '--params-file', str(ROBOT2), '-p', 'planner.strategy:=dfs'])
     assert code == 2
     err = capsys.readouterr().err
     assert err.startswith('error: cable_hexapod_planner: invalid parameters:') and 'dfs' in err
@@ -313,7 +205,8 @@ def test_runtime_parameter_changes():
         # rejected, each with its reason; nothing changes
         for param, reason in (
                 (Parameter('planner.max_charts', value=0), 'max_charts'),
-                (Parameter('limits.length_min', value=0.7), 'limits.length_min must be < limits.length_max'),
+                (Parameter('limits.length_min', value=0.7),
+                 'limits.length_min must be < limits.length_max'),
                 (Parameter('queries.q1', value=[1.0, 2.0, 3.0]), 'queries.q1 must have 2 numbers'),
                 (Parameter('trajectory.joint_names', value=['a'] * 6), 'read-only'),
                 (Parameter('rerun.mode', value='save'), 'read-only')):
@@ -328,10 +221,11 @@ def test_runtime_parameter_changes():
         assert h.wait(setter.service_is_ready, 5.0)
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=-1.0).to_parameter_msg()]))
-        assert not answer.results[0].successful and 'trajectory.max_speed' in answer.results[0].reason
+        assert (not answer.results[0].successful
+                and 'trajectory.max_speed' in answer.results[0].reason)
         answer = h.call(setter, SetParameters.Request(parameters=[
             Parameter('trajectory.max_speed', value=0.05).to_parameter_msg()]))
-        assert answer.results[0].successful and node._settings.max_speed == 0.05
+        assert answer.results[0].successful and node._settings.limits.max_speed == (0.05,) * 6
         # geometry: the model is rebuilt and the atlas and the last goal are dropped
         assert node.set_parameters([Parameter('limits.tension_max', value=6.0)])[0].successful
         assert node._planner.atlas is not atlas and len(node._planner.atlas) == 0
@@ -349,7 +243,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
         assert status == 'found' and level == conv.OK, message
         assert path.header.frame_id == 'base' and len(path.poses) > 10
         assert all(p.header.frame_id == 'base' for p in path.poses)
-        for key in ('planning_time', 'charts', 'cost', 'min_tension_margin', 'trajectory_duration'):
+        for key in ('planning_time', 'charts', 'cost', 'min_tension_margin',
+                    'trajectory_duration'):
             assert math.isfinite(float(values[key])), key
         assert float(values['min_tension_margin']) > 0 and int(values['charts']) > 0
         positions, quats = conv.path_msg_to_arrays(path)
@@ -360,10 +255,16 @@ def test_round_trip_publishes_path_trajectory_and_status():
         # the trajectory: controller rules and the inverse kinematics of the path's poses
         assert h.wait(lambda: h.trajectories, 5.0)
         traj = conv.joint_trajectory_to_arrays(h.trajectories[-1])
-        assert traj['joint_names'] == [f'winch_{i}' for i in range(1, 7)] and traj['stamp'] == (0, 0)
+        assert (traj['joint_names'] == [f'winch_{i}' for i in range(1, 7)]
+                and traj['stamp'] == (0, 0))
         assert traj['times'][0] > 0 and np.all(np.diff(traj['times']) > 0)
         assert np.all(traj['velocities'][-1] == 0)
-        from cable_hexapod_planner.orientation import quaternion_to_matrix
+        # time-optimal: accelerations (the controller's quintic), at rest at both ends
+        assert np.all(np.isfinite(traj['accelerations']))
+        assert np.all(traj['accelerations'][[0, -1]] == 0)
+        assert values['time_scaling'] == 'time_optimal'
+        assert float(values['min_dynamic_tension_margin']) > 0
+        from cable_hexapod_planner.model.orientation import quaternion_to_matrix
         lengths = evaluate(h.node._planner.robot, positions, quaternion_to_matrix(quats)).lengths
         np.testing.assert_allclose(traj['positions'], lengths, atol=1e-9)
         # ~/path is latched: a late subscriber gets the last plan
@@ -375,7 +276,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
         assert h.wait(lambda: late, 5.0) and len(late[0].poses) == len(path.poses)
         # streaming: six lengths at a time, ending at the goal's lengths
         duration = traj['times'][-1]
-        assert h.wait(lambda: h.commands and np.allclose(h.commands[-1].data, traj['positions'][-1]),
+        assert h.wait(lambda: h.commands and np.allclose(h.commands[-1].data,
+                                                         traj['positions'][-1]),
                       duration + 5.0)
         assert all(len(m.data) == 6 for m in h.commands) and len(h.commands) >= 2
         # an empty start continues from the end of the last plan
@@ -386,7 +288,8 @@ def test_round_trip_publishes_path_trajectory_and_status():
 
 def test_publishing_can_be_switched_off():
     with harness('trajectory.publish:=false') as h:
-        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']),
+                                                 pose_of(CFG.queries['q2'])))
         assert status == 'found' and path.poses
         time.sleep(0.3)
         assert not h.trajectories and not h.commands
@@ -395,8 +298,8 @@ def test_publishing_can_be_switched_off():
 
 def test_a_failed_safety_check_publishes_nothing(monkeypatch):
     with harness() as h:
-        monkeypatch.setattr(node_module, 'check_trajectory',
-                            lambda *a: TrajectoryCheck(False, 'peak cable speed too high'))
+        monkeypatch.setattr(timing, 'check_trajectory',
+                            lambda *a, **k: TrajectoryCheck(False, 'peak cable speed too high'))
         path, (status, message, _, level) = h.plan(
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
         assert status == 'trajectory_rejected' and level == conv.ERROR
@@ -405,11 +308,41 @@ def test_a_failed_safety_check_publishes_nothing(monkeypatch):
         assert not h.trajectories and not h.paths
 
 
+def test_todays_timing_is_refused_where_the_inertia_breaks_it():
+    """quasi_static on q2 -> q3: replayed with the inertial wrench, a cable goes slack."""
+    with harness('trajectory.time_scaling:=quasi_static') as h:
+        _, (status, message, values, _) = h.plan(
+            request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        assert status == 'found' and values['time_scaling'] == 'quasi_static', message
+        assert h.wait(lambda: h.trajectories, 5.0)
+        arrays = conv.joint_trajectory_to_arrays(h.trajectories[-1])
+        assert np.all(np.isnan(arrays['accelerations']))      # cubic, as today
+        path, (status, message, values, level) = h.plan(
+            request(None, pose_of(CFG.queries['q3'])))
+        assert status == 'trajectory_rejected' and level == conv.ERROR and not path.poses
+        assert values['worst_limit'].startswith('tension_low') and 'nothing published' in message
+        assert float(values['worst_margin']) < 0
+        time.sleep(0.3)
+        assert len(h.trajectories) == 1
+
+
+def test_a_platform_too_heavy_for_the_limits_is_reported_and_nothing_moves():
+    """6 t need 23 s from q1 to q2 with these cables; allowed are 10 s."""
+    with harness('dynamics.mass:=6000.0', 'trajectory.max_duration:=10.0') as h:
+        path, (status, message, values, level) = h.plan(
+            request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        assert status == 'timing_too_slow' and level == conv.ERROR and not path.poses
+        assert 'trajectory.max_duration' in message and values['limiting_constraint'] in message
+        time.sleep(0.3)
+        assert not h.trajectories and not h.paths
+
+
 def test_rerun_recording_of_the_node(tmp_path):
     from rerun.chunk import RrdReader
     rrd = tmp_path / 'node.rrd'
     with harness('rerun.mode:=save', f'rerun.path:={rrd}') as h:
-        _, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])))
+        _, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q1']),
+                                              pose_of(CFG.queries['q2'])))
         assert status == 'found'
     entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
     assert {'/world/base/anchors', '/world/platform', '/world/cables', '/world/atlas/centres',
@@ -439,7 +372,8 @@ def test_cancel_and_busy_during_a_long_plan(tmp_path):
             request(pose_of(CFG.queries['q1']), pose_of(CFG.queries['q2'])), timeout=5.0)
         assert status == 'busy' and not path.poses and level == conv.WARN, message
         # parameters stay served; a change is applied when the plan ends
-        change = [Parameter('planner.max_charts', value=5000), Parameter('planner.strategy', value='gbf')]
+        change = [Parameter('planner.max_charts', value=5000),
+                  Parameter('planner.strategy', value='gbf')]
         assert h.node.set_parameters_atomically(change).successful
         assert h.node._planner.settings.strategy == 'bfs'
         assert not long_plan.done()
@@ -475,7 +409,8 @@ def test_burst_of_concurrent_requests_from_several_clients():
             assert bool(path.poses) == (status == 'found')
         assert len({f.stamp for f in futures}) == len(futures)
         assert not h.node._plan_lock.locked()
-        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q3']), pose_of(CFG.queries['q1'])))
+        path, (status, _, _, _) = h.plan(request(pose_of(CFG.queries['q3']),
+                                                 pose_of(CFG.queries['q1'])))
         assert status == 'found' and path.poses
 
 
@@ -494,12 +429,15 @@ BAD_REQUESTS = {
                             'invalid_request', 'quaternion'),
     'zero_quaternion_goal': (GOOD_START, raw_pose([0.0, 0.0, 0.3], [0, 0, 0, 0]), 0.0,
                              'invalid_request', 'quaternion'),
-    'wrong_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], 'world'), 0.0, 'wrong_frame', "'world'"),
-    'wrong_start_frame': (pose_of(CFG.queries['q1'], 'map'), GOOD_GOAL, 0.0, 'wrong_frame', "'map'"),
+    'wrong_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], 'world'), 0.0, 'wrong_frame',
+                         "'world'"),
+    'wrong_start_frame': (pose_of(CFG.queries['q1'], 'map'), GOOD_GOAL, 0.0, 'wrong_frame',
+                          "'map'"),
     'empty_goal_frame': (GOOD_START, pose_of(CFG.queries['q2'], ''), 0.0, 'wrong_frame', "''"),
     'infeasible_goal': (GOOD_START, pose_of(INFEASIBLE), 0.0, 'goal_infeasible', 'infeasible'),
     'infeasible_start': (pose_of(INFEASIBLE), GOOD_GOAL, 0.0, 'start_infeasible', 'infeasible'),
-    'start_equals_goal': (GOOD_GOAL, pose_of(CFG.queries['q2']), 0.0, 'invalid_request', 'same pose'),
+    'start_equals_goal': (GOOD_GOAL, pose_of(CFG.queries['q2']), 0.0, 'invalid_request',
+                          'same pose'),
     'goal_off_the_sphere': (GOOD_START, raw_pose([0.0, 0.0, 0.3], [0, 0, 0, 1]), 0.0,
                             'goal_off_constraint', 'off the constraint'),
     'start_off_the_sphere': (raw_pose([0.01, 0.02, 0.35], [0, 0, 0, 1]), GOOD_GOAL, 0.0,
@@ -529,7 +467,8 @@ def test_unreachable_goal(shared):
     node = shared.node
     assert node.set_parameters([Parameter('planner.max_charts', value=40)])[0].successful
     try:
-        path, (status, message, values, level) = shared.plan(request(GOOD_START, pose_of(OTHER_COMPONENT)))
+        path, (status, message, values, level) = shared.plan(request(GOOD_START,
+                                                                     pose_of(OTHER_COMPONENT)))
     finally:
         assert node.set_parameters([Parameter('planner.max_charts', value=20000)])[0].successful
     assert status == 'budget_exceeded' and not path.poses and level == conv.WARN, message
@@ -537,8 +476,12 @@ def test_unreachable_goal(shared):
 
 
 def test_goal_in_another_component_is_proved_unreachable():
-    """Both poses feasible, in different components: breadth-first search exhausts the start's
-    component and answers no_path (a proof, not a budget), and the node keeps serving."""
+    """
+    Both poses feasible, in different components.
+
+    Breadth-first search exhausts the start's component and answers no_path (a proof, not a
+    budget), and the node keeps serving.
+    """
     with harness('planner.strategy:=bfs') as h:
         t0 = time.monotonic()
         path, (status, message, values, level) = h.plan(
@@ -578,7 +521,3 @@ def test_conversions_round_trip():
     assert conv.status_level('no_path') == conv.ERROR
     status = conv.status_array('n', 'found', 'm', {'cost': 0.5, 'charts': 3}).status[0]
     assert conv.diagnostic_values(status) == {'status': 'found', 'cost': '0.5', 'charts': '3'}
-
-
-def test_package_paths_exist():
-    assert Path(node_module.__file__).name == 'node.py'

@@ -1,25 +1,23 @@
-"""The node and its client as separate processes (LOCALHOST discovery, a unique ROS_DOMAIN_ID).
+"""
+The node and its client as separate processes (LOCALHOST discovery, a unique ROS_DOMAIN_ID).
 
 Processes: the node (console script ``cable-hexapod-planner-node``), a recorder subscribed to
 the winch topics (``python -c``), and the client script ``cable-hexapod-plan``.  Every process
 is stopped in a ``finally`` block.
 """
 import json
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
-
+from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
+from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.orientation import quaternion_to_matrix
 from conftest import ros_multiprocess_env
-
-from cable_hexapod_planner.config import load_config, shipped_config_path
-from cable_hexapod_planner.feasibility import evaluate
-from cable_hexapod_planner.orientation import quaternion_to_matrix
+import numpy as np
 
 BIN = Path(sys.executable).parent
 NODE_SCRIPT = BIN / 'cable-hexapod-planner-node'
@@ -27,17 +25,15 @@ CLIENT_SCRIPT = BIN / 'cable-hexapod-plan'
 ROBOT2 = shipped_config_path('robot2_sphere')
 MAX_SPEED, MAX_ACCELERATION = 0.5, 2.0
 
-pytestmark = pytest.mark.skipif(not (NODE_SCRIPT.exists() and CLIENT_SCRIPT.exists()),
-                                reason='console scripts not installed beside this Python')
 
-RECORDER = textwrap.dedent('''
+RECORDER = textwrap.dedent("""
     import json, sys, time
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from nav_msgs.msg import Path
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
-    from cable_hexapod_planner import ros_conversions as conv
+    from cable_hexapod_planner.ros import conversions as conv
 
     out, expected, timeout = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
@@ -51,7 +47,8 @@ RECORDER = textwrap.dedent('''
         got['paths'].append(conv.path_msg_to_arrays(msg)[0].tolist())
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(JointTrajectory, '/winch_controller/joint_trajectory', on_trajectory, 10)
+    node.create_subscription(JointTrajectory, '/winch_controller/joint_trajectory',
+                             on_trajectory, 10)
     node.create_subscription(Path, '/cable_hexapod_planner/path', on_path, latched)
     node.create_subscription(Float64MultiArray, '/winch_controller/commands',
                              lambda m: got['commands'].append(list(m.data)), 1000)
@@ -73,7 +70,7 @@ RECORDER = textwrap.dedent('''
         json.dump(got, f)
     node.destroy_node()
     rclpy.try_shutdown()
-''')
+""")
 
 
 def stop(proc, timeout=15.0):
@@ -175,13 +172,15 @@ def test_node_client_and_winch_subscriber(tmp_path):
         np.testing.assert_allclose(answers[1]['poses'][0]['position'],
                                    answers[0]['poses'][-1]['position'], atol=1e-12)
         # the latched path is the last plan; streamed commands are six lengths
-        np.testing.assert_allclose(got['paths'][-1], [pose['position'] for pose in answers[1]['poses']])
+        np.testing.assert_allclose(got['paths'][-1],
+                                   [pose['position'] for pose in answers[1]['poses']])
         assert got['commands'] and all(len(c) == 6 for c in got['commands'])
         np.testing.assert_allclose(got['commands'][-1], got['trajectories'][-1]['positions'][-1],
                                    atol=1e-12)
 
-        # exit codes of the client: 1 no path, 2 no service or bad input, 3 timeout; the three
-        # that plan nothing run side by side
+        # exit codes of the client (planning.status.ExitCode): 2 for a request the node refuses
+        # as bad input, no service or bad arguments, 3 for no answer in time; the three that
+        # plan nothing run side by side
         parallel = {
             'off': start_client(clients, env, '--start', 'q1', '--goal', 'pose', '0', '0', '0.3',
                                 '0', '0', '0', '1', '--wait', '30'),
@@ -191,7 +190,7 @@ def test_node_client_and_winch_subscriber(tmp_path):
         }
         done = {name: finish(proc) for name, proc in parallel.items()}
         code, out_text, err_text = done['off']
-        assert code == 1 and 'goal_off_constraint' in out_text, out_text + err_text
+        assert code == 2 and 'goal_off_constraint' in out_text, out_text + err_text
         code, _, err_text = done['missing']
         assert code == 2 and 'no service' in err_text, err_text
         code, _, err_text = done['bad']
@@ -199,7 +198,8 @@ def test_node_client_and_winch_subscriber(tmp_path):
         late = run_client(env, '--start', 'q3', '--goal', 'q1', '--timeout', '0', '--wait', '30')
         assert late.returncode == 3 and 'cancelled' in late.stderr, late.stderr
         again = run_client(env, '--start', 'q1', '--goal', 'q3', '--wait', '30')
-        assert again.returncode == 0 and 'status: found' in again.stdout, again.stdout + again.stderr
+        assert again.returncode == 0 and 'status: found' in again.stdout, (again.stdout
+                                                                           + again.stderr)
     finally:
         for proc in clients:
             if proc.poll() is None:
@@ -217,9 +217,10 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     from rerun.chunk import RrdReader
 
     rrd = tmp_path / 'main.rrd'
-    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.main_job', '--rrd', str(rrd)],
-                           env=ros_multiprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+    job = subprocess.Popen([sys.executable, '-m', 'cable_hexapod_planner.ros.main_job',
+                            '--rrd', str(rrd)],
+                           env=ros_multiprocess_env(), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
     try:
         out, err = job.communicate(timeout=180)
     finally:
@@ -236,7 +237,46 @@ def test_main_job_plans_the_prototype_motion(tmp_path):
     for word in ('status', 'seconds', 'charts', 'cost', 'min tension margin'):
         assert word in lines[header]
     rows = lines[header + 1:header + 3]
-    assert [r.split()[:4] for r in rows] == [['q1', '->', 'q2', 'found'], ['q2', '->', 'q3', 'found']]
+    assert [r.split()[:4] for r in rows] == [['q1', '->', 'q2', 'found'],
+                                             ['q2', '->', 'q3', 'found']]
     entities = {chunk.entity_path for chunk in RrdReader(rrd).stream()}
     assert {'/world/platform', '/world/cables', '/world/atlas/centres', '/world/wrench/ellipsoid',
             '/plots/tension/cable_1/min', '/plots/cable_length/cable_6'} <= entities
+
+
+def test_a_burst_of_100_requests_from_four_processes_is_all_answered(tmp_path):
+    """
+    Four client processes send 25 requests each at once: 100 answers, none lost.
+
+    One plan runs at a time: a request that arrives while it runs is answered ``busy`` at once
+    (no queue), so every answer is found or busy, and at least one is found.
+    """
+    env = ros_multiprocess_env()
+    node_log = open(tmp_path / 'node.log', 'w')
+    node = subprocess.Popen([str(NODE_SCRIPT), '--ros-args', '--params-file', str(ROBOT2)],
+                            env=env, stdout=node_log, stderr=subprocess.STDOUT)
+    clients = []
+    try:
+        warm = run_client(env, '--start', 'q1', '--goal', 'q2', '--wait', '60')
+        assert warm.returncode == 0, warm.stdout + warm.stderr
+        for _ in range(4):
+            start_client(clients, env, '--start', 'q2', '--goal', 'q1', '--repeat', '25',
+                         '--json', '--wait', '30', '--timeout', '120')
+        answers = []
+        for proc in clients:
+            code, out, err = finish(proc, timeout=180)
+            assert code in (0, 1), err
+            answers += [json.loads(line) for line in out.splitlines() if line.strip()]
+        assert len(answers) == 100
+        statuses = [a['status'] for a in answers]
+        assert set(statuses) <= {'found', 'busy'}, statuses
+        assert statuses.count('found') >= 1
+        assert all(bool(a['poses']) == (a['status'] == 'found') for a in answers)
+    finally:
+        for proc in clients:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        code = stop(node)
+        node_log.close()
+    assert code == 0, (tmp_path / 'node.log').read_text()

@@ -1,15 +1,16 @@
-"""Quick checks that the package is installed and usable.
+"""
+Quick checks that the package is installed and usable.
 
 Marked ``colcon_smoke``: test/test_colcon.py runs exactly these under
 ``colcon test`` in a fresh workspace.  They run in the normal suite too.
 """
 import importlib.metadata
 import os
+from pathlib import Path
 import subprocess
 import sys
 import sysconfig
 import textwrap
-from pathlib import Path
 
 import pytest
 import yaml
@@ -18,15 +19,15 @@ pytestmark = pytest.mark.colcon_smoke
 
 PACKAGE = 'cable_hexapod_planner'
 CONSOLE_SCRIPTS = {
-    'cable-hexapod-planner': 'cable_hexapod_planner.cli:main',
-    'cable-hexapod-planner-node': 'cable_hexapod_planner.node:main',
-    'cable-hexapod-plan': 'cable_hexapod_planner.client:main',
+    'cable-hexapod-planner': 'cable_hexapod_planner.cli.main:main',
+    'cable-hexapod-planner-node': 'cable_hexapod_planner.ros.node:main',
+    'cable-hexapod-plan': 'cable_hexapod_planner.ros.client:main',
 }
 CONFIGS = ('robot1_slice.yaml', 'robot2_sphere.yaml')
 
 
 def _colcon_prefix():
-    """The colcon install prefix holding this package, if we run under one."""
+    """Return the colcon install prefix holding this package, if we run under one."""
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
         marker = Path(prefix, 'share', 'ament_index', 'resource_index',
                       'packages', PACKAGE)
@@ -35,9 +36,15 @@ def _colcon_prefix():
     return None
 
 
-def test_package_imports():
+def test_package_and_every_subpackage_import():
     import cable_hexapod_planner
-    assert Path(cable_hexapod_planner.__path__[0]).name == PACKAGE
+    root = Path(cable_hexapod_planner.__path__[0])
+    subpackages = sorted(p.parent.name for p in root.glob('*/__init__.py'))
+    assert {'model', 'manifold', 'atlas', 'planning', 'ros', 'cli', 'viz', 'files'} <= set(
+        subpackages)
+    for sub in subpackages:
+        module = importlib.import_module(f'{PACKAGE}.{sub}')
+        assert module.__doc__, f'{sub}/__init__.py says what lives there'
 
 
 def test_console_scripts_declared():
@@ -77,13 +84,15 @@ def test_config_reachable(name):
 
 @pytest.mark.parametrize('name', CONFIGS)
 def test_shipped_config_path(name):
-    from cable_hexapod_planner.config import shipped_config_path
+    from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
     path = Path(shipped_config_path(name))
     assert path.is_file() and path.name == name
+    assert load_config(path).queries, 'a shipped config names its query poses'
 
 
 def test_rclpy_context_and_node():
-    """rclpy loads with the FastDDS RMW and makes a node, discovery OFF.
+    """
+    The rclpy library loads with the FastDDS RMW and makes a node, discovery OFF.
 
     In a subprocess, so this test process never imports rclpy (other tests
     assert that the planning core works without it).

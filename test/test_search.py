@@ -1,5 +1,8 @@
-"""The best-first engine over the atlas (Sec. IV): A*, Greedy Best-First and breadth-first, its
-statuses and limits, transition checks, and the path construction of path.py.
+"""
+The best-first engine over the atlas (Sec. IV).
+
+A*, Greedy Best-First and breadth-first, its statuses and limits, transition checks, and the
+path construction of path.py.
 
 Known answers: on the unit sphere the shortest path is the great circle, so A* paths must be
 close to it; a manifold of two components has no path between them, and the search must prove
@@ -11,15 +14,15 @@ from __future__ import annotations
 import heapq
 import time
 
+from analytic_manifolds import (AngleCircle, atlas_parameters, great_circle_angle, Hyperboloid,
+                                Sphere, WavyTorus)
+from cable_hexapod_planner.atlas.atlas import Atlas
+from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
+from cable_hexapod_planner.planning.path import atlas_path, chart_curve, densify, flatten, shortcut
+from cable_hexapod_planner.planning.search import (best_first_search, reaches_goal, SearchLimits,
+                                                   SearchStatus, Strategy)
 import numpy as np
 import pytest
-
-from analytic_manifolds import AngleCircle, Hyperboloid, Sphere, WavyTorus, great_circle_angle
-from cable_hexapod_planner.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
-from cable_hexapod_planner.path import atlas_path, chart_curve, densify, flatten, shortcut
-from cable_hexapod_planner.search import (SearchLimits, SearchStatus, Strategy, best_first_search,
-                                          reaches_goal)
 
 NORTH = np.array([0.0, 0.0, 1.0])
 ALL = list(Strategy)
@@ -39,13 +42,14 @@ GREAT_CIRCLE = GreatCircleCost(lambda x: x, np.zeros(3), 1.0)
 
 
 def on_sphere(angle, azimuth=0.9273):
-    """The point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
-    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth), np.cos(angle)])
+    """Return the point at ``angle`` from the north pole (azimuth 0.9273: direction (0.6, 0.8))."""
+    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
+                     np.cos(angle)])
 
 
 def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
     params.setdefault('epsilon', r)
-    atlas = Atlas(manifold, AtlasParameters(radius=r, **params))
+    atlas = Atlas(manifold, atlas_parameters(radius=r, **params))
     chart = atlas.add_chart(np.asarray(start, float))
     out = best_first_search(atlas, chart, np.asarray(goal, float), cost, strategy,
                             limits or SearchLimits(max_charts=5000))
@@ -53,7 +57,8 @@ def search(manifold, start, goal, cost, strategy, r=0.3, limits=None, **params):
 
 
 def waypoints(atlas, out, start, goal):
-    return [np.asarray(start, float)] + [atlas.charts[i].center for i in out.charts] + [np.asarray(goal, float)]
+    return ([np.asarray(start, float)] + [atlas.charts[i].center for i in out.charts]
+            + [np.asarray(goal, float)])
 
 
 def chain_cost(atlas, out, start, goal, cost):
@@ -73,7 +78,11 @@ def assert_valid_chain(atlas, out, start, goal):
 
 
 def graph_optimum(atlas, start_index, goal, cost):
-    """Dijkstra on the atlas graph as it stands: the cheapest start -> goal-reaching chart -> goal."""
+    """
+    Dijkstra on the atlas graph as it stands.
+
+    Finds the cheapest start -> goal-reaching chart -> goal.
+    """
     dist, heap, done, best = {start_index: 0.0}, [(0.0, start_index)], set(), np.inf
     while heap:
         d, i = heapq.heappop(heap)
@@ -101,8 +110,12 @@ def polyline_arc_length(points):
 
 
 def verified_sphere_connect(atlas, spacing):
-    """Shortcut connection for the sphere: the manifold's interpolation, densified, accepted only
-    if it really ends at b, stays on M and every sample lies over a chart of the atlas."""
+    """
+    Shortcut connection for the sphere: the manifold's interpolation, densified.
+
+    Accepted only if it really ends at b, stays on M and every sample lies over a chart of the
+    atlas.
+    """
     m = atlas.manifold
 
     def connect(a, b, skipped, budget):
@@ -130,7 +143,8 @@ def astar_runs():
     runs = {}
     for r, angle in GEODESIC_CASES:
         goal = on_sphere(angle)
-        runs[(r, angle)] = (search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR, r=r), goal)
+        runs[(r, angle)] = (search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR, r=r),
+                            goal)
     return runs
 
 
@@ -146,9 +160,12 @@ def test_astar_path_is_a_valid_chain_with_the_reported_cost(astar_runs, r, angle
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
-    """A* with a consistent heuristic returns the cheapest path of its graph.  The graph grows
-    during the search: a chart created next to charts that are already closed must get its g
-    from them too, or A* returns a detour."""
+    """
+    A* with a consistent heuristic returns the cheapest path of its graph.
+
+    The graph grows during the search: a chart created next to charts that are already closed
+    must get its g from them too, or A* returns a detour.
+    """
     (atlas, _, out), goal = astar_runs[(r, angle)]
     best = graph_optimum(atlas, 0, goal, GREAT_CIRCLE)
     assert out.cost <= best + 1e-9, f'A* {out.cost:.4f} vs Dijkstra on the same atlas {best:.4f}'
@@ -156,15 +173,19 @@ def test_astar_is_optimal_on_the_graph_it_built(astar_runs, r, angle):
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
 def test_astar_path_length_is_close_to_the_geodesic(astar_runs, r, angle):
-    """Graph paths through chart centres zigzag (even the optimum of the full atlas graph is
-    about 2-4 % above the geodesic at these radii), so 5 % for the raw chart path."""
+    """
+    Graph paths through chart centres zigzag, so 5 % for the raw chart path.
+
+    Even the optimum of the full atlas graph is about 2-4 % above the geodesic at these radii.
+    """
     (atlas, _, out), goal = astar_runs[(r, angle)]
     length = chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE)
     assert length <= 1.05 * angle, f'A* path {length:.4f} = {length / angle:.4f} x geodesic'
 
 
 @pytest.mark.parametrize('r,angle', GEODESIC_CASES)
-def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r, angle):
+def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(astar_runs, r,
+                                                                               angle):
     (atlas, _, out), goal = astar_runs[(r, angle)]
     delta = 0.02
     spacing = sphere_spacing(delta)
@@ -172,8 +193,8 @@ def test_densified_and_shortcut_astar_path_is_within_3_percent_of_the_geodesic(a
     assert legs is not None and bad == -1
     dense = flatten(legs)
     # the dense path runs through the centres along great circles: same length as the chain
-    assert polyline_arc_length(dense) == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
-                                                       rel=1e-6)
+    assert polyline_arc_length(dense) == pytest.approx(
+        chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-6)
     smooth = shortcut(legs, verified_sphere_connect(atlas, spacing), GREAT_CIRCLE)
     points = flatten(smooth)
     assert np.allclose(points[0], NORTH) and np.allclose(points[-1], goal, atol=1e-9)
@@ -203,7 +224,8 @@ def test_gbf_and_bfs_find_paths_and_astar_is_no_costlier(astar_runs, r, angle):
         atlas, _, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, strategy, r=r)
         assert_valid_chain(atlas, out, NORTH, goal)
         assert out.reached_goal
-        assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
+        assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE),
+                                         rel=1e-12)
         assert a_out.cost <= out.cost * 1.01
         if strategy is Strategy.GBF:
             assert len(atlas) < len(a_atlas), 'GBF charts less than A*'
@@ -258,11 +280,13 @@ def test_a_query_in_a_kept_atlas_creates_no_chart():
     target = atlas.charts[first.charts[-1]].center
     start = atlas.charts[first.charts[1]]
     for strategy in ALL:
-        out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(), grow=False)
+        out = best_first_search(atlas, start, target, GREAT_CIRCLE, strategy, SearchLimits(),
+                                grow=False)
         assert out.status is SearchStatus.FOUND
         assert len(atlas) == n
     # a goal outside the kept atlas is "not connected", still without growth
-    out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(), grow=False)
+    out = best_first_search(atlas, start, -NORTH, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(),
+                            grow=False)
     assert out.status is SearchStatus.NO_PATH and 'kept atlas' in out.message
     assert len(atlas) == n
 
@@ -328,7 +352,7 @@ def _cancel_after(calls, atlas_box):
 @pytest.mark.parametrize('calls', [1, 5, 40])
 def test_cancellation_stops_promptly(strategy, calls):
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     cancelled, state = _cancel_after(calls, [atlas])
     off_manifold = np.array([0.0, 0.0, -2.0])            # never reached: only the cancel ends it
@@ -345,10 +369,11 @@ def test_cancellation_inside_a_six_dimensional_expansion_stops_promptly():
     m = Sphere(6)
     start = np.zeros(7)
     start[-1] = 1.0
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(start)
     cancelled, state = _cancel_after(4, [atlas])
-    out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR, SearchLimits(cancelled=cancelled))
+    out = best_first_search(atlas, chart, -start, ARC, Strategy.ASTAR,
+                            SearchLimits(cancelled=cancelled))
     assert out.status is SearchStatus.CANCELLED
     assert len(atlas) <= state['charts_at_cancel'] + 1
     assert len(atlas) < 10
@@ -371,7 +396,8 @@ def test_no_path_between_the_two_sheets_of_a_hyperboloid(strategy):
 def test_progress_is_reported_with_charts_and_a_decreasing_best_distance():
     reports = []
     _, _, out = search(Sphere(2), NORTH, on_sphere(2.5), GREAT_CIRCLE, Strategy.ASTAR,
-                       limits=SearchLimits(progress=lambda n, h: reports.append((n, h)), progress_period=0.0))
+                       limits=SearchLimits(progress=lambda n, h: reports.append((n, h)),
+                                           progress_period=0.0))
     assert out.status is SearchStatus.FOUND and reports
     counts, dists = zip(*reports)
     assert all(a <= b for a, b in zip(counts[:-1], counts[1:]))
@@ -387,7 +413,11 @@ def no_equator(xa, xb):
 
 
 def wall(xa, xb):
-    """A wall along y = 0 above z = -0.5: no transition may touch |y| < 0.1 or cross y = 0 there."""
+    """
+    Refuse transitions through a wall along y = 0 above z = -0.5.
+
+    No transition may touch |y| < 0.1 or cross y = 0 there.
+    """
     if max(xa[2], xb[2]) <= -0.5:
         return True
     return abs(xa[1]) >= 0.1 and abs(xb[1]) >= 0.1 and xa[1] * xb[1] > 0
@@ -439,14 +469,14 @@ def test_strategy_parse_rejects_unknown_names_listing_the_choices(name):
 
 
 def test_search_rejects_an_unknown_strategy():
-    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(Sphere(2), atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     with pytest.raises(ValueError, match='astar, gbf, bfs'):
         best_first_search(atlas, chart, -NORTH, GREAT_CIRCLE, 'rrt', SearchLimits())
 
 
 def test_reaches_goal_needs_a_goal_on_the_manifold_over_the_ball():
-    atlas = Atlas(Sphere(2), AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(Sphere(2), atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     assert reaches_goal(atlas, chart, on_sphere(0.2))
     assert not reaches_goal(atlas, chart, on_sphere(0.5))          # beyond the ball
@@ -493,7 +523,7 @@ def test_densify_reports_a_curve_that_fails():
 
 def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
     m = Sphere(2)
-    atlas = Atlas(m, AtlasParameters(radius=0.3, epsilon=0.3))
+    atlas = Atlas(m, atlas_parameters(radius=0.3, epsilon=0.3))
     chart = atlas.add_chart(NORTH)
     a, b = on_sphere(0.2, 0.0), on_sphere(0.25, 2.0)
     curve = chart_curve(atlas, chart, a, b)
@@ -528,8 +558,12 @@ def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs)
 
 
 def test_manifold_interpolate_never_returns_a_wrong_end_point():
-    """interpolate(xa, xb, 1) must be xb or None.  On the sphere, psi_a(phi_a(xb)) for xb in the
-    far hemisphere converges to the mirror image of xb (same tangent coordinates, near sheet)."""
+    """
+    interpolate(xa, xb, 1) must be xb or None.
+
+    On the sphere, psi_a(phi_a(xb)) for xb in the far hemisphere converges to the mirror image
+    of xb (same tangent coordinates, near sheet).
+    """
     m = Sphere(2)
     for angle in (0.5, 1.2, 2.0, 2.5):
         xb = on_sphere(angle, 0.3)

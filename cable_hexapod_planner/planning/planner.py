@@ -1,0 +1,443 @@
+"""
+The wrench-feasible motion planner: one result object for every outcome (Secs. III-IV).
+
+:class:`Planner` ties the parts together for one robot and one pose constraint: the navigation
+manifold (its well-conditioned form), the kept atlas, the search, the path construction, shortcut
+smoothing and the independent verification.  Typed failures (start infeasible, no path, timeout,
+cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+import functools
+import math
+from pathlib import Path
+import time
+
+import numpy as np
+
+from .cable_path import CablePath
+from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
+                    SquaredEuclideanCost)
+from .path import atlas_path, densify, flatten, shortcut
+from .planner_settings import PlannerSettings
+from .search import best_first_search, GOAL, SearchLimits, SearchStatus, Strategy
+from .status import PlanStatus
+from .verification import PathVerification, verify_path
+from ..atlas.atlas import Atlas, SETTING_OF
+from ..atlas.atlas_store import AtlasStamp, load_atlas, save_atlas
+from ..manifold.conditioned_manifold import ConditionedNavigationManifold
+from ..manifold.manifold import wrap_angles
+from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
+                                 SphereConstraint)
+from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
+from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
+                                     waypoint_params)
+from ..model.robot import HexapodRobot, LIMIT_NAMES, ModelError
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one request (like scipy.optimize's result: always returned, never None)."""
+
+    status: PlanStatus
+    message: str
+    path: CablePath | None = None
+    cost: float = float('inf')
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """Tell whether a verified path was found."""
+        return self.status is PlanStatus.FOUND
+
+
+_SEARCH_TO_PLAN = {
+    SearchStatus.FOUND: PlanStatus.FOUND,
+    SearchStatus.NO_PATH: PlanStatus.NO_PATH,
+    SearchStatus.BUDGET_EXCEEDED: PlanStatus.BUDGET_EXCEEDED,
+    SearchStatus.TIMEOUT: PlanStatus.TIMEOUT,
+    SearchStatus.CANCELLED: PlanStatus.CANCELLED,
+}
+
+
+class Planner:
+    """
+    Plans wrench-feasible paths for one robot under one parametric pose constraint.
+
+    The atlas is kept between requests: a query whose start and goal already lie in charts is
+    first answered by a search over the existing graph, creating no chart.
+    """
+
+    def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
+                 settings: PlannerSettings | None = None,
+                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None
+                 ) -> None:
+        self.robot = robot
+        self.constraint = constraint
+        self.settings = settings or PlannerSettings()
+        self.transition_allowed = transition_allowed
+        self.manifold = self._manifold(self.settings)
+        self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        self._memo_atlas: Atlas | None = None
+        self._memos: dict[str, dict] = {}
+
+    # -- configuration ---------------------------------------------------------------------
+    def update_settings(self, settings: PlannerSettings) -> None:
+        """
+        Apply new settings.
+
+        The atlas is dropped when they change its geometry (the atlas parameters or the
+        manifold's).
+        """
+        keep = (settings.atlas_parameters() == self.settings.atlas_parameters()
+                and self._manifold_arguments(settings) == self._manifold_arguments(self.settings))
+        self.settings = settings
+        if not keep:
+            self.manifold = self._manifold(settings)
+            self.reset_atlas()
+
+    def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
+        """
+        Return slack_weight, margin_floor and edge_step of the conditioned manifold.
+
+        Atlas edges are checked at the path's step delta.
+        """
+        rho = self.robot.platform_radius
+        edge_step = min(settings.max_rotation_step, settings.max_translation_step / rho)
+        return settings.slack_weight, settings.margin_floor, edge_step
+
+    def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
+        return ConditionedNavigationManifold(self.robot, self.constraint,
+                                             *self._manifold_arguments(settings))
+
+    def reset_atlas(self) -> None:
+        """Forget every chart."""
+        self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+
+    def atlas_stamp(self) -> AtlasStamp:
+        """
+        Return what the kept atlas is built for, as the stamp of its file.
+
+        The robot geometry, the limits, the wrench ellipsoid, the pose constraint, and the
+        settings the charts depend on (those whose change drops the atlas: update_settings),
+        by their parameter names.
+        """
+        robot, ell, constraint = self.robot, self.robot.ellipsoid, self.constraint
+        slack_weight, margin_floor, edge_step = self._manifold_arguments(self.settings)
+        params = asdict(self.settings.atlas_parameters())
+        return AtlasStamp.of({
+            'robot geometry': {'robot.base_anchors': robot.base_anchors,
+                               'robot.platform_anchors': robot.platform_anchors},
+            'limits': {f'limits.{name}': getattr(robot, name) for name in LIMIT_NAMES},
+            'wrench': {'wrench.center': ell.center, 'wrench.matrix': ell.matrix,
+                       'wrench.load_point': ell.load_point},
+            'pose constraint': {'type': type(constraint).__name__,
+                                **{name: value for name, value in sorted(vars(constraint).items())
+                                   if not name.startswith('_')}},
+            'manifold settings': {'planner.slack_weight': slack_weight,
+                                  'planner.margin_floor': margin_floor,
+                                  'edge step (planner.max_rotation_step, '
+                                  'planner.max_translation_step)': edge_step},
+            'atlas settings': {SETTING_OF.get(name, name): value
+                               for name, value in params.items()},
+        })
+
+    def save_atlas(self, target: str | Path) -> None:
+        """Write the kept atlas, stamped, to ``target`` (.npz); AtlasFileError if it cannot."""
+        save_atlas(target, self.atlas, self.atlas_stamp())
+
+    def load_atlas(self, path: str | Path) -> None:
+        """
+        Replace the kept atlas by the one stored at ``path``.
+
+        AtlasFileError (and the kept atlas left as it was) if that file was built for another
+        robot, constraint or settings, or is not a readable atlas file.
+        """
+        self.atlas = load_atlas(path, self.manifold, self.settings.atlas_parameters(),
+                                self.atlas_stamp())
+
+    def cost_function(self, strategy: Strategy) -> Cost:
+        """Return c and h of Sec. V for this constraint (or the configured one)."""
+        m = self.manifold
+        name = self.settings.cost or _default_cost(self.constraint, strategy)
+        if name == 'so3':
+            cost: Cost = SO3GeodesicCost(lambda x: tilt_torsion_to_matrix(m.pose(x)[1]))
+        elif name == 'great_circle':
+            if not isinstance(self.constraint, SphereConstraint):
+                raise ValueError('the great_circle cost needs the sphere constraint')
+            cost = GreatCircleCost(lambda x: m.pose(x)[0], self.constraint.center,
+                                   self.constraint.radius)
+        else:
+            pose_block = np.r_[m.blocks['position'], m.blocks['angles']]
+            periodic = m.periodic[pose_block]
+            kind = SquaredEuclideanCost if name == 'squared_euclidean' else EuclideanCost
+            cost = kind(lambda x: x[..., pose_block], lambda a, b: wrap_angles(a - b, periodic))
+        if self.transition_allowed is not None:
+            cost = CheckedCost(cost, self.transition_allowed)
+        return cost
+
+    # -- planning ----------------------------------------------------------------------------
+    def plan(self, start: Waypoint, goal: Waypoint,
+             cancelled: Callable[[], bool] = lambda: False,
+             progress: Callable[[int, float], None] | None = None,
+             strategy: str | None = None, timeout: float | None = None,
+             goal_tolerance: float = 0.0) -> PlanResult:
+        """
+        Plan from start to goal: poses, angles or constraint parameters (Eq. 14).
+
+        Waypoints that the constraint does not hold end as START/GOAL_OFF_CONSTRAINT, malformed
+        ones (NaN, non-unit quaternion, a wrong number of parameters) as INVALID_REQUEST.  A
+        Pose on a representation singularity takes the parameters nearest the other end
+        (align_representation).  With goal_tolerance > 0 (in the units of the cost), a chart
+        centre that close to the goal also ends the search; the path then ends there.
+        """
+        t0 = time.monotonic()
+        s = self.settings
+        try:
+            strat = Strategy.parse(strategy or s.strategy)
+        except ValueError as exc:
+            return PlanResult(PlanStatus.INVALID_REQUEST, str(exc), stats=self._stats(t0, 0, 0, 0))
+        if not (math.isfinite(goal_tolerance) and goal_tolerance >= 0.0):
+            return PlanResult(PlanStatus.INVALID_REQUEST,
+                              f'goal tolerance must be finite and >= 0, got {goal_tolerance!r}',
+                              stats=self._stats(t0, 0, 0, 0))
+        params = self._request_params(start, goal, t0)
+        if isinstance(params, PlanResult):
+            return params
+        start, goal = params
+        lifted = {}
+        for name, lam, status in (('start', start, PlanStatus.START_INFEASIBLE),
+                                  ('goal', goal, PlanStatus.GOAL_INFEASIBLE)):
+            x, why = self._lift(lam)
+            if x is None:
+                return PlanResult(status, f'{name} is infeasible: {why}',
+                                  stats=self._stats(t0, 0, 0, 0))
+            lifted[name] = x
+        xs, xg = lifted['start'], lifted['goal']
+        if self._same_pose(xs, xg):
+            return PlanResult(PlanStatus.INVALID_REQUEST, 'start and goal are the same pose',
+                              stats=self._stats(t0, 0, 0, 0))
+        cost = self.cost_function(strat)
+        if goal_tolerance > 0.0 and goal_tolerance >= cost.heuristic(xs, xg):
+            return PlanResult(PlanStatus.INVALID_REQUEST,
+                              f'goal tolerance {goal_tolerance:g} is not below the distance from '
+                              f'start to goal ({cost.heuristic(xs, xg):.4g}): the start meets it',
+                              stats=self._stats(t0, 0, 0, 0))
+        deadline = t0 + (s.timeout if timeout is None else timeout)
+        limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts, deadline=deadline,
+                              cancelled=cancelled, progress=progress,
+                              goal_tolerance=goal_tolerance)
+        charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
+        start_chart = self.atlas.chart_covering(xs)
+        kept_first = start_chart is not None and self.atlas.chart_covering(xg) is not None
+        forbidden: set[tuple[int, int]] = set()
+        while True:
+            kept = kept_first
+            if kept:
+                outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR,
+                                            limits, grow=False, forbidden=frozenset(forbidden),
+                                            edge_costs=self._memo('cost ' + cost.name))
+                kept = outcome.status is SearchStatus.FOUND
+            if not kept:
+                if start_chart is None:
+                    start_chart = self.atlas.add_chart(xs)
+                outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits,
+                                            forbidden=frozenset(forbidden),
+                                            edge_costs=self._memo('cost ' + cost.name))
+            if outcome.status is not SearchStatus.FOUND or not self.atlas.consistent:
+                break
+            chain = outcome.charts
+            end = xg if outcome.reached_goal else self.atlas.charts[chain[-1]].center
+            legs, bad = atlas_path(self.atlas, chain, xs, end, self._spacing, self._above_floor,
+                                   self._memo('legs'))
+            if legs is not None:
+                break
+            # a transition that cannot be drawn on M above the floor is not one: search again
+            if bad == 0:  # from the start to a covering chart: start from a chart at xs itself
+                start_chart = self.atlas.add_chart(xs)
+            else:
+                forbidden.add((chain[bad - 1], chain[bad] if bad < len(chain) else GOAL))
+        stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
+                            self.atlas.newton_iterations - newton_before)
+        if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
+            self.reset_atlas()
+            return PlanResult(PlanStatus.CANCELLED,
+                              'planning cancelled (the kept atlas was dropped)', stats=stats)
+        stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
+                     search_time=time.monotonic() - t0, transitions_not_drawn=len(forbidden))
+        if outcome.status is not SearchStatus.FOUND:
+            return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
+        if not outcome.reached_goal:
+            stats['goal_error'] = cost(end, xg)
+        return self._finish(legs, cost, stats, t0, len(chain))
+
+    def _request_params(self, start: Waypoint, goal: Waypoint,
+                        t0: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:
+        """Return lambda of both ends, or the result that refuses the request."""
+        params = []
+        center, radius = self.robot.reach
+        for name, waypoint, off in (('start', start, PlanStatus.START_OFF_CONSTRAINT),
+                                    ('goal', goal, PlanStatus.GOAL_OFF_CONSTRAINT)):
+            position = np.asarray(waypoint.position if isinstance(waypoint, Pose) else [], float)
+            if position.shape == (3,) and np.all(np.isfinite(position)) \
+                    and not np.all(np.abs(position - center) <= radius):
+                return PlanResult(PlanStatus.INVALID_REQUEST,
+                                  f'{name} position is beyond the reach of the cables (more than '
+                                  f'{radius:.3g} m from the base anchors)',
+                                  stats=self._stats(t0, 0, 0, 0))
+            try:
+                params.append(waypoint_params(self.constraint, waypoint))
+            except OffConstraintError as exc:
+                return PlanResult(off, f'{name} is off the constraint: {exc}',
+                                  stats=self._stats(t0, 0, 0, 0))
+            except ValueError as exc:
+                return PlanResult(PlanStatus.INVALID_REQUEST, f'{name}: {exc}',
+                                  stats=self._stats(t0, 0, 0, 0))
+        lam_start, lam_goal = params
+        if isinstance(start, Pose):
+            lam_start = align_representation(self.constraint, lam_start, lam_goal)
+        if isinstance(goal, Pose):
+            lam_goal = align_representation(self.constraint, lam_goal, lam_start)
+        return lam_start, lam_goal
+
+    def _finish(self, legs: list[list[np.ndarray]], cost: Cost, stats: dict, t0: float,
+                n_charts: int) -> PlanResult:
+        """Smooth the drawn chart path, verify it, and package the result."""
+        candidates = []
+        if self.settings.smoothing:
+            connect = functools.partial(self._connect, cost=cost)
+            candidates.append((shortcut(legs, connect, cost), True))
+        candidates.append((legs, False))
+        failure = ''
+        for option, smoothed in candidates:
+            points = flatten(option)
+            path, check = self._verified_path(points)
+            if check.ok:
+                stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
+                             min_margin=check.min_margin,
+                             min_tension_margin=check.min_tension_margin)
+                return PlanResult(PlanStatus.FOUND, f'path found through {n_charts} charts',
+                                  path, cost.along(np.array(points)), stats)
+            failure = check.reason
+        stats['wall_time'] = time.monotonic() - t0
+        return PlanResult(PlanStatus.VERIFICATION_FAILED,
+                          f'the path failed verification: {failure}', stats=stats)
+
+    def _memo(self, name: str) -> dict:
+        """
+        Return a memo of something the kept atlas's edges always give.
+
+        A cost between chart centres, a drawn leg: the memos are new with every new atlas.
+        """
+        if self._memo_atlas is not self.atlas:
+            self._memo_atlas, self._memos = self.atlas, {}
+        return self._memos.setdefault(name, {})
+
+    def _above_floor(self, samples: np.ndarray) -> bool:
+        """Tell whether every sample (a point of M) keeps each margin at the margin floor."""
+        return bool(self.manifold.clearance(samples).min() >= self.settings.margin_floor)
+
+    def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
+        m = self.manifold
+        xs = np.array(points)
+        params = xs[:, m.blocks['lam']] / m.lam_scale
+        positions = xs[:, m.blocks['position']] * m.rho
+        rotations = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
+        ev = evaluate(self.robot, positions, rotations)
+        path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
+        check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
+                            self.settings.max_translation_step, feasibility=ev,
+                            margin_floor=self.settings.margin_floor)
+        return path, check
+
+    def _connect(self, xa: np.ndarray, xb: np.ndarray, skipped: list[list[np.ndarray]],
+                 budget: float, cost: Cost) -> list[np.ndarray] | None:
+        """
+        Return a straight connection in lambda for shortcutting, on M above the floor, or None.
+
+        The shortcut must keep at least the clearance of the legs it replaces, so smoothing
+        never brings the path closer to a limit than the atlas path was.  The smoothed path is
+        verified as a whole against the direct model (_finish).  A coarse polyline along the
+        segment first: its cost is a lower bound of the dense one's (triangle inequality), so
+        a segment it already prices at ``budget`` or more is given up before densifying.
+        """
+        m = self.manifold
+        coarse = m.interpolate_many(xa, xb, np.linspace(0.0, 1.0, 17))
+        if coarse is None or cost.along(coarse) >= budget:
+            return None
+        samples = densify(lambda ts: m.interpolate_many(xa, xb, ts), self._spacing)
+        if samples is None:
+            return None
+        required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
+        return None if float(m.clearance(samples).min()) < required else list(samples)
+
+    def _spacing(self, xs: np.ndarray) -> np.ndarray:
+        """
+        Return the steps between consecutive rows of xs as ratios of the allowed step delta.
+
+        A ratio <= 1 is fine.
+        """
+        m = self.manifold
+        rot = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
+        d_rot = so3_distance(rot[:-1], rot[1:])
+        d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
+        return np.maximum(d_rot / self.settings.max_rotation_step,
+                          d_pos / self.settings.max_translation_step)
+
+    def _same_pose(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)
+
+    def _lift(self, lam: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """Return x on M for lam, or None and why not."""
+        m = self.manifold
+        try:
+            x = m.lift(lam)
+        except (ModelError, ValueError):
+            p, tau = self.constraint.pose(lam)
+            ev = evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
+            if not ev.nonsingular:
+                return None, 'the force Jacobian is singular'
+            name, value = binding_constraint(ev.margins, self.robot)
+            return None, f'{name} margin is {value:.4g}'
+        if not m.in_bounds(x):
+            lo = np.asarray(self.constraint.param_lower)
+            hi = np.asarray(self.constraint.param_upper)
+            if np.any(lam < lo) or np.any(lam > hi):
+                return None, "parameters outside the constraint's range"
+            k = int(np.argmin(m.margins(x) / m.ranges))
+            return None, (f'{MARGIN_NAMES[k]} margin {m.margins(x)[k]:.4g} '
+                          'is below the margin floor '
+                          f'({self.settings.margin_floor:g} of its range)')
+        return x, ''
+
+    def atlas_summary(self) -> dict:
+        """Chart centres (as constraint parameters), neighbour edges and chart flags."""
+        m = self.manifold
+        charts = self.atlas.charts
+        return {
+            'params': [(c.center[m.blocks['lam']] / m.lam_scale).tolist() for c in charts],
+            'edges': sorted({(min(c.index, j), max(c.index, j))
+                             for c in charts for j in c.neighbours}),
+            'expanded': [c.expanded for c in charts],
+            'border': [c.border for c in charts],
+        }
+
+    def _stats(self, t0: float, created: int, expanded: int, newton: int) -> dict:
+        return {'charts_created': created, 'charts_expanded': expanded,
+                'charts_total': len(self.atlas), 'newton_iterations': newton,
+                'wall_time': time.monotonic() - t0}
+
+
+def _default_cost(constraint: ParametricConstraint, strategy: Strategy) -> str:
+    """Return the paper's choice of c and h for each experiment (Sec. V)."""
+    if isinstance(constraint, SliceConstraint):
+        return 'so3'
+    if isinstance(constraint, SphereConstraint):
+        return 'great_circle'
+    if isinstance(constraint, FreeConstraint) and strategy is Strategy.GBF:
+        return 'squared_euclidean'
+    return 'euclidean'

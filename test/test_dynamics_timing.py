@@ -9,13 +9,13 @@ from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, path_wrench_
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.path_limits import canonical_rows, PathLimits
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.pose_spline import (angular_velocity_map,
                                                         angular_velocity_map_rate, cable_jet)
 from cable_hexapod_planner.planning.status import ServiceStatus, TimingStatus
-from cable_hexapod_planner.planning.time_optimal import (canonical_rows, PathLimits,
-                                                         QUINTIC_TOLERANCE,
+from cable_hexapod_planner.planning.time_optimal import (QUINTIC_TOLERANCE,
                                                          time_optimal_trajectory)
 from cable_hexapod_planner.planning.timing import time_and_check, time_path
 from cable_hexapod_planner.planning.trajectory import hermite, TrajectoryLimits

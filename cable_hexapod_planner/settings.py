@@ -233,6 +233,10 @@ PLANNER = _rows(
     Setting('planner.max_translation_step', 'float', 0.001,
             'largest translation between consecutive path samples', _M, low=1e-6, high=0.1),
     Setting('planner.smoothing', 'bool', True, 'shortcut smoothing of found paths'),
+    Setting('planner.atlas_file', 'str', '',
+            'atlas (.npz, as plan --save-atlas or cover write it) the planner starts from '
+            "whenever it starts an atlas ('' = an empty one); refused unless stamped with this "
+            'robot, limits, wrench, constraint and atlas settings'),
 )
 
 DYNAMICS = _rows(

@@ -15,7 +15,7 @@ from typing import Callable, NoReturn, Sequence
 from ..planning.status import ExitCode
 
 #: subcommand modules of this package, in the order shown by --help
-SUBCOMMANDS: list[str] = ['check', 'plan', 'map', 'settings_table']
+SUBCOMMANDS: list[str] = ['check', 'plan', 'cover', 'map', 'settings_table']
 
 
 class OneLineParser(argparse.ArgumentParser):

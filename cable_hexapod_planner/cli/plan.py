@@ -26,7 +26,8 @@ from ..planning.trajectory import TrajectoryLimits
 
 #: options that set one setting each (their type, choices and help come from its row)
 SETTING_OPTIONS = {'--strategy': 'planner.strategy', '--max-charts': 'planner.max_charts',
-                   '--timeout': 'planner.timeout', '--time-scaling': 'trajectory.time_scaling'}
+                   '--timeout': 'planner.timeout', '--time-scaling': 'trajectory.time_scaling',
+                   '--atlas-file': 'planner.atlas_file'}
 #: the sections -p may set: the planner, the platform's dynamics and the timing
 OVERRIDABLE = ('planner', 'dynamics', 'trajectory')
 
@@ -38,15 +39,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "the timed trajectory with the platform's inertia (exit 0 found and "
                     'verified, 1 not found: no path, budget, timeout, or a timing that failed '
                     'or was rejected, 2 bad input).')
-    parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--start', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
     parser.add_argument('--goal', nargs='+', required=True, metavar='TOKEN', help=POSE_HELP)
-    for flag, name in SETTING_OPTIONS.items():
+    add_planner_arguments(parser, SETTING_OPTIONS)
+    parser.add_argument('--no-smoothing', action='store_true',
+                        help='keep the chart path as found (planner.smoothing false)')
+    parser.add_argument('--output', type=Path, help='write path.json here')
+    parser.add_argument('--atlas', action='store_true', help='include the atlas in path.json')
+    parser.add_argument('--save-atlas', type=Path, metavar='FILE',
+                        help='write the atlas after planning (.npz, stamped with what it was '
+                             'built for; --atlas-file reads it back)')
+    parser.set_defaults(run=run)
+
+
+def add_planner_arguments(parser: argparse.ArgumentParser, options: dict[str, str]) -> None:
+    """Add --config, --constraint, -p and the options that set one setting each."""
+    parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
+    for flag, name in options.items():
         r = settings.row(name)
         parser.add_argument(flag, dest=r.short_name, type=_text_parser(r),
                             choices=list(r.choices) or None, help=_help(r))
-    parser.add_argument('--no-smoothing', action='store_true',
-                        help='keep the chart path as found (planner.smoothing false)')
     parser.add_argument('-p', '--param', action='append', default=[], metavar='NAME:=VALUE',
                         help='any planner.*, dynamics.* or trajectory.* timing setting, as ROS '
                              'writes it (e.g. -p planner.margin_floor:=0.01, '
@@ -54,9 +66,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              'lists them')
     parser.add_argument('--constraint', choices=CONSTRAINT_CHOICES,
                         help="plan on the config's constraint (default) or a variant of it")
-    parser.add_argument('--output', type=Path, help='write path.json here')
-    parser.add_argument('--atlas', action='store_true', help='include the atlas in path.json')
-    parser.set_defaults(run=run)
 
 
 def _help(r: settings.Setting) -> str:
@@ -104,7 +113,8 @@ def _overridable(name: str) -> bool:
     return section in OVERRIDABLE and name in settings.SETTINGS
 
 
-def command_line_settings(args: argparse.Namespace) -> dict[str, Any]:
+def command_line_settings(args: argparse.Namespace,
+                          options: dict[str, str] = SETTING_OPTIONS) -> dict[str, Any]:
     """Return the settings given on the command line (-p and the options), by full name."""
     out = {}
     for item in args.param:
@@ -116,11 +126,11 @@ def command_line_settings(args: argparse.Namespace) -> dict[str, Any]:
         value = setting_value(r, text)
         r.check(value)
         out[name] = value
-    for name in SETTING_OPTIONS.values():
+    for name in options.values():
         short = settings.row(name).short_name
         if getattr(args, short) is not None:
             out[name] = getattr(args, short)
-    if args.no_smoothing:
+    if getattr(args, 'no_smoothing', False):
         out['planner.smoothing'] = False
     return out
 
@@ -136,40 +146,54 @@ def timing_settings(params: dict[str, Any]) -> tuple[PlatformDynamics, Trajector
 
 
 def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: dict,
-                start: np.ndarray, goal: np.ndarray) -> tuple[Planner, np.ndarray, np.ndarray]:
+                *waypoints: np.ndarray) -> tuple[Planner, ...]:
     """
     Build a Planner on the config's constraint or a variant of it (``constraint_kind``).
 
-    The config's settings are overridden; start and goal (parameters of the config's
-    constraint) are returned as parameters of the constraint planned on.
+    The config's settings are overridden; the waypoints (parameters of the config's
+    constraint, e.g. start and goal) are returned after it as parameters of the constraint
+    planned on.
     """
     constraint = config.constraint
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)
     planner_settings = PlannerSettings.from_mapping({**config.planner, **overrides})
     return (Planner(config.robot, constraint, planner_settings),
-            convert_params(start, config.constraint, constraint),
-            convert_params(goal, config.constraint, constraint))
+            *(convert_params(lam, config.constraint, constraint) for lam in waypoints))
+
+
+def configured(args: argparse.Namespace, options: dict[str, str], waypoints: list[list[str]]
+               ) -> tuple[dict[str, Any], PlannerConfig, Planner, list[np.ndarray]]:
+    """
+    Return the parameters, the config, the planner and the waypoints of a command line.
+
+    The waypoints are pose tokens, returned as parameters of the constraint planned on.
+    """
+    source = Path(args.config) if args.config else shipped_config_path()
+    overrides = command_line_settings(args, options)
+    params = {**read_parameters(source), **overrides}
+    config = config_from_parameters(params, source=source)
+    lams = [waypoint_params(config.constraint, parse_waypoint(tokens, config.queries))
+            for tokens in waypoints]
+    planner, *lams = planner_for(config, args.constraint, planner_overrides(overrides), *lams)
+    return params, config, planner, lams
 
 
 def run(args: argparse.Namespace) -> int:
-    source = Path(args.config) if args.config else shipped_config_path()
-    overrides = command_line_settings(args)
-    params = {**read_parameters(source), **overrides}
-    config = config_from_parameters(params, source=source)
+    params, config, planner, (start, goal) = configured(args, SETTING_OPTIONS,
+                                                        [args.start, args.goal])
     body, limits = timing_settings(params)
     mismatch = weight_mismatch(body, config.robot.ellipsoid)
     if mismatch:
         print(f'warning: {mismatch}', file=sys.stderr)
-    start, goal = (waypoint_params(config.constraint, parse_waypoint(tokens, config.queries))
-                   for tokens in (args.start, args.goal))
-    planner, start, goal = planner_for(config, args.constraint, planner_overrides(overrides),
-                                       start, goal)
     progress = _progress_line if sys.stderr.isatty() else None
     result = planner.plan(ConstraintParams(start), ConstraintParams(goal), progress=progress)
     if progress is not None:
         print('\r\033[K', end='', file=sys.stderr)
     _report(result)
+    if args.save_atlas is not None:
+        planner.save_atlas(args.save_atlas)
+        print(f'atlas of {len(planner.atlas)} charts written to {args.save_atlas}')
     timed = None
     if result.success:
         timed = time_and_check(config.robot, body, result.path, planner.constraint, limits)

@@ -69,7 +69,8 @@ class Planner:
     Plans wrench-feasible paths for one robot under one parametric pose constraint.
 
     The atlas is kept between requests: a query whose start and goal already lie in charts is
-    first answered by a search over the existing graph, creating no chart.
+    first answered by a search over the existing graph, creating no chart.  It starts empty, or
+    from ``settings.atlas_file`` (AtlasFileError if that file was built for anything else).
     """
 
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
@@ -81,7 +82,7 @@ class Planner:
         self.settings = settings or PlannerSettings()
         self.transition_allowed = transition_allowed
         self.manifold = self._manifold(self.settings)
-        self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        self.atlas = self._start_atlas(self.settings, self.manifold)
         self._memo_atlas: Atlas | None = None
         self._memos: dict[str, dict] = {}
 
@@ -90,15 +91,37 @@ class Planner:
         """
         Apply new settings.
 
-        The atlas is dropped when they change its geometry (the atlas parameters or the
-        manifold's).
+        The kept atlas stays unless :meth:`keeps_atlas` says otherwise: then the planner starts
+        a new one, from ``settings.atlas_file`` when it is set.  AtlasFileError if that file is
+        refused: the planner is then left as it was.
         """
-        keep = (settings.atlas_parameters() == self.settings.atlas_parameters()
-                and self._manifold_arguments(settings) == self._manifold_arguments(self.settings))
-        self.settings = settings
-        if not keep:
-            self.manifold = self._manifold(settings)
-            self.reset_atlas()
+        if self.keeps_atlas(settings):
+            self.settings = settings
+            return
+        same_manifold = self._manifold_arguments(settings) == self._manifold_arguments(
+            self.settings)
+        manifold = self.manifold if same_manifold else self._manifold(settings)
+        atlas = self._start_atlas(settings, manifold)
+        self.settings, self.manifold, self.atlas = settings, manifold, atlas
+
+    def keeps_atlas(self, settings: PlannerSettings) -> bool:
+        """
+        Tell whether :meth:`update_settings` keeps the kept atlas for these settings.
+
+        It does unless they change its geometry (the atlas parameters or the manifold's) or
+        name another atlas file to start from.
+        """
+        return (settings.atlas_parameters() == self.settings.atlas_parameters()
+                and self._manifold_arguments(settings) == self._manifold_arguments(self.settings)
+                and settings.atlas_file in ('', self.settings.atlas_file))
+
+    def _start_atlas(self, settings: PlannerSettings,
+                     manifold: ConditionedNavigationManifold) -> Atlas:
+        """Return a new atlas: empty, or read from ``settings.atlas_file`` (checked)."""
+        if not settings.atlas_file:
+            return Atlas(manifold, settings.atlas_parameters())
+        return load_atlas(settings.atlas_file, manifold, settings.atlas_parameters(),
+                          self.atlas_stamp(settings))
 
     def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
         """
@@ -118,17 +141,18 @@ class Planner:
         """Forget every chart."""
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
 
-    def atlas_stamp(self) -> AtlasStamp:
+    def atlas_stamp(self, settings: PlannerSettings | None = None) -> AtlasStamp:
         """
-        Return what the kept atlas is built for, as the stamp of its file.
+        Return what an atlas of this planner (with these settings) is built for: its file's stamp.
 
         The robot geometry, the limits, the wrench ellipsoid, the pose constraint, and the
-        settings the charts depend on (those whose change drops the atlas: update_settings),
-        by their parameter names.
+        settings the charts depend on (those whose change starts a new atlas: keeps_atlas), by
+        their parameter names.
         """
+        settings = settings or self.settings
         robot, ell, constraint = self.robot, self.robot.ellipsoid, self.constraint
-        slack_weight, margin_floor, edge_step = self._manifold_arguments(self.settings)
-        params = asdict(self.settings.atlas_parameters())
+        slack_weight, margin_floor, edge_step = self._manifold_arguments(settings)
+        params = asdict(settings.atlas_parameters())
         return AtlasStamp.of({
             'robot geometry': {'robot.base_anchors': robot.base_anchors,
                                'robot.platform_anchors': robot.platform_anchors},
@@ -263,10 +287,9 @@ class Planner:
                 forbidden.add((chain[bad - 1], chain[bad] if bad < len(chain) else GOAL))
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
-        if not self.atlas.consistent:  # a cancel arrived in the middle of adding a chart
-            self.reset_atlas()
-            return PlanResult(PlanStatus.CANCELLED,
-                              'planning cancelled (the kept atlas was dropped)', stats=stats)
+        interrupted = self._interrupted('planning', stats)
+        if interrupted is not None:
+            return interrupted
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
                      search_time=time.monotonic() - t0, transitions_not_drawn=len(forbidden))
         if outcome.status is not SearchStatus.FOUND:
@@ -274,6 +297,56 @@ class Planner:
         if not outcome.reached_goal:
             stats['goal_error'] = cost(end, xg)
         return self._finish(legs, cost, stats, t0, len(chain))
+
+    def cover(self, start: Waypoint, cancelled: Callable[[], bool] = lambda: False,
+              progress: Callable[[int, float], None] | None = None,
+              timeout: float | None = None) -> PlanResult:
+        """
+        Chart the whole connected component of ``start`` into the kept atlas, breadth-first.
+
+        COVERED when the component is exhausted (at the search resolution, as a proof of no
+        path is): queries between its poses are then answered from the kept atlas, and queries
+        leaving it are proved to have no path without a new chart.  Otherwise BUDGET_EXCEEDED
+        (also when some expansion was given up), TIMEOUT or CANCELLED with what was charted
+        kept, or the refusal of the start, as :meth:`plan` refuses one.
+        """
+        t0 = time.monotonic()
+        params = self._request_params(start, start, t0)
+        if isinstance(params, PlanResult):
+            return params
+        x, why = self._lift(params[0])
+        if x is None:
+            return PlanResult(PlanStatus.START_INFEASIBLE, f'start is infeasible: {why}',
+                              stats=self._stats(t0, 0, 0, 0))
+        s = self.settings
+        limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts,
+                              deadline=t0 + (s.timeout if timeout is None else timeout),
+                              cancelled=cancelled, progress=progress)
+        charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
+        start_chart = self.atlas.chart_covering(x) or self.atlas.add_chart(x)
+        outcome = best_first_search(self.atlas, start_chart, None,
+                                    self.cost_function(Strategy.BFS), Strategy.BFS, limits)
+        stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
+                            self.atlas.newton_iterations - newton_before)
+        interrupted = self._interrupted('covering', stats)
+        if interrupted is not None:
+            return interrupted
+        if outcome.status is SearchStatus.NO_PATH:
+            return PlanResult(PlanStatus.COVERED, 'the connected component of the start is '
+                              f'charted ({len(self.atlas)} charts)', stats=stats)
+        return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
+
+    def _interrupted(self, what: str, stats: dict) -> PlanResult | None:
+        """
+        Return CANCELLED if a cancel arrived in the middle of adding a chart, else None.
+
+        The atlas is then inconsistent and is dropped.
+        """
+        if self.atlas.consistent:
+            return None
+        self.reset_atlas()
+        return PlanResult(PlanStatus.CANCELLED, f'{what} cancelled (the kept atlas was dropped)',
+                          stats=stats)
 
     def _request_params(self, start: Waypoint, goal: Waypoint,
                         t0: float) -> tuple[np.ndarray, np.ndarray] | PlanResult:

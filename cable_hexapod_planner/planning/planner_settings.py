@@ -37,6 +37,7 @@ class PlannerSettings(settings.RowFields):
     max_rotation_step: float = ROWS['max_rotation_step'].default
     max_translation_step: float = ROWS['max_translation_step'].default
     smoothing: bool = ROWS['smoothing'].default
+    atlas_file: str = ROWS['atlas_file'].default
 
     def atlas_parameters(self) -> AtlasParameters:
         """Return the continuation part of these settings."""

@@ -8,6 +8,7 @@ edges are relaxed); Greedy Best-First grows one chart at a time, in the directio
 and puts the chart back while its boundary is still open, so it walks towards the goal and
 backs up only when blocked.  All three end with "no path" only when every chart is closed.
 The goal is a virtual node, reached from a chart that covers it and connects to it on M.
+Without a goal, the search charts the whole connected component of the start (``cover``).
 Cancellation and the deadline are checked inside the loop, between chart expansions.
 """
 
@@ -103,7 +104,7 @@ def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
 def best_first_search(
     atlas: Atlas,
     start: Chart,
-    goal: np.ndarray,
+    goal: np.ndarray | None,
     cost: Cost,
     strategy: Strategy,
     limits: SearchLimits,
@@ -117,7 +118,9 @@ def best_first_search(
     ``forbidden`` transitions (i, j) (j may be GOAL) are never taken: the planner adds those
     it could not draw as a continuous path on M and searches again.  ``edge_costs`` memoises
     c between chart centres across searches of one atlas with one cost (the caller keeps it
-    as long as both); the costs of a chart's edges are computed in one vectorised call.
+    as long as both); the costs of a chart's edges are computed in one vectorised call.  With
+    ``goal`` None there is no goal: h is 0 and the search ends when the component of the start
+    is exhausted (NO_PATH), or with its budget.
     """
     memo = {} if edge_costs is None else edge_costs
     strategy = Strategy.parse(strategy)
@@ -129,11 +132,12 @@ def best_first_search(
     near_goal: set[int] = set()
     goal_checked: set[int] = set()
     h_cache: dict[int, float] = {}
-    if not grow:  # the whole graph is known: every heuristic in one call
+    if not grow and goal is not None:  # the whole graph is known: every heuristic at once
         h_cache = dict(enumerate(cost.heuristic_many(atlas.centers, goal).tolist()))
     # only a centre within sqrt(r^2 + eps^2) of the goal can have it over its ball
     reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
-    near = np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach
+    near = (np.zeros(0, dtype=bool) if goal is None else
+            np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach)
 
     def may_cover_goal(i: int) -> bool:
         if i < len(near):
@@ -142,6 +146,8 @@ def best_first_search(
                     <= reach)
 
     def h(i: int) -> float:
+        if goal is None:
+            return 0.0
         if i not in h_cache:
             h_cache[i] = cost.heuristic(atlas.charts[i].center, goal)
         return h_cache[i]
@@ -195,7 +201,7 @@ def best_first_search(
             continue
         chart = atlas.charts[i]
         best_h = min(best_h, h(i))
-        if i not in goal_checked:
+        if goal is not None and i not in goal_checked:
             goal_checked.add(i)
             if may_cover_goal(i) and reaches_goal(atlas, chart, goal):
                 relax(i, GOAL, cost(chart.center, goal))
@@ -205,8 +211,8 @@ def best_first_search(
         if grow and not chart.expanded:
             try:
                 if strategy is Strategy.GBF:
-                    one = atlas.expand_once(chart, toward=chart.phi(atlas.manifold, goal),
-                                            should_stop=limits.cancelled)
+                    toward = None if goal is None else chart.phi(atlas.manifold, goal)
+                    one = atlas.expand_once(chart, toward=toward, should_stop=limits.cancelled)
                     created = [] if one is None else [one]
                     if not chart.expanded:
                         heapq.heappush(heap, (priority(i, g[i]), next(tie), i))

@@ -27,6 +27,7 @@ class PlanStatus(str, Enum):
     GOAL_OFF_CONSTRAINT = 'goal_off_constraint'
     INVALID_REQUEST = 'invalid_request'
     VERIFICATION_FAILED = 'verification_failed'
+    COVERED = 'covered'     # cover: the whole connected component of the start is charted
 
 
 class TimingStatus(str, Enum):
@@ -54,7 +55,8 @@ class ServiceStatus(str, Enum):
 class ExitCode(IntEnum):
     """Exit codes of ``cable-hexapod-planner`` and ``cable-hexapod-plan``."""
 
-    SUCCESS = 0         # a path found (plan, client), a pose feasible (check), a map drawn
+    SUCCESS = 0         # a path found (plan, client), a pose feasible (check), a map drawn,
+    #                     a component covered (cover)
     FAILURE = 1         # no path, budget, timeout, cancelled, refused after planning; infeasible
     BAD_INPUT = 2       # the request or the arguments (or no service to ask)
     NO_ANSWER = 3       # the client heard nothing back in time
@@ -83,6 +85,7 @@ OUTCOMES: dict[str, tuple[Severity, ExitCode]] = {
     PlanStatus.GOAL_OFF_CONSTRAINT: (_ERROR, _BAD),
     PlanStatus.INVALID_REQUEST: (_ERROR, _BAD),
     PlanStatus.VERIFICATION_FAILED: (_ERROR, _NOT_FOUND),
+    PlanStatus.COVERED: (_OK, _FOUND),
     TimingStatus.TIMED: (_OK, _FOUND),
     TimingStatus.TIMING_INFEASIBLE: (_ERROR, _NOT_FOUND),
     TimingStatus.TIMING_TOO_SLOW: (_ERROR, _NOT_FOUND),

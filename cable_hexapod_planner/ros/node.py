@@ -76,6 +76,10 @@ queries.*, planner.*, dynamics.*; every one is a row of :mod:`...settings`) plus
 before declaring, so a bad file fails at start with the reason; at runtime a rejected change
 returns the reason.  Planner settings may change at runtime; a change of geometry (robot,
 limits, wrench, constraint) rebuilds the model and drops the kept atlas and the last goal.
+``planner.atlas_file`` names an atlas file (``plan --save-atlas``, ``cover``) the planner
+starts from whenever it starts an atlas; a file built for another robot, limits, wrench,
+constraint or atlas settings (or not readable) fails the start with the reason, and a runtime
+change that would use it is refused with the reason.
 Changes made while a plan runs are applied when it ends.  ``trajectory.joint_names`` and
 ``rerun.*`` are read-only.
 """
@@ -241,7 +245,10 @@ class CableHexapodPlannerNode(Node):
             if self._viz is not None:
                 self._viz.log_robot(config.robot, config.constraint)
         elif configuration.planner != previous.planner:
-            self._planner.update_settings(configuration.planner)
+            if self._planner.keeps_atlas(configuration.planner):
+                self._planner.update_settings(configuration.planner)
+            else:   # a new atlas: the validated planner's, read once from planner.atlas_file
+                self._planner = configuration.fresh_planner
         mismatch = weight_mismatch(configuration.node.body, config.robot.ellipsoid)
         if mismatch:
             self.get_logger().warning(f'dynamics: {mismatch}')

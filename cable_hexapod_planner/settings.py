@@ -80,7 +80,8 @@ class Setting:
         if self.kind == 'name':
             return 'non-empty, no spaces'
         if self.kind == 'names':
-            return f"{' or '.join(map(str, self.sizes))} distinct non-empty names"
+            count = ' or '.join(map(str, self.sizes))
+            return f'{count} distinct non-empty names'.strip()
         if self.kind == 'floats':
             count = ' or '.join(map(str, self.sizes)) if self.sizes else 'finite'
             noun = 'number' if self.sizes == (1,) else 'numbers'
@@ -200,6 +201,71 @@ GEOMETRY = _rows(
 QUERY = Setting('queries.*', 'floats', None,
                 'named query pose: the constraint parameters (as many as it has)', 'rad, m')
 
+COLLISION = _rows(
+    Setting('collision.cable_radius', 'float', 0.0005,
+            'radius of every cable (a capsule about the segment A_i -> p + R B_i)', _M,
+            low=0.0, high=0.1, low_open=True),
+    Setting('collision.clearance', 'float', 0.002,
+            'least surface distance between bodies not attached to each other', _M,
+            low=0.0, high=1.0),
+    Setting('collision.anchor_exclusion', 'float', 0.01,
+            'cable length beside an anchor not checked against what shares that anchor '
+            '(anchors closer than this are one)', _M, low=0.0, high=1.0, low_open=True),
+    Setting('collision.anchor_clearance', 'float', 0.0,
+            'least surface distance, beyond anchor_exclusion, of bodies attached at one anchor',
+            _M, low=0.0, high=0.1),
+    Setting('collision.cable_cable', 'bool', True, 'check every pair of cables'),
+    Setting('collision.cable_platform', 'bool', True,
+            'check the cables against the platform body'),
+    Setting('collision.platform.type', 'str', 'prism',
+            'platform body in the platform frame: the hull of the platform anchors extruded '
+            'along +z (prism), a box, a cylinder or none', choices=('prism', 'box', 'cylinder',
+                                                                    'none')),
+    Setting('collision.platform.thickness', 'float', 0.005, 'prism: its thickness', _M,
+            low=0.0, high=1.0, low_open=True),
+    Setting('collision.platform.offset', 'float', 0.0,
+            'prism: its face nearest the base, along z from the plane of the anchors', _M,
+            low=-1.0, high=1.0),
+    Setting('collision.platform.pose', 'floats', (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+            'box, cylinder: pose in the platform frame, x y z qx qy qz qw', 'm, -', sizes=(7,)),
+    Setting('collision.platform.size', 'floats', None, 'box: full edge lengths', _M,
+            low=0.0, low_open=True, sizes=(3,)),
+    Setting('collision.platform.radius', 'float', None, 'cylinder: radius', _M,
+            low=0.0, high=10.0, low_open=True),
+    Setting('collision.platform.length', 'float', None,
+            'cylinder: full length along its local z (centred on its pose)', _M,
+            low=0.0, high=10.0, low_open=True),
+    Setting('collision.obstacles', 'names', None,
+            'obstacles in the base frame, each described by collision.<name>.* (none if unset)'),
+)
+#: collision.<name>.<field>: one row per field stands for every obstacle of collision.obstacles
+OBSTACLE = _rows(
+    Setting('collision.*.type', 'str', None,
+            'obstacle shape (shape_msgs/SolidPrimitive conventions; mesh: a triangle surface)',
+            choices=('box', 'sphere', 'cylinder', 'halfspace', 'mesh')),
+    Setting('collision.*.pose', 'floats', None,
+            'obstacle pose in the base frame, x y z qx qy qz qw (half-space: a point of its '
+            'plane)', 'm, -', sizes=(7,)),
+    Setting('collision.*.size', 'floats', None, 'box: full edge lengths', _M,
+            low=0.0, low_open=True, sizes=(3,)),
+    Setting('collision.*.radius', 'float', None, 'sphere, cylinder: radius', _M,
+            low=0.0, high=100.0, low_open=True),
+    Setting('collision.*.length', 'float', None,
+            'cylinder: full length along its local z (centred on its pose)', _M,
+            low=0.0, high=100.0, low_open=True),
+    Setting('collision.*.normal', 'floats', None,
+            'half-space: normal pointing into free space, in the frame of its pose', '-',
+            sizes=(3,)),
+    Setting('collision.*.file', 'str', None,
+            "mesh: STL or OBJ file (a relative path: from the parameter file's folder)"),
+    Setting('collision.*.scale', 'floats', None,
+            "mesh: scale of the file's coordinates, one or x y z (1 when unset)", '-',
+            low=0.0, low_open=True, sizes=(1, 3)),
+    Setting('collision.*.base_structure', 'bool', False,
+            'the frame carrying the winches: cables are checked beyond anchor_exclusion from '
+            'their base anchor'),
+)
+
 PLANNER = _rows(
     Setting('planner.strategy', 'str', 'astar', 'search strategy (Sec. IV)',
             choices=('astar', 'gbf', 'bfs')),
@@ -262,19 +328,43 @@ NODE = _rows(
             'viewer gRPC URL (mode connect)', read_only=True),
 )
 
-#: every row, by name (queries.* stands for the named queries)
-SETTINGS: dict[str, Setting] = {**GEOMETRY, QUERY.name: QUERY, **PLANNER, **TRAJECTORY, **NODE}
+#: rows standing for a family of names: the '*' is any name (a query, an obstacle)
+FAMILIES: dict[str, Setting] = {QUERY.name: QUERY, **OBSTACLE}
+#: every row, by name (a family's row under its pattern, e.g. queries.*)
+SETTINGS: dict[str, Setting] = {**GEOMETRY, QUERY.name: QUERY, **COLLISION, **OBSTACLE,
+                                **PLANNER, **TRAJECTORY, **NODE}
+
+
+def family_member(pattern: str, name: str) -> str:
+    """
+    Return the name standing for the '*' of a family pattern in ``name`` ('' if none).
+
+    The member is one segment (no dots) and is not the group of fixed rows:
+    collision.platform.size is a row of its own, not the obstacle 'platform'.
+    """
+    head, star, tail = pattern.partition('*')
+    if not star or not (name.startswith(head) and name.endswith(tail)):
+        return ''
+    member = name[len(head):len(name) - len(tail)]
+    if not member or '.' in member or any(n.startswith(f'{head}{member}.') for n in SETTINGS
+                                          if n not in FAMILIES):
+        return ''
+    return member
 
 
 def row(name: str) -> Setting:
     """
     Return the row of a parameter name; KeyError if none.
 
-    queries.<anything> has the queries.* row.
+    A member of a family has its family's row: queries.q1 the row queries.*,
+    collision.table.size the row collision.*.size.
     """
-    if name.startswith('queries.'):
-        return QUERY
-    return SETTINGS[name]
+    if name in SETTINGS:
+        return SETTINGS[name]
+    for pattern, family in FAMILIES.items():
+        if family_member(pattern, name):
+            return family
+    raise KeyError(name)
 
 
 def section(rows: dict[str, Setting], prefix: str) -> dict[str, Setting]:

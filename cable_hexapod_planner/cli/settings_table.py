@@ -10,6 +10,8 @@ from ..planning.status import ExitCode
 #: the sections of the table, in the order of a parameter file
 SECTIONS = (('robot geometry, limits, wrench, constraint and queries',
              [*settings.GEOMETRY.values(), settings.QUERY]),
+            ('collision (obstacles: one row per field for every name of collision.obstacles)',
+             [*settings.COLLISION.values(), *settings.OBSTACLE.values()]),
             ('planner', list(settings.PLANNER.values())),
             ('trajectory', list(settings.TRAJECTORY.values())),
             ('node and rerun', list(settings.NODE.values())))

@@ -389,6 +389,33 @@ def describe_pair(distance: np.ndarray, pair: np.ndarray, thresholds: np.ndarray
             f'(needs > {thresholds[k] * 1e3:.2f} mm)')
 
 
+@dataclass(frozen=True)
+class PoseState:
+    """
+    What :meth:`CollisionModel.motion_bound` needs of poses (leading axes B).
+
+    length (B, 6) of the cables; per pair of cables (B, 15): sine = sin(gamma / 2) of the angle
+    between them and near = the distance of their ends trimmed at a shared anchor (used for the
+    pairs sharing one); reach (B,) the largest distance of a base anchor from p.
+    """
+
+    length: np.ndarray
+    sine: np.ndarray
+    near: np.ndarray
+    reach: np.ndarray
+
+    def __getitem__(self, index: Any) -> PoseState:
+        """Return the states of some poses (numpy indexing of the leading axis)."""
+        return PoseState(self.length[index], self.sine[index], self.near[index],
+                         self.reach[index])
+
+    @staticmethod
+    def concatenate(states: Sequence[PoseState]) -> PoseState:
+        """Return the states of several batches, one after the other."""
+        return PoseState(*(np.concatenate([getattr(s, f) for s in states])
+                           for f in ('length', 'sine', 'near', 'reach')))
+
+
 # --------------------------------------------------------------------------- the model
 
 class CollisionModel:
@@ -463,9 +490,9 @@ class CollisionModel:
         r, c, ex = self.cable_radius, self.clearance, self.anchor_exclusion
         body = self.platform
         self._anchor_in_body = np.zeros(N_CABLES, bool)
+        self._anchors_in_body = (self.anchors - body.position) @ body.rotation
         if body.shape_type != 'none' and self.check_cable_platform:
-            local = (self.anchors - body.position) @ body.rotation
-            sd = body.point_distance(local)
+            sd = body.point_distance(self._anchors_in_body)
             self._anchor_in_body = sd <= 1e-9
             for k in np.nonzero(sd <= r + self.anchor_clearance - ex)[0]:
                 raise ModelError(
@@ -582,58 +609,93 @@ class CollisionModel:
     def _motion_constants(self) -> None:
         """Precompute what :meth:`motion_bound` needs: anchor radii, coincident shared anchors."""
         self._anchor_radius = np.linalg.norm(self.anchors, axis=1)
-        shared = self.shared_base | self.shared_platform
-        gap = np.where(self.shared_base, np.linalg.norm(self.base[self.pair_i]
-                                                        - self.base[self.pair_j], axis=1),
-                       np.linalg.norm(self.anchors[self.pair_i] - self.anchors[self.pair_j],
-                                      axis=1))
-        self._shared = shared
-        self._coincident = shared & (gap <= 1e-9)
+        self._shared = self.shared_base | self.shared_platform
+        self._shared_gap = np.where(
+            self.shared_base, np.linalg.norm(self.base[self.pair_i] - self.base[self.pair_j],
+                                             axis=1),
+            np.linalg.norm(self.anchors[self.pair_i] - self.anchors[self.pair_j], axis=1))
         body = self.platform.vertices()
         self._body_radius = float(np.max(np.linalg.norm(body, axis=1))) if len(body) else 0.0
 
-    def motion_bound(self, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray,
-                     r1: np.ndarray) -> np.ndarray:
-        """
-        Bound how much each kind's distance can change along a motion from pose 0 to pose 1 (B, 5).
+    def pose_state(self, positions: np.ndarray, rotations: np.ndarray) -> PoseState:
+        """Return what :meth:`motion_bound` needs to know of poses (B, 3), (B, 3, 3)."""
+        p = np.asarray(positions, float)
+        rot = np.asarray(rotations, float)
+        tip = p[..., None, :] + np.einsum('...ij,kj->...ki', rot, self.anchors)
+        vec = tip - self.base
+        length = np.linalg.norm(vec, axis=-1)
+        u = vec / length[..., None]
+        i, j, base = self.pair_i, self.pair_j, self.shared_base[:, None]
+        sign = np.where(base, 1.0, -1.0)                     # rays away from the shared anchor
+        ends_i = np.where(base, self.base[i], tip[..., i, :]) + sign * self.anchor_exclusion * u[
+            ..., i, :]
+        ends_j = np.where(base, self.base[j], tip[..., j, :]) + sign * self.anchor_exclusion * u[
+            ..., j, :]
+        cos = np.sum(u[..., i, :] * u[..., j, :], axis=-1)
+        reach = np.max(np.linalg.norm(self.base - p[..., None, :], axis=-1), axis=-1)
+        return PoseState(length, np.sqrt(np.clip(0.5 * (1.0 - cos), 0.0, 1.0)),
+                         np.linalg.norm(ends_i - ends_j, axis=-1), reach)
 
-        The motion is the shortest one (p linear, R along the geodesic); every bound is linear
-        in its progress, so a distance d0 at the start and d1 at the end with d0 + d1 above the
-        bound keeps it above zero all along.  A platform point x moves at most
-        T = |dp| + theta |x| (theta the rotation angle), a cable point no more than its tip, a
-        cable direction u no more than T / L (L a lower bound of its length).  Kinds: full
-        cables move by their tips' T; cables sharing a coincident anchor form rays whose
-        distance 2 l sin(gamma / 2) moves by l |d gamma| (l = anchor_exclusion); the checked
-        point of a cable beside its platform anchor moves by l (|du| + theta) in the body
-        frame; the body by |dp| + theta rho_body.
+    def motion_bound(self, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray,
+                     path: tuple[np.ndarray, np.ndarray] | None = None,
+                     states: tuple[PoseState, PoseState] | None = None) -> np.ndarray:
         """
-        p0, r0, p1, r1 = (np.asarray(a, float) for a in (p0, r0, p1, r1))
-        dp = np.linalg.norm(p1 - p0, axis=-1)
-        theta = so3_distance(r0, r1)
+        Bound the change of each kind's distance along a motion from pose 0 to pose 1 (B, 5).
+
+        The motion is the shortest one (p linear, R along the geodesic), or any motion whose
+        translation and rotation have the path lengths ``path`` = (dp, theta).  For every pose
+        c of it, the drops of a distance from pose 0 to c and from pose 1 to c add up to at most
+        the bound: distances d0 and d1 at the ends with d0 + d1 above it stay above zero all
+        along.  A platform point x moves at most T = dp + theta |x|, a cable point no more than
+        its tip, a cable direction u turns by at most T / L (L a lower bound of its length).
+        Kinds: full cables move by their tips' T; the cables of a shared anchor by the bound of
+        :meth:`_rays_bound`; the checked point of a cable beside its platform anchor moves by
+        l (|du| + theta) in the body frame (l = anchor_exclusion); the body by
+        dp + theta rho_body.  ``states``: :meth:`pose_state` of both ends, when known.
+        """
+        if path is None:
+            path = (np.linalg.norm(np.asarray(p1, float) - p0, axis=-1), so3_distance(r0, r1))
+        if states is None:
+            states = (self.pose_state(p0, r0), self.pose_state(p1, r1))
+        dp, theta = path
+        s0, s1 = states
         tip_move = dp[..., None] + theta[..., None] * self._anchor_radius          # (B, 6)
-        len0 = np.linalg.norm(p0[..., None, :] + np.einsum('...ij,kj->...ki', r0, self.anchors)
-                              - self.base, axis=-1)
-        len1 = np.linalg.norm(p1[..., None, :] + np.einsum('...ij,kj->...ki', r1, self.anchors)
-                              - self.base, axis=-1)
-        shortest = np.minimum(len0, len1) - 0.5 * tip_move
+        shortest = np.minimum(s0.length, s1.length) - 0.5 * tip_move
         turn = np.where(shortest > 0.0, tip_move / np.where(shortest > 0.0, shortest, 1.0),
                         np.inf)                                                    # |du|
         ell = self.anchor_exclusion
-        out = np.empty(dp.shape + (len(KINDS),))
+        out = np.empty(np.shape(dp) + (len(KINDS),))
         both = tip_move[..., self.pair_i] + tip_move[..., self.pair_j]
         out[..., 0] = np.max(np.where(self._shared, 0.0, both), axis=-1)
-        rays = ell * (turn[..., self.pair_i] + turn[..., self.pair_j])
-        trimmed = both + ell * (turn[..., self.pair_i] + turn[..., self.pair_j])
-        out[..., 1] = np.max(np.where(self._shared, np.where(self._coincident, rays, trimmed),
-                                      0.0), axis=-1)
+        shared = np.minimum(self._rays_bound(s0, s1, turn, theta),
+                            both + ell * (turn[..., self.pair_i] + turn[..., self.pair_j]))
+        out[..., 1] = np.max(np.where(self._shared, shared, 0.0), axis=-1)
         beside = ell * (turn + theta[..., None])
-        reach = np.max(np.linalg.norm(self.base[None] - p0[..., None, :], axis=-1), axis=-1)
-        loose = np.maximum(dp + theta * reach, np.max(beside, axis=-1))
+        loose = np.maximum(dp + theta * (s0.reach + dp), np.max(beside, axis=-1))
         on = self._anchor_in_body
         out[..., 2] = np.where(np.all(on), np.max(np.where(on, beside, 0.0), axis=-1), loose)
         out[..., 3] = np.max(np.maximum(tip_move, ell * turn), axis=-1)
         out[..., 4] = dp + theta * self._body_radius
         return out
+
+    def _rays_bound(self, s0: PoseState, s1: PoseState, turn: np.ndarray,
+                    theta: np.ndarray) -> np.ndarray:
+        """
+        Bound the change of each shared-anchor pair's distance (..., 15) between two poses.
+
+        The cables leave their anchors, g apart, at an angle gamma: points s1, s2 along them are
+        at least (s1 + s2) sin(gamma / 2) - g apart, and move by at most s |du|.  So points with
+        s1 + s2 > K = (d + g) / sin(gamma / 2) (d the distance of the trimmed ends) stay farther
+        apart than the pair is, and the distance drops by at most K max |du| (+ theta g when the
+        anchors ride on the platform).  +inf where the cables are too close to parallel.
+        """
+        sine = np.minimum(s0.sine, s1.sine)
+        eps = np.maximum(turn[..., self.pair_i], turn[..., self.pair_j])
+        gap = self._shared_gap
+        reach = np.maximum(2.0 * self.anchor_exclusion,
+                           (np.maximum(s0.near, s1.near) + gap) / np.where(sine > 0.0, sine, 1.0))
+        bound = reach * eps + np.where(self.shared_base, 0.0, theta[..., None] * gap)
+        return np.where(sine > eps, bound, np.inf)
 
     def _trimmed(self, vec: np.ndarray, length: np.ndarray, idx: np.ndarray, base: np.ndarray,
                  plat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -647,10 +709,12 @@ class CollisionModel:
 
     def _cable_cable(self, vec: np.ndarray, length: np.ndarray) -> np.ndarray:
         """Axis distance of every pair (B, 15), trimmed at shared anchors."""
-        sb, sp = self.shared_base, self.shared_platform
-        p0, p1 = self._trimmed(vec, length, self.pair_i, sb, sp)
-        q0, q1 = self._trimmed(vec, length, self.pair_j, sb, sp)
-        return geo.segment_segment(p0, p1, q0, q1)[0]
+        cut = self.anchor_exclusion * vec / length[..., None]          # (B, 6, 3)
+        tip = self.base + vec
+        sb, sp = self.shared_base[:, None], self.shared_platform[:, None]
+        ends = [(self.base[k] + np.where(sb, cut[:, k], 0.0),
+                 tip[:, k] - np.where(sp, cut[:, k], 0.0)) for k in (self.pair_i, self.pair_j)]
+        return geo.segment_segment(*ends[0], *ends[1])[0]
 
     def _to_body(self, p: np.ndarray, rot: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Base-frame points (B, ..., 3) in the body frame of each pose."""
@@ -668,10 +732,14 @@ class CollisionModel:
         positive it only grows: the checked part is closest at its end point
         s = anchor_exclusion (exact when clear; <= 0 when the cable enters the body).
         """
+        on = self._anchor_in_body
+        if np.all(on):      # b + l w in the body frame, w the cable's direction away from b
+            away = np.einsum('bji,bkj->bki', rot, vec / length[..., None]) @ self.platform.rotation
+            return self.platform.point_distance(self._anchors_in_body
+                                                - self.anchor_exclusion * away)
         idx = np.arange(N_CABLES)
         p0, p1 = self._trimmed(vec, length, idx, np.zeros(N_CABLES, bool),
                                np.ones(N_CABLES, bool))
-        on = self._anchor_in_body
         out = np.empty(length.shape)
         if np.any(on):
             out[:, on] = self.platform.point_distance(self._to_body(p, rot, p1[:, on]))

@@ -134,6 +134,8 @@ class Prism:
     faces: np.ndarray = field(init=False, repr=False, compare=False)
     edge_normals_2d: np.ndarray = field(init=False, repr=False, compare=False)
     edge_offsets_2d: np.ndarray = field(init=False, repr=False, compare=False)
+    edges_2d: np.ndarray = field(init=False, repr=False, compare=False)
+    edge_lengths2_2d: np.ndarray = field(init=False, repr=False, compare=False)
     #: half edge lengths when the prism is a centred, axis-aligned box, else None
     half: np.ndarray | None = field(init=False, repr=False, compare=False)
 
@@ -168,7 +170,8 @@ class Prism:
         faces[n + 1] = list(k[::-1]) + [0] * (m - n)               # bottom, normal -z
         for name, value in (('polygon', poly), ('planes', planes), ('offsets', offsets),
                             ('vertices', verts), ('edges', edges), ('faces', faces),
-                            ('edge_normals_2d', n2), ('edge_offsets_2d', c2)):
+                            ('edge_normals_2d', n2), ('edge_offsets_2d', c2),
+                            ('edges_2d', edge), ('edge_lengths2_2d', length ** 2)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         hx, hy = poly[2]
@@ -231,6 +234,16 @@ def _polygon_sd(xy: np.ndarray, prism: Prism) -> tuple[np.ndarray, np.ndarray]:
     return np.where(is_in, inside, out), np.where(is_in[..., None], xy, closest)
 
 
+def _polygon_distance(xy: np.ndarray, prism: Prism) -> np.ndarray:
+    """Return the signed distance of 2-D points (..., 2) to the prism's polygon (lean)."""
+    inside = np.max(xy @ prism.edge_normals_2d.T - prism.edge_offsets_2d, axis=-1)
+    rel = xy[..., None, :] - prism.polygon                                    # (..., n, 2)
+    t = np.clip(np.sum(rel * prism.edges_2d, axis=-1) / prism.edge_lengths2_2d, 0.0, 1.0)
+    gap = rel - t[..., None] * prism.edges_2d
+    out = np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
+    return np.where(inside <= 0.0, inside, out)
+
+
 def point_box(x: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Exact signed distance of points x (..., 3) to the box [-half, half]."""
     e = np.abs(x) - half
@@ -242,7 +255,7 @@ def point_prism(x: np.ndarray, prism: Prism) -> np.ndarray:
     """Exact signed distance of points x (..., 3) to a prism (product of polygon and interval)."""
     if prism.half is not None:
         return point_box(x, prism.half)
-    e2 = _polygon_sd(x[..., :2], prism)[0]
+    e2 = _polygon_distance(x[..., :2], prism)
     ez = np.maximum(prism.z0 - x[..., 2], x[..., 2] - prism.z1)
     outside = np.sqrt(np.maximum(e2, 0.0) ** 2 + np.maximum(ez, 0.0) ** 2)
     return np.where((e2 > 0.0) | (ez > 0.0), outside, np.maximum(e2, ez))

@@ -152,6 +152,13 @@ def matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0.0, -q, q)
 
 
+def geodesic_midpoint(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
+    """Return the rotation(s) halfway between R1 and R2 along the geodesic (slerp at 1/2)."""
+    q1, q2 = matrix_to_quaternion(r1), matrix_to_quaternion(r2)
+    q2 = np.where(np.sum(q1 * q2, axis=-1, keepdims=True) < 0.0, -q2, q2)
+    return quaternion_to_matrix(q1 + q2)
+
+
 def so3_distance(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     """Geodesic distance ||log(R1^T R2)|| in [0, pi] (the rotation angle), robust near 0 and pi."""
     rel = np.swapaxes(np.asarray(r1, float), -1, -2) @ np.asarray(r2, float)

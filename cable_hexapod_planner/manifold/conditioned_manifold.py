@@ -272,16 +272,30 @@ class ConditionedNavigationManifold(Manifold):
         x[:, b['slack']] = -self.slack_weight * np.log(y)
         return wrap_angles(x, self.periodic)
 
-    def _segment(self, xa: np.ndarray, xb: np.ndarray,
-                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, WrenchFeasibility]:
+    def segment_params(self, xa: np.ndarray, xb: np.ndarray,
+                       ts: np.ndarray | None = None) -> np.ndarray:
         """
-        Evaluate lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
+        Return lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
 
-        Returns the lambdas, the poses and the model evaluated there.
+        Without ``ts``: every ``edge_step`` (in the scaled lambda), the samples ``connects``
+        checks.
         """
         la = self.params(xa)
         delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
-        lams = la + np.asarray(ts, float)[:, None] * delta
+        if ts is None:
+            gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
+            ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
+        return la + np.asarray(ts, float)[:, None] * delta
+
+    def _segment(self, xa: np.ndarray, xb: np.ndarray,
+                 ts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 WrenchFeasibility]:
+        """
+        Evaluate the segment's lambdas (:meth:`segment_params`) at every t.
+
+        Returns the lambdas, the poses and the model evaluated there.
+        """
+        lams = self.segment_params(xa, xb, ts)
         p, tau = self.constraint.pose(lams)
         return lams, p, tau, evaluate(self.robot, p, tilt_torsion_to_matrix(tau))
 
@@ -306,9 +320,7 @@ class ConditionedNavigationManifold(Manifold):
         lifted only where they land, so an expansion step can hop over an infeasible sliver
         thinner than a chart; this check keeps such hops out of the atlas.
         """
-        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
-        ev = self._segment(xa, xb,
-                           np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2))[3]
+        ev = self._segment(xa, xb, None)[3]
         return bool(np.all(ev.feasible) and np.unique(np.sign(ev.det_J)).size == 1)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:

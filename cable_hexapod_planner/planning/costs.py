@@ -28,6 +28,11 @@ class Cost:
         """Lower bound of the cost to the goal (the paper uses h = c(x, x_g))."""
         return self(x, goal)
 
+    @property
+    def unchecked(self) -> 'Cost':
+        """Return the metric itself, without the checks of forbidden transitions."""
+        return self
+
 
 class EuclideanCost(Cost):
     """Plain Euclidean distance between coordinate vectors (the 6-D case)."""
@@ -99,3 +104,8 @@ class CheckedCost(Cost):
 
     def heuristic(self, x: Vector, goal: Vector) -> float:
         return self.base.heuristic(x, goal)
+
+    @property
+    def unchecked(self) -> Cost:
+        """Return the base metric."""
+        return self.base

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from .cable_path import CablePath
+from .collisions import CollisionGuard
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
 from .path import atlas_path, densify, flatten, shortcut
@@ -26,6 +27,7 @@ from .verification import PathVerification, verify_path
 from ..atlas.atlas import Atlas
 from ..manifold.conditioned_manifold import ConditionedNavigationManifold
 from ..manifold.manifold import wrap_angles
+from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
@@ -70,14 +72,47 @@ class Planner:
 
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
                  settings: PlannerSettings | None = None,
-                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None
-                 ) -> None:
+                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+                 collision: CollisionModel | None = None) -> None:
         self.robot = robot
         self.constraint = constraint
         self.settings = settings or PlannerSettings()
         self.transition_allowed = transition_allowed
         self.manifold = self._manifold(self.settings)
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        self.set_collision(collision)
+
+    def set_collision(self, collision: CollisionModel | None) -> None:
+        """
+        Plan clear of a collision model's bodies (None: collisions are not checked).
+
+        The atlas is kept: it charts the wrench-feasible C-space and knows nothing of
+        collisions.  The collision verdicts of its edges are dropped and found again when the
+        search next relaxes them.
+        """
+        self.collision = collision
+        self._guard = (None if collision is None
+                       else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
+
+    def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]
+                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Return the poses of edges (pairs of points of M), sampled as their feasibility is."""
+        lams = [self.manifold.segment_params(xa, xb) for xa, xb in edges]
+        p, tau = self.constraint.pose(np.concatenate(lams))
+        cut = np.cumsum([len(lam) for lam in lams])[:-1]
+        return list(zip(np.split(p, cut), np.split(tilt_torsion_to_matrix(tau), cut)))
+
+    def _neighbour_centres(self, x: np.ndarray) -> list[np.ndarray]:
+        """Return the centres of the neighbours of the chart centred at x (none: no such chart)."""
+        for chart in self.atlas.nearby(x, 1e-12):
+            if np.array_equal(chart.center, x):
+                return [self.atlas.charts[j].center for j in chart.neighbours]
+        return []
+
+    def _allowed(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """Tell whether the transition xa -> xb passes the given check and is collision-free."""
+        return ((self.transition_allowed is None or self.transition_allowed(xa, xb))
+                and (self._guard is None or self._guard(xa, xb)))
 
     # -- configuration ---------------------------------------------------------------------
     def update_settings(self, settings: PlannerSettings) -> None:
@@ -109,8 +144,10 @@ class Planner:
                                              *self._manifold_arguments(settings))
 
     def reset_atlas(self) -> None:
-        """Forget every chart."""
+        """Forget every chart (and the collision verdicts of their edges)."""
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        if self._guard is not None:
+            self._guard.forget()
 
     def cost_function(self, strategy: Strategy) -> Cost:
         """Return c and h of Sec. V for this constraint (or the configured one)."""
@@ -128,8 +165,8 @@ class Planner:
             periodic = m.periodic[pose_block]
             kind = SquaredEuclideanCost if name == 'squared_euclidean' else EuclideanCost
             cost = kind(lambda x: x[pose_block], lambda a, b: wrap_angles(a - b, periodic))
-        if self.transition_allowed is not None:
-            cost = CheckedCost(cost, self.transition_allowed)
+        if self.transition_allowed is not None or self._guard is not None:
+            cost = CheckedCost(cost, self._allowed)
         return cost
 
     # -- planning ----------------------------------------------------------------------------
@@ -166,6 +203,9 @@ class Planner:
                                   stats=self._stats(t0, 0, 0, 0))
             lifted[name] = x
         xs, xg = lifted['start'], lifted['goal']
+        collides = self._in_collision(xs, xg)
+        if collides is not None:
+            return PlanResult(*collides, stats=self._stats(t0, 0, 0, 0))
         if self._same_pose(xs, xg):
             return PlanResult(PlanStatus.INVALID_REQUEST, 'start and goal are the same pose',
                               stats=self._stats(t0, 0, 0, 0))
@@ -177,6 +217,8 @@ class Planner:
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
         outcome, kept = None, False
         start_chart = self.atlas.chart_covering(xs)
+        if start_chart is not None and not np.isfinite(cost(xs, start_chart.center)):
+            start_chart = None      # its centre cannot be reached from the start: a chart here
         if start_chart is not None and self.atlas.chart_covering(xg) is not None:
             outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR, limits,
                                         grow=False)
@@ -225,6 +267,7 @@ class Planner:
                 stats: dict, t0: float) -> PlanResult:
         """Draw the chart path on M, smooth it, verify it, and package the result."""
         legs = atlas_path(self.atlas, chain, xs, xg, self._spacing)
+        cost = cost.unchecked          # a length along a verified path: nothing to check
         if legs is None:
             stats['wall_time'] = time.monotonic() - t0
             return PlanResult(PlanStatus.VERIFICATION_FAILED,
@@ -243,6 +286,8 @@ class Planner:
                 stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
                              min_margin=check.min_margin,
                              min_tension_margin=check.min_tension_margin)
+                if check.collision is not None:
+                    stats.update(check.collision.summary())
                 return PlanResult(PlanStatus.FOUND, f'path found through {len(chain)} charts',
                                   path, float(total), stats)
             failure = check.reason
@@ -259,7 +304,8 @@ class Planner:
         ev = evaluate(self.robot, positions, rotations)
         path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
         check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
-                            self.settings.max_translation_step, feasibility=ev)
+                            self.settings.max_translation_step, feasibility=ev,
+                            collision=self.collision)
         return path, check
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray,
@@ -292,6 +338,19 @@ class Planner:
         d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
         return np.maximum(d_rot / self.settings.max_rotation_step,
                           d_pos / self.settings.max_translation_step)
+
+    def _in_collision(self, xs: np.ndarray, xg: np.ndarray) -> tuple[PlanStatus, str] | None:
+        """Return the status and message of a start or goal in collision, else None."""
+        if self.collision is None:
+            return None
+        (ps, taus), (pg, taug) = self.manifold.pose(xs), self.manifold.pose(xg)
+        report = self.collision.query(np.array([ps, pg]), tilt_torsion_to_matrix(
+            np.array([taus, taug])))
+        for k, (name, status) in enumerate((('start', PlanStatus.START_IN_COLLISION),
+                                            ('goal', PlanStatus.GOAL_IN_COLLISION))):
+            if not report.collision_free[k]:
+                return status, f'{name} is in collision: {report.describe(k)}'
+        return None
 
     def _same_pose(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)

@@ -160,10 +160,9 @@ def best_first_search(
         best_h = min(best_h, h(i))
         if i not in goal_checked:
             goal_checked.add(i)
-            to_goal = cost(chart.center, goal)
             if reaches_goal(atlas, chart, goal):
-                _relax(g, hops, parent, heap, tie, priority, i, GOAL, to_goal)
-            elif to_goal <= limits.goal_tolerance:
+                _relax(g, hops, parent, heap, tie, priority, i, GOAL, cost(chart.center, goal))
+            elif h(i) <= limits.goal_tolerance:     # the path ends at this chart's centre
                 _relax(g, hops, parent, heap, tie, priority, i, GOAL, 0.0)
                 near_goal.add(i)
         if grow and not chart.expanded:

@@ -22,6 +22,8 @@ class PlanStatus(str, Enum):
     CANCELLED = 'cancelled'
     START_INFEASIBLE = 'start_infeasible'
     GOAL_INFEASIBLE = 'goal_infeasible'
+    START_IN_COLLISION = 'start_in_collision'
+    GOAL_IN_COLLISION = 'goal_in_collision'
     START_OFF_CONSTRAINT = 'start_off_constraint'
     GOAL_OFF_CONSTRAINT = 'goal_off_constraint'
     INVALID_REQUEST = 'invalid_request'
@@ -67,6 +69,8 @@ OUTCOMES: dict[str, tuple[Severity, ExitCode]] = {
     PlanStatus.CANCELLED: (_WARN, _NOT_FOUND),
     PlanStatus.START_INFEASIBLE: (_ERROR, _BAD),
     PlanStatus.GOAL_INFEASIBLE: (_ERROR, _BAD),
+    PlanStatus.START_IN_COLLISION: (_ERROR, _BAD),
+    PlanStatus.GOAL_IN_COLLISION: (_ERROR, _BAD),
     PlanStatus.START_OFF_CONSTRAINT: (_ERROR, _BAD),
     PlanStatus.GOAL_OFF_CONSTRAINT: (_ERROR, _BAD),
     PlanStatus.INVALID_REQUEST: (_ERROR, _BAD),

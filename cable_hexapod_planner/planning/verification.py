@@ -4,7 +4,8 @@ Independent verification of a dense path against the robot's limits (never trust
 Checked with the direct model of Eqs. 1-9 (:func:`~.feasibility.evaluate`), not with the
 manifold the planner used: all 24 margins positive at every sample, det J of one sign along the
 whole path (no crossing of the forward singularity locus), consecutive samples no farther apart
-than the step delta in rotation and in translation, and every number finite.
+than the step delta in rotation and in translation, and every number finite; with a collision
+model, collision-free all along (:func:`~.collisions.check_motion`, every sample evaluated).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .collisions import check_motion, MotionCheck
+from ..model.collision import CollisionModel
 from ..model.feasibility import evaluate, MARGIN_NAMES, tension_margins, WrenchFeasibility
 from ..model.orientation import so3_distance
 from ..model.robot import HexapodRobot
@@ -28,15 +31,18 @@ class PathVerification:
     min_tension_margin: float
     max_rotation_step: float
     max_translation_step: float
+    collision: MotionCheck | None = None
 
 
 def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarray,
                 max_rotation_step: float, max_translation_step: float,
-                feasibility: WrenchFeasibility | None = None) -> PathVerification:
+                feasibility: WrenchFeasibility | None = None,
+                collision: CollisionModel | None = None) -> PathVerification:
     """
     Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
 
-    ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it.
+    ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it;
+    ``collision`` the collision model the path must keep clear of (None: not checked).
     """
     positions = np.asarray(positions, float)
     rotations = np.asarray(rotations, float)
@@ -66,4 +72,9 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
     if result['max_translation_step'] > max_translation_step * (1 + 1e-9):
         return PathVerification(False, f"translation step {result['max_translation_step']:.4g} m "
                                 f'exceeds {max_translation_step:g} m', **result)
+    if collision is not None:
+        result['collision'] = check_motion(collision, positions, rotations)
+        if not result['collision'].ok:
+            return PathVerification(False, f"not collision-free: {result['collision'].reason}",
+                                    **result)
     return PathVerification(True, '', **result)

@@ -1,0 +1,331 @@
+"""
+Collision-free motions: certified between their samples, and forbidden transitions (Sec. IV).
+
+Bohigas et al. take collisions into the search as chart-to-chart transitions of infinite cost.
+:class:`~..model.collision.CollisionModel` gives distances at poses; this module decides it for a
+*motion*: poses joined, each to the next, by the shortest motion (p linear, R along the
+geodesic), the motion that path samples and trajectory knots stand for.  No distance changes
+faster than :meth:`~..model.collision.CollisionModel.motion_bound` allows, so an interval whose
+end margins m0 + m1 exceed the bound of its motion is collision-free all along; other intervals
+are split, at their samples and then between them, until every piece is certified or a pose in
+collision is found.  So a path passes only if it is collision-free everywhere, not only at its
+samples; one whose clearance is too small for :data:`MAX_SPLITS` halvings of a step fails.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.collision import CollisionModel, CollisionReport, describe_pair, KINDS, PoseState
+from ..model.orientation import geodesic_midpoint, so3_distance
+
+#: halvings of one step between samples before its clearance counts as too small to certify
+MAX_SPLITS = 6
+_CABLES = KINDS.index('cable_cable')
+_OBSTACLES = [KINDS.index('cable_obstacle'), KINDS.index('platform_obstacle')]
+
+
+@dataclass(frozen=True)
+class MotionCheck:
+    """
+    Outcome of :func:`check_motion`; ``reason`` says what failed first ('' when ok).
+
+    distance (5,) and pair (5, 2): per kind of KINDS, the least distance [m] over the poses
+    evaluated, and its pair (as in a CollisionReport); poses_checked counts them.
+    """
+
+    ok: bool
+    reason: str
+    distance: np.ndarray
+    pair: np.ndarray
+    thresholds: np.ndarray
+    obstacle_names: tuple[str, ...]
+    poses_checked: int
+
+    @property
+    def min_cable_distance(self) -> float:
+        """Return the least distance between two cables that share no anchor [m]."""
+        return float(self.distance[_CABLES])
+
+    @property
+    def min_obstacle_distance(self) -> float:
+        """Return the least distance of a cable or the platform to an obstacle [m]."""
+        return float(np.min(self.distance[_OBSTACLES]))
+
+    def closest(self) -> str:
+        """Return one line naming the pair of least margin and its distance."""
+        return describe_pair(self.distance, self.pair, self.thresholds, self.obstacle_names)
+
+    def summary(self) -> dict[str, float | str | None]:
+        """Return the distances a plan reports (None: nothing of that kind is checked)."""
+        def finite(value: float) -> float | None:
+            return value if np.isfinite(value) else None
+
+        return {'min_cable_distance': finite(self.min_cable_distance),
+                'min_obstacle_distance': finite(self.min_obstacle_distance),
+                'closest_pair': self.closest(),
+                'collision_distances': {k: finite(float(d)) for k, d in zip(KINDS, self.distance)}}
+
+
+class _Least:
+    """The least distance of each kind over every pose evaluated so far, with its pair."""
+
+    def __init__(self, model: CollisionModel) -> None:
+        self.model = model
+        self.distance = np.full(len(KINDS), np.inf)
+        self.pair = np.full((len(KINDS), 2), -1, dtype=int)
+        self.count = 0
+
+    def evaluate(self, positions: np.ndarray, rotations: np.ndarray) -> CollisionReport:
+        """Return the report of poses (B, ...), keeping the least distances."""
+        report = self.model.query(positions, rotations)
+        self.count += len(positions)
+        k = np.argmin(report.distance, axis=0)
+        rows = report.distance[k, np.arange(len(KINDS))]
+        better = rows < self.distance
+        self.distance[better] = rows[better]
+        self.pair[better] = report.pair[k[better], np.flatnonzero(better)]
+        return report
+
+    def result(self, reason: str) -> MotionCheck:
+        return MotionCheck(not reason, reason, self.distance.copy(), self.pair.copy(),
+                           self.model.thresholds, self.model.obstacle_names, self.count)
+
+
+def _certified(margin_a: np.ndarray, margin_b: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """Tell per interval whether m_a + m_b > bound for every kind (unchecked kinds are +inf)."""
+    return np.all((margin_a + margin_b > bound) | np.isposinf(margin_a), axis=-1)
+
+
+class _Motions:
+    """
+    Several motions certified together, their samples end to end (one query per round).
+
+    ``motion`` (N,) tells which motion each sample belongs to; an interval between two samples
+    of different motions is never formed.  ``reasons`` (M,): why each motion failed ('' if not).
+    Margins and pose states are known at the samples evaluated so far.
+    """
+
+    def __init__(self, least: _Least, motions: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        self.least = least
+        sizes = [len(p) for p, _ in motions]
+        self.first = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        self.p = np.concatenate([np.asarray(p, float).reshape(-1, 3) for p, _ in motions])
+        self.rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
+        self.motion = np.repeat(np.arange(len(motions)), sizes)
+        n, pairs = len(self.p), len(least.model.pair_i)
+        self.margins = np.full((n, len(KINDS)), np.nan)
+        self.states = PoseState(np.full((n, 6), np.nan), np.full((n, pairs), np.nan),
+                                np.full((n, pairs), np.nan), np.full(n, np.nan))
+        self.reasons = [''] * len(motions)
+        self.failed = np.zeros(len(motions), bool)
+
+    def alive(self, samples: np.ndarray) -> np.ndarray:
+        """Tell per sample whether its motion has not failed yet."""
+        return ~self.failed[self.motion[samples]]
+
+    def fail(self, m: int, reason: str) -> None:
+        """Fail motion m (the first reason of a motion is kept)."""
+        if not self.failed[m]:
+            self.failed[m] = True
+            self.reasons[m] = reason
+
+    def know(self, samples: np.ndarray, margins: np.ndarray, states: PoseState) -> None:
+        """Set the margins and pose states of samples."""
+        self.margins[samples] = margins
+        for name in ('length', 'sine', 'near', 'reach'):
+            getattr(self.states, name)[samples] = getattr(states, name)
+
+    def evaluate(self, samples: np.ndarray) -> None:
+        """Evaluate samples; a sample in collision fails its motion."""
+        if samples.size == 0:
+            return
+        report = self.least.evaluate(self.p[samples], self.rot[samples])
+        self.know(samples, report.margins,
+                  self.least.model.pose_state(self.p[samples], self.rot[samples]))
+        for row in np.flatnonzero(~report.collision_free):
+            k = int(samples[row])
+            m = int(self.motion[k])
+            if not self.failed[m]:
+                self.fail(m, f'sample {k - self.first[m]} collides: {report.describe(row)}')
+
+    def fail_step(self, k: int, reason: str) -> None:
+        """Fail the motion of step k -> k + 1."""
+        m = int(self.motion[k])
+        self.fail(m, f'the motion between samples {k - self.first[m]} and '
+                     f'{k - self.first[m] + 1} {reason}')
+
+    def certify(self, known: np.ndarray, max_splits: int) -> list[str]:
+        """
+        Certify every motion from the samples ``known`` (margins set), splitting as needed.
+
+        An interval between two known samples is bounded by the path lengths of the samples
+        between them (translation and rotation summed step by step).
+        """
+        if len(self.p) < 2:
+            return self.reasons
+        model = self.least.model
+        moved = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.p, axis=0), axis=1))])
+        turned = np.concatenate([[0.0], np.cumsum(so3_distance(self.rot[:-1], self.rot[1:]))])
+        while True:
+            i, j = known[:-1], known[1:]
+            pending = np.flatnonzero((self.motion[i] == self.motion[j]) & self.alive(i))
+            i, j = i[pending], j[pending]
+            bound = model.motion_bound(self.p[i], self.rot[i], self.p[j], self.rot[j],
+                                       (moved[j] - moved[i], turned[j] - turned[i]),
+                                       (self.states[i], self.states[j]))
+            bad = ~_certified(self.margins[i], self.margins[j], bound)
+            wide = bad & (j - i > 1)
+            if not wide.any():
+                self._split(i[bad], max_splits)
+                return self.reasons
+            mids = (i[wide] + j[wide]) // 2
+            self.evaluate(mids)
+            known = np.union1d(known, mids)
+
+    def _split(self, gaps: np.ndarray, max_splits: int) -> None:
+        """Certify the steps k -> k + 1 (k in ``gaps``) by halving them, or fail them."""
+        model = self.least.model
+        a = (self.p[gaps], self.rot[gaps], self.margins[gaps], self.states[gaps])
+        b = (self.p[gaps + 1], self.rot[gaps + 1], self.margins[gaps + 1], self.states[gaps + 1])
+        owner = gaps
+        for _ in range(max_splits):
+            if owner.size == 0:
+                return
+            pm, rm = 0.5 * (a[0] + b[0]), geodesic_midpoint(a[1], b[1])
+            report = self.least.evaluate(pm, rm)
+            mid = (pm, rm, report.margins, model.pose_state(pm, rm))
+            for row in np.flatnonzero(~report.collision_free):
+                self.fail_step(int(owner[row]), f'collides: {report.describe(row)}')
+            keep = self.alive(owner)
+            left, right = (keep & ~_certified(u[2], v[2], model.motion_bound(
+                u[0], u[1], v[0], v[1], states=(u[3], v[3])))
+                for u, v in ((a, mid), (mid, b)))
+            a, b = ([np.concatenate([x[left], y[right]]) for x, y in zip(u[:3], v[:3])]
+                    + [PoseState.concatenate([u[3][left], v[3][right]])]
+                    for u, v in ((a, mid), (mid, b)))
+            owner = np.concatenate([owner[left], owner[right]])
+        for k, worst in zip(owner, np.minimum(a[2], b[2])):
+            kind = KINDS[int(np.argmin(worst))]
+            self.fail_step(int(k), f'keeps too little {kind} clearance '
+                                   f'({np.min(worst) * 1e3:.3g} mm) to be certified '
+                                   'collision-free')
+
+
+def check_motion(model: CollisionModel, positions: np.ndarray, rotations: np.ndarray,
+                 max_splits: int = MAX_SPLITS) -> MotionCheck:
+    """
+    Certify that the motion through poses (N, 3), (N, 3, 3) is collision-free all along.
+
+    Every sample is evaluated: the distances reported are those of the whole motion.
+    """
+    least = _Least(model)
+    if len(positions) == 0:
+        return least.result('no poses to check')
+    motions = _Motions(least, [(positions, rotations)])
+    known = np.arange(len(motions.p))
+    motions.evaluate(known)
+    return least.result(motions.certify(known, max_splits)[0])
+
+
+def motions_collision_free(model: CollisionModel,
+                           motions: list[tuple[np.ndarray, np.ndarray]],
+                           ends: list[tuple[tuple[np.ndarray, PoseState] | None, ...]]
+                           | None = None,
+                           max_splits: int = MAX_SPLITS
+                           ) -> tuple[list[bool], list[tuple[tuple[np.ndarray, PoseState], ...]]]:
+    """
+    Tell for each motion (poses (N_k, 3), (N_k, 3, 3)) whether it is collision-free all along.
+
+    Samples are evaluated only where the bounds need them, all motions in one query per round.
+    ``ends``: per motion, what is known of its first and last sample, (margins (5,),
+    :class:`~..model.collision.PoseState`) or None.  Returns the verdicts and what is then known
+    of every motion's first and last sample.
+    """
+    batch = _Motions(_Least(model), motions)
+    last = np.concatenate([batch.first[1:], [len(batch.p)]]) - 1
+    given = [(k, value) for m, pair in enumerate(ends or [])
+             for k, value in zip((batch.first[m], last[m]), pair) if value is not None]
+    if given:
+        samples = np.array([k for k, _ in given])
+        batch.know(samples, np.array([value[0] for _, value in given]),
+                   PoseState.concatenate([value[1][np.newaxis] for _, value in given]))
+        for k in samples[np.min(batch.margins[samples], axis=1) <= 0.0]:
+            batch.fail_step(int(k), 'starts or ends in collision')
+    known = np.union1d(batch.first, last)
+    batch.evaluate(np.setdiff1d(known, [k for k, _ in given]))
+    verdicts = [not reason for reason in batch.certify(known, max_splits)]
+    return verdicts, [tuple((batch.margins[k], batch.states[k]) for k in (f, e))
+                      for f, e in zip(batch.first, last)]
+
+
+def check_trajectory_collisions(model: CollisionModel, trajectory: object) -> MotionCheck:
+    """
+    Check a timed trajectory's knot poses and the motion between them (``check_motion``).
+
+    ``trajectory`` has ``positions`` (N, 3) and ``rotations`` (N, 3, 3), as a TimedTrajectory.
+    """
+    return check_motion(model, trajectory.positions, trajectory.rotations, dense=True)
+
+
+class CollisionGuard:
+    """
+    The search's transition check: an edge is allowed when its motion is collision-free.
+
+    ``poses(edges)`` gives the poses of edges (pairs of points of M), sampled at the step the
+    edges' feasibility is checked at; ``siblings(x)`` the points x has edges to (the neighbours
+    of the chart centred there).  An edge is certified together with the other unknown edges
+    of its start and of the points new to the guard among its start's neighbours (charts just
+    created, whose edges the search relaxes next), in one batch.  Verdicts are kept per pair
+    of points (both ways), margins and pose states per point: an edge is certified once however
+    often the search relaxes it.
+    """
+
+    def __init__(self, model: CollisionModel,
+                 poses: Callable[[list[tuple[np.ndarray, np.ndarray]]],
+                                 list[tuple[np.ndarray, np.ndarray]]],
+                 siblings: Callable[[np.ndarray], list[np.ndarray]] = lambda x: []) -> None:
+        self.model = model
+        self.poses = poses
+        self.siblings = siblings
+        self._verdicts: dict[tuple[bytes, bytes], bool] = {}
+        self._ends: dict[bytes, tuple[np.ndarray, PoseState]] = {}
+
+    @staticmethod
+    def _key(xa: np.ndarray, xb: np.ndarray) -> tuple[bytes, bytes]:
+        ka, kb = xa.tobytes(), xb.tobytes()
+        return (ka, kb) if ka <= kb else (kb, ka)
+
+    def __call__(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """Tell whether the motion from xa to xb is collision-free."""
+        key = self._key(xa, xb)
+        if key not in self._verdicts:
+            edges = {key: (xa, xb)}
+            around = self.siblings(xa)
+            for x in [xa] + [y for y in around + [xb] if y.tobytes() not in self._ends]:
+                for y in (around if x is xa else self.siblings(x)):
+                    k = self._key(x, y)
+                    if k not in self._verdicts and k not in edges:
+                        edges[k] = (x, y)
+            self._certify(list(edges.values()))
+        return self._verdicts[key]
+
+    def _certify(self, edges: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Certify edges (pairs of points) in one batch."""
+        known = [(self._ends.get(xa.tobytes()), self._ends.get(xb.tobytes())) for xa, xb in edges]
+        verdicts, ends = motions_collision_free(self.model, self.poses(edges), known)
+        for (xa, xb), verdict, (start, stop) in zip(edges, verdicts, ends):
+            self._verdicts[self._key(xa, xb)] = verdict
+            self._ends[xa.tobytes()] = start
+            self._ends[xb.tobytes()] = stop
+
+    def forget(self) -> None:
+        """Drop every verdict and margin (after the scene changed, or with the atlas)."""
+        self._verdicts.clear()
+        self._ends.clear()
+
+    def __len__(self) -> int:
+        return len(self._verdicts)

@@ -26,9 +26,9 @@ def _run(*args, module='cable_hexapod_planner.cli.main'):
                           env=env, cwd=REPO, timeout=120)
 
 
-def _variant(tmp_path, edit):
-    """Write a copy of the Robot 1 config with edit(params) applied to its ros__parameters."""
-    doc = yaml.safe_load(ROBOT1.read_text())
+def _variant(tmp_path, edit, base=ROBOT1):
+    """Write a copy of a config (Robot 1's) with edit(params) applied to its ros__parameters."""
+    doc = yaml.safe_load(base.read_text())
     edit(doc['/**']['ros__parameters'])
     path = tmp_path / 'variant.yaml'
     path.write_text(yaml.safe_dump(doc))
@@ -48,7 +48,7 @@ def test_json_report_of_a_feasible_pose():
     proc = _run('check', '--config', str(ROBOT1), '--tt', '-2.3', '1.6', SIGMA, '--json')
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert set(out) == {'feasible', 'det_J', 'cables'}
+    assert set(out) == {'feasible', 'det_J', 'cables', 'collision'}
     assert out['feasible'] is True and isinstance(out['det_J'], float)
     assert len(out['cables']) == 6
     for cable in out['cables']:
@@ -66,7 +66,53 @@ def test_params_on_the_sphere_and_text_report():
     for fragment in ('feasible: yes', 'binding constraint:', 'det J:', 'tension_low',
                      'length_high'):
         assert fragment in proc.stdout
-    assert len(proc.stdout.strip().splitlines()) == 1 + 7 + 3
+    assert len(proc.stdout.strip().splitlines()) == 1 + 7 + 3 + 6
+    assert 'collision-free: yes' in proc.stdout
+    assert ('cable_platform: cable 3 and the platform 4.93 mm apart (needs > 0.00 mm)'
+            in proc.stdout)
+
+
+def _with_ball(params, **ball):
+    """Add an obstacle 'ball' (a sphere) to a config's parameters."""
+    params['collision'] = {'obstacles': ['ball'],
+                           'ball': {'type': 'sphere', 'radius': 0.01, **ball}}
+
+
+#: a ball 1 mm beside cable 3 of Robot 2 at q1 (0.5 mm cable radius, 2 mm clearance)
+BALL_ON_CABLE_3 = [0.16372, -0.03668, 0.088, 0.0, 0.0, 0.0, 1.0]
+
+
+def test_a_pose_in_collision_exits_1_naming_the_closest_pair(tmp_path):
+    path = _variant(tmp_path, lambda p: _with_ball(p, pose=BALL_ON_CABLE_3), base=ROBOT2)
+    proc = _run('check', '--config', str(path), '--params', '0.55', '1.5707963267948966')
+    assert proc.returncode == 1, proc.stderr
+    assert 'feasible: yes' in proc.stdout
+    assert 'collision-free: no (cable_obstacle: cable 3 and ball' in proc.stdout
+    proc = _run('check', '--config', str(path), '--params', '0.55', '1.5707963267948966',
+                '--json')
+    out = json.loads(proc.stdout)['collision']
+    assert out['collision_free'] is False and out['kinds']['cable_obstacle']['pair'] == [3, 'ball']
+    assert out['kinds']['cable_obstacle']['distance'] < 0.002
+    assert out['closest'].startswith('cable_obstacle: cable 3 and ball')
+
+
+@pytest.mark.parametrize('ball, fragment', [
+    ({'pose': BALL_ON_CABLE_3, 'radius': -0.01}, 'collision.ball.radius must be in (0, 100]'),
+    ({'pose': [0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 2.0]}, 'collision.ball.pose: quaternion is not unit'),
+    ({'pose': BALL_ON_CABLE_3, 'size': [0.1, 0.1, 0.1]},
+     'collision.ball.size is not a parameter of a sphere'),
+    ({'type': 'mesh', 'radius': None, 'pose': BALL_ON_CABLE_3, 'file': 'frame.stl'},
+     'collision.ball.file: no such mesh file'),
+    ({}, 'collision.ball.pose is required'),
+])
+def test_bad_obstacles_in_a_config_fail_with_one_line(tmp_path, ball, fragment):
+    def edit(params):
+        _with_ball(params, **ball)
+        params['collision']['ball'] = {k: v for k, v in params['collision']['ball'].items()
+                                       if v is not None}
+    path = _variant(tmp_path, edit, base=ROBOT2)
+    _assert_one_line_error(_run('check', '--config', str(path), '--params', '0.55', '0.75'),
+                           fragment)
 
 
 def test_quaternion_pose_and_infeasible_exit_code():

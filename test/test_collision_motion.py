@@ -10,11 +10,14 @@ from cable_hexapod_planner.model.collision import make_platform
 from cable_hexapod_planner.model.orientation import (geodesic_midpoint, so3_distance,
                                                      tilt_torsion_to_matrix)
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
-from cable_hexapod_planner.planning.collisions import (check_motion, CollisionGuard,
-                                                       motions_collision_free)
+from cable_hexapod_planner.planning.collisions import (check_motion,
+                                                       check_trajectory_collisions,
+                                                       CollisionGuard, motions_collision_free)
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.status import exit_code, ExitCode, PlanStatus
+from cable_hexapod_planner.planning.trajectory import (check_trajectory, time_cable_path,
+                                                       TrajectoryLimits)
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
@@ -225,3 +228,24 @@ def test_a_found_path_keeps_clear_of_the_scene_between_its_samples():
     steps = so3_distance(path.rotations[:-1], path.rotations[1:])
     mids = geodesic_midpoint(path.rotations[:-1], path.rotations[1:])
     assert np.allclose(so3_distance(path.rotations[:-1], mids), steps / 2, atol=1e-9)
+
+
+def test_the_trajectory_check_refuses_a_timed_trajectory_through_an_obstacle():
+    """check_trajectory calls check_trajectory_collisions: knots and the motion between them."""
+    planner = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy='gbf'))
+    result = planner.plan(ConstraintParams(ROBOT2.queries['q1']),
+                          ConstraintParams(ROBOT2.queries['q2']))
+    traj = time_cable_path(result.path, TrajectoryLimits())
+    clear = CollisionModel(ROBOT2.robot)
+    check = check_trajectory(ROBOT2.robot, traj, TrajectoryLimits(), clear)
+    assert check.ok and check.collision.ok
+    assert check.collision.min_cable_distance > 0.05
+    k = len(traj) // 2
+    tip = traj.positions[k] + traj.rotations[k] @ ROBOT2.robot.platform_anchors[0]
+    middle = 0.5 * (ROBOT2.robot.base_anchors[0] + tip)
+    ball = make_obstacle('ball', 'sphere', pose=list(middle) + [0, 0, 0, 1], radius=0.005)
+    blocked = CollisionModel(ROBOT2.robot, obstacles=[ball])
+    assert not check_trajectory_collisions(blocked, traj).ok
+    check = check_trajectory(ROBOT2.robot, traj, TrajectoryLimits(), blocked)
+    assert not check.ok and check.reason.startswith('not collision-free: ')
+    assert 'cable 1 and ball' in check.reason

@@ -1,4 +1,9 @@
-"""``check``: wrench feasibility of one pose (lengths, f0, v_ii and the four margins per cable)."""
+"""
+``check``: wrench feasibility and collisions of one pose.
+
+Lengths, f0, v_ii and the four margins per cable; the least distance of each kind of collision
+and its pair (the config's collision model).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,7 @@ import json
 
 import numpy as np
 
+from .collision_text import collision_json, collision_lines
 from .pose_tokens import parse_waypoint
 from ..files.params_file import DEFAULT_CONFIG, load_config, shipped_config_path
 from ..model.feasibility import (binding_constraint, evaluate, margin_group, MARGIN_GROUPS,
@@ -22,8 +28,9 @@ _UNITS = {'tension_low': 'N', 'tension_high': 'N', 'length_low': 'm', 'length_hi
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        'check', help='wrench feasibility of one pose',
-        description='Wrench feasibility of one pose (exit 0 feasible, 1 not, 2 bad input).')
+        'check', help='wrench feasibility and collisions of one pose',
+        description='Wrench feasibility and collision distances of one pose (exit 0 feasible '
+                    'and collision-free, 1 not, 2 bad input).')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     pose = parser.add_mutually_exclusive_group(required=True)
     pose.add_argument('--pose', nargs=7, metavar=('X', 'Y', 'Z', 'QX', 'QY', 'QZ', 'QW'),
@@ -85,5 +92,14 @@ def run(args: argparse.Namespace) -> int:
     if not feas.nonsingular:
         raise ModelError('the force Jacobian J is singular at this pose '
                          f'(det J = {float(feas.det_J):.3g})')
-    print(json.dumps(_as_json(feas)) if args.json else _as_text(cfg, p, rot, feas))
-    return ExitCode.SUCCESS if feas.feasible else ExitCode.FAILURE
+    report = cfg.collision.query(p, rot) if cfg.collision is not None else None
+    if args.json:
+        doc = _as_json(feas)
+        if report is not None:
+            doc['collision'] = collision_json(report)
+        print(json.dumps(doc))
+    else:
+        text = _as_text(cfg, p, rot, feas)
+        print(text if report is None else '\n'.join([text, *collision_lines(report)]))
+    free = report is None or bool(report.collision_free)
+    return ExitCode.SUCCESS if feas.feasible and free else ExitCode.FAILURE

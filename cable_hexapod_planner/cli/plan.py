@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .collision_text import collision_line
 from .pose_tokens import HELP as POSE_HELP
 from .pose_tokens import parse_waypoint
 from .. import settings
@@ -114,7 +115,7 @@ def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: d
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)
     planner_settings = PlannerSettings.from_mapping({**config.planner, **overrides})
-    return (Planner(config.robot, constraint, planner_settings),
+    return (Planner(config.robot, constraint, planner_settings, collision=config.collision),
             convert_params(start, config.constraint, constraint),
             convert_params(goal, config.constraint, constraint))
 
@@ -151,3 +152,5 @@ def _report(result: PlanResult) -> None:
     if result.path is not None:
         print(f'cost {result.cost:.4f}, {len(result.path)} samples, min tension margin '
               f'{result.path.min_tension_margin:.4f} N')
+    if result.path is not None and 'closest_pair' in s:
+        print(collision_line(s))

@@ -4,7 +4,8 @@ The robot, its pose constraint and named queries from flat, dotted ROS parameter
 A parameters file's nested mappings flatten to these names (arrays are flat, as ROS
 parameters cannot be nested lists); :mod:`..files.params_file` reads the file.  The names,
 sizes and ranges are the rows of :mod:`..settings` (robot.*, limits.*, wrench.*,
-constraint.*, queries.*); planner.* values are kept as given for the planner's settings.
+constraint.*, queries.*, collision.*); planner.* values are kept as given for the planner's
+settings.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .collision import CollisionModel
+from .collision_parameters import collision_from_parameters
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
 from .robot import HexapodRobot, LIMIT_NAMES, ModelError, N_CABLES, WrenchEllipsoid
 from .. import settings
@@ -39,9 +42,9 @@ _FIELD_RE = re.compile(r'(?<![.\w])(' + '|'.join(_FIELD_KEYS) + r')\b')
 @dataclass(frozen=True)
 class PlannerConfig:
     """
-    A robot, its pose constraint, named query poses and planner settings.
+    A robot, its pose constraint, named query poses, planner settings and its collision model.
 
-    The query poses are given as constraint parameters.
+    The query poses are given as constraint parameters.  ``collision`` None: not checked.
     """
 
     robot: HexapodRobot
@@ -49,6 +52,7 @@ class PlannerConfig:
     queries: dict[str, np.ndarray]
     planner: dict[str, Any] = field(default_factory=dict)
     source: Path | None = None
+    collision: CollisionModel | None = None
 
     def query_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(p, tau) of a named query."""
@@ -137,7 +141,9 @@ def config_from_parameters(params: Mapping[str, Any], source: Path | None = None
                for key in params if key.startswith('queries.')}
     planner = {key.split('.', 1)[1]: value for key, value in params.items()
                if key.startswith('planner.')}
-    return PlannerConfig(robot, constraint, queries, planner, source)
+    collision = collision_from_parameters(robot, params, None if source is None
+                                          else Path(source).parent)
+    return PlannerConfig(robot, constraint, queries, planner, source, collision)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:

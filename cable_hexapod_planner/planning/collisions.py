@@ -268,7 +268,7 @@ def check_trajectory_collisions(model: CollisionModel, trajectory: object) -> Mo
 
     ``trajectory`` has ``positions`` (N, 3) and ``rotations`` (N, 3, 3), as a TimedTrajectory.
     """
-    return check_motion(model, trajectory.positions, trajectory.rotations, dense=True)
+    return check_motion(model, trajectory.positions, trajectory.rotations)
 
 
 class CollisionGuard:

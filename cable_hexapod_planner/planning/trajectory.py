@@ -35,6 +35,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .cable_path import CablePath
+from .collisions import check_trajectory_collisions, MotionCheck
+from ..model.collision import CollisionModel
 from ..model.feasibility import evaluate, MARGIN_NAMES, tension_margins
 from ..model.orientation import matrix_to_quaternion, quaternion_to_matrix
 from ..model.robot import HexapodRobot, N_CABLES
@@ -289,6 +291,7 @@ class TrajectoryCheck:
     min_tension_margin: float = float('nan')
     min_length_margin: float = float('nan')
     poses_checked: int = 0
+    collision: MotionCheck | None = None
 
 
 def _slerp_midpoints(rotations: np.ndarray) -> np.ndarray:
@@ -302,8 +305,8 @@ def _slerp_midpoints(rotations: np.ndarray) -> np.ndarray:
     return quaternion_to_matrix(mid)
 
 
-def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
-                     limits: TrajectoryLimits) -> TrajectoryCheck:
+def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory, limits: TrajectoryLimits,
+                     collision: CollisionModel | None = None) -> TrajectoryCheck:
     """
     Independent check of a timed trajectory before it is sent to the winches.
 
@@ -311,7 +314,8 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
     at the last point; the knot lengths are the inverse kinematics of the knot poses; every knot
     pose and every midpoint pose (linear position, geodesic rotation) is wrench-feasible (all 24
     margins > 0) with det J of one sign; the spline's lengths stay inside the length limits; its
-    peak speed and acceleration are within the limits.
+    peak speed and acceleration are within the limits; with a collision model, the knots and the
+    motion between them are collision-free (:func:`~.collisions.check_trajectory_collisions`).
     """
     t, L, V = traj.time_from_start, traj.lengths, traj.velocities
     n = len(t)
@@ -369,4 +373,8 @@ def check_trajectory(robot: HexapodRobot, traj: TimedTrajectory,
     if ext.peak_acceleration > max_acceleration * (1 + LIMIT_RTOL):
         return fail(f'peak cable acceleration {ext.peak_acceleration:.6g} m/s^2 exceeds '
                     f'{max_acceleration:g} m/s^2', **info)
+    if collision is not None:
+        info['collision'] = check_trajectory_collisions(collision, traj)
+        if not info['collision'].ok:
+            return fail(f"not collision-free: {info['collision'].reason}", **info)
     return TrajectoryCheck(True, '', **info)

@@ -76,6 +76,19 @@ def request_start(request: GetPlan.Request, frame_id: str,
     return Pose(*conv.pose_stamped_to_pose(request.start))
 
 
+def collision_values(stats: dict) -> dict[str, Any]:
+    """
+    Return the least cable and obstacle distances of a plan [m] and its closest pair.
+
+    inf where nothing of the kind is checked, NaN without a verified path.
+    """
+    if 'closest_pair' not in stats:
+        return {'min_cable_distance': float('nan'), 'min_obstacle_distance': float('nan')}
+    return {name: float('inf') if stats[name] is None else stats[name]
+            for name in ('min_cable_distance', 'min_obstacle_distance')} | {
+        'closest_pair': stats['closest_pair']}
+
+
 def plan_request(request: GetPlan.Request, planner: Planner, settings: NodeSettings,
                  last_goal: Pose | None, cancelled: Callable[[], bool],
                  progress: Callable[[int, float], None], now: Callable[[], Time]) -> Outcome:
@@ -94,11 +107,12 @@ def plan_request(request: GetPlan.Request, planner: Planner, settings: NodeSetti
               'charts_expanded': stats.get('charts_expanded', 0),
               'charts_total': stats.get('charts_total', 0), 'cost': result.cost,
               'min_tension_margin': stats.get('min_tension_margin', float('nan')),
+              **collision_values(stats),
               'strategy': stats.get('strategy', planner.settings.strategy)}
     if not result.success:
         return refused(result.status.value, result.message, frame, **values)
     traj = time_cable_path(result.path, settings.limits)
-    check = check_trajectory(planner.robot, traj, settings.limits)
+    check = check_trajectory(planner.robot, traj, settings.limits, planner.collision)
     values.update(samples=len(result.path), trajectory_points=len(traj),
                   trajectory_duration=traj.duration, peak_speed=check.peak_speed,
                   peak_acceleration=check.peak_acceleration)

@@ -205,17 +205,18 @@ def test_config_layout_and_parameters_api():
     assert shipped_config_path('robot1_slice.yaml') == ROBOT1
 
 
-@pytest.mark.parametrize('path', [ROBOT1, ROBOT2])
+@pytest.mark.parametrize('path', sorted((REPO / 'config').glob('*.yaml')), ids=lambda p: p.name)
 def test_shipped_configs_are_ros_parameter_files(path):
     """
     A wildcard ros__parameters section.
 
-    Its arrays are homogeneous double arrays (no nesting).
+    Its arrays are homogeneous double arrays or string arrays (no nesting).
     """
     doc = yaml.safe_load(path.read_text())
     assert list(doc) == ['/**'] and list(doc['/**']) == ['ros__parameters']
     for key, value in flatten(doc['/**']['ros__parameters']).items():
         if isinstance(value, list):
-            assert value and all(type(v) is float for v in value), key
+            assert value and (all(type(v) is float for v in value)
+                              or all(type(v) is str for v in value)), key
         else:
             assert isinstance(value, (str, int, float)), key

@@ -30,8 +30,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description='Draw the wrench-feasible C-space of a 2-parameter constraint (phi x theta on '
                     'a slice, alpha1 x alpha2 on the sphere) as in Figs. 7 and 8: feasible green, '
                     'some tension out of range blue, some cable length out of range orange, '
-                    'det J = 0 red.  With --path, also the tension envelope and cable lengths '
-                    'along the path(s).  Exit 0 on success, 2 on bad input.')
+                    "wrench-feasible but in collision (the config's collision model: two cables, "
+                    'a cable and the platform, an obstacle) purples and grey, det J = 0 red.  '
+                    'With --path, also the tension envelope and cable lengths along the path(s).  '
+                    'Exit 0 on success, 2 on bad input.')
     parser.add_argument('--config', help=f'planner YAML (default: the shipped {DEFAULT_CONFIG})')
     parser.add_argument('--resolution', type=int, default=600, metavar='N',
                         help='grid columns (default 600); rows N/2 unless --rows')
@@ -119,11 +121,12 @@ def run(args: argparse.Namespace) -> int:
     title = map_figure.map_title(config_path.name, cfg.robot, cfg.constraint, query)
 
     t0 = time.perf_counter()
-    cmap = compute_map(cfg.robot, cfg.constraint, columns, rows)
+    cmap = compute_map(cfg.robot, cfg.constraint, columns, rows, collision=cfg.collision)
     t_grid = time.perf_counter() - t0
     map_figure.draw_map(cmap, out, title=title, robot=cfg.robot, constraint=cfg.constraint,
                         queries=cfg.queries, start=start, goal=goal, paths=paths, leg_names=legs,
-                        straight=args.straight, atlas=args.atlas, size=size)
+                        straight=args.straight, atlas=args.atlas, size=size,
+                        collision=cfg.collision)
     t_total = time.perf_counter() - t0
     counts = cmap.counts()
     total = sum(counts.values())

@@ -90,6 +90,7 @@ class PathDoc:
     goal: np.ndarray            # (2,)
     status: str
     atlas: dict | None          # params (C, 2), edges (E, 2), expanded (C,), border (C,)
+    config: str | None = None   # the config it was planned with
 
 
 def _field(doc: dict, key: str, shape_tail: tuple[int, ...], name: str,
@@ -188,4 +189,6 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
                 raise ValueError(f'{name}: atlas {key!r} must have one flag per chart ({m})')
             flags[key] = val
         atlas = {'params': centres, 'edges': edges.astype(int), **flags}
-    return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas)
+    config = doc.get('config')
+    return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas,
+                   config if isinstance(config, str) else None)

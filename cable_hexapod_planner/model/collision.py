@@ -541,6 +541,9 @@ class CollisionModel:
         single = np.ndim(positions) == 1
         p, rot, tip, vec, length = self._cables(positions, rotations)
         n = len(p)
+        if n == 0:
+            return CollisionReport(np.zeros((0, len(KINDS))), np.zeros((0, len(KINDS), 2), int),
+                                   self.thresholds, self.obstacle_names)
         dist = np.full((n, len(KINDS)), np.inf)
         pair = np.full((n, len(KINDS), 2), -1, dtype=int)
         r = self.cable_radius

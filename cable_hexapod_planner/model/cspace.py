@@ -6,7 +6,11 @@ Classes of a pose, as coloured in Fig. 7 (the first that applies):
 - LENGTH   (orange): some cable length outside (length_min, length_max)
 - TENSION  (blue):   lengths fine, but some tension of the ellipsoid envelope outside
   (tension_min, tension_max), or J singular
-- FEASIBLE (green):  in the wrench-feasible C-space (``feasibility.evaluate(...).feasible``)
+- COLLISION_CABLES, COLLISION_PLATFORM, COLLISION_OBSTACLE: wrench-feasible but in collision
+  (with a collision model): two cables, a cable and the platform, an obstacle (the kind of the
+  least margin, :mod:`.collision`)
+- FEASIBLE (green):  in the C-space: wrench-feasible (``feasibility.evaluate(...).feasible``)
+  and, with a collision model, collision-free
 
 det J is kept per cell: its zero level set is the singularity locus, whatever the cable limits
 (the paper: "computed under no constraints on the cable tensions").
@@ -21,13 +25,19 @@ from typing import Sequence
 
 import numpy as np
 
+from .collision import CollisionModel
 from .constraints import ParametricConstraint
 from .feasibility import evaluate, margin_group, WrenchFeasibility
 from .orientation import tilt_torsion_to_matrix
 from .robot import HexapodRobot
 
-FEASIBLE, TENSION, LENGTH = 0, 1, 2
-CLASS_NAMES: tuple[str, ...] = ('feasible', 'tension out of range', 'length out of range')
+FEASIBLE, TENSION, LENGTH, COLLISION_CABLES, COLLISION_PLATFORM, COLLISION_OBSTACLE = range(6)
+CLASS_NAMES: tuple[str, ...] = ('feasible', 'tension out of range', 'length out of range',
+                                'collision: cables', 'collision: cable-platform',
+                                'collision: obstacle')
+#: the class of a pose in collision, by the kind of its least margin (KINDS order)
+_COLLISION_CLASS = np.array([COLLISION_CABLES, COLLISION_CABLES, COLLISION_PLATFORM,
+                             COLLISION_OBSTACLE, COLLISION_OBSTACLE], dtype=np.int8)
 #: poses per call of feasibility.evaluate: small batches stay in cache (~4x faster than one call)
 CHUNK = 4096
 
@@ -74,26 +84,39 @@ def classify(feas: WrenchFeasibility) -> np.ndarray:
     return out
 
 
-def _evaluate_chunk(robot: HexapodRobot, constraint: ParametricConstraint,
-                    lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate_chunk(robot: HexapodRobot, constraint: ParametricConstraint, lam: np.ndarray,
+                    collision: CollisionModel | None) -> tuple[np.ndarray, np.ndarray]:
     p, tau = constraint.pose(lam)
-    feas = evaluate(robot, p, tilt_torsion_to_matrix(tau))
-    return classify(feas), np.asarray(feas.det_J, dtype=float)
+    rot = tilt_torsion_to_matrix(tau)
+    feas = evaluate(robot, p, rot)
+    classes = classify(feas)
+    if collision is not None:
+        fine = np.flatnonzero(classes == FEASIBLE)
+        report = collision.query(p[fine], rot[fine])
+        hit = ~report.collision_free
+        classes[fine[hit]] = _COLLISION_CLASS[report.binding[hit]]
+    return classes, np.asarray(feas.det_J, dtype=float)
 
 
 def classify_params(robot: HexapodRobot, constraint: ParametricConstraint, lam: np.ndarray,
-                    workers: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(classes, det J) at constraint parameters lam (..., k), in chunks of CHUNK poses."""
+                    workers: int | None = None,
+                    collision: CollisionModel | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (classes, det J) at constraint parameters lam (..., k), in chunks of CHUNK poses.
+
+    With a collision model, wrench-feasible poses in collision get a collision class.
+    """
     lam = np.asarray(lam, dtype=float)
     flat = lam.reshape(-1, lam.shape[-1])
     starts = range(0, len(flat), CHUNK)
     workers = workers or min(4, os.cpu_count() or 1)
     if workers > 1 and len(flat) > CHUNK:
         with ThreadPoolExecutor(workers) as pool:  # numpy's linalg releases the GIL
-            parts = list(pool.map(lambda s: _evaluate_chunk(robot, constraint, flat[s:s + CHUNK]),
-                                  starts))
+            parts = list(pool.map(lambda s: _evaluate_chunk(robot, constraint, flat[s:s + CHUNK],
+                                                            collision), starts))
     else:
-        parts = [_evaluate_chunk(robot, constraint, flat[s:s + CHUNK]) for s in starts]
+        parts = [_evaluate_chunk(robot, constraint, flat[s:s + CHUNK], collision)
+                 for s in starts]
     classes = np.concatenate([c for c, _ in parts]) if parts else np.zeros(0, np.int8)
     det = np.concatenate([d for _, d in parts]) if parts else np.zeros(0)
     return classes.reshape(lam.shape[:-1]), det.reshape(lam.shape[:-1])
@@ -142,11 +165,12 @@ class CSpaceMap:
 
 
 def compute_map(robot: HexapodRobot, constraint: ParametricConstraint, columns: int = 600,
-                rows: int | None = None, workers: int | None = None) -> CSpaceMap:
+                rows: int | None = None, workers: int | None = None,
+                collision: CollisionModel | None = None) -> CSpaceMap:
     """
     Classify a columns x rows grid of the constraint's parameters.
 
-    rows = columns // 2 by default.
+    rows = columns // 2 by default; with a collision model, collisions are classes of their own.
     """
     require_2d(constraint)
     rows = max(1, columns // 2) if rows is None else rows
@@ -154,7 +178,7 @@ def compute_map(robot: HexapodRobot, constraint: ParametricConstraint, columns: 
         raise ValueError(f'the map grid must be at least 2 x 2, got {columns} x {rows}')
     x, y = grid_axes(constraint, columns, rows)
     lam = np.stack(np.meshgrid(x, y), axis=-1)
-    classes, det = classify_params(robot, constraint, lam, workers)
+    classes, det = classify_params(robot, constraint, lam, workers, collision)
     xr, yr = param_ranges(constraint)
     return CSpaceMap(tuple(constraint.param_names),
                      tuple(bool(b) for b in constraint.param_periodic),

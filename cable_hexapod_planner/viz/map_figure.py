@@ -14,13 +14,16 @@ import numpy as np
 
 from .polylines import periodic_polyline, polyline_pieces, straight_line, wrap_points
 from ..files.path_document import PathDoc
+from ..model.collision import CollisionModel
 from ..model.constraints import ParametricConstraint, SliceConstraint, SphereConstraint
 from ..model.cspace import CLASS_NAMES, classify_params, CSpaceMap, FEASIBLE
 from ..model.orientation import wrap_angle
 from ..model.robot import HexapodRobot, N_CABLES
 
-#: RGB colours of the classes (Fig. 7: green, blue, orange), light enough for lines on top
-CLASS_COLOURS: tuple[str, ...] = ('#8fd18b', '#9cc3ec', '#f7b77a')
+#: RGB colours of the classes (Fig. 7: green, blue, orange; collisions: purples and grey), light
+#: enough for lines on top
+CLASS_COLOURS: tuple[str, ...] = ('#8fd18b', '#9cc3ec', '#f7b77a', '#c7a6e0', '#e3b3d6',
+                                  '#9e9e9e')
 SINGULAR_COLOUR = '#d62728'
 #: colours of the planned paths (--path files that are not legs of one chain of queries)
 PATH_COLOURS: tuple[str, ...] = ('#b2001e', '#5b2a86', '#1f1f1f', '#8c510a', '#01665e')
@@ -109,11 +112,13 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
              start: np.ndarray | None = None, goal: np.ndarray | None = None,
              paths: Sequence[PathDoc] = (), leg_names: Sequence[tuple[str, str]] = (),
              straight: bool = False, atlas: bool = False,
-             size: tuple[int, int] = (1200, 760)) -> Path:
+             size: tuple[int, int] = (1200, 760),
+             collision: CollisionModel | None = None) -> Path:
     """
     Draw the map (Fig. 7 conventions) and save it to out.
 
-    With queries, paths, straight lines and atlases.
+    With queries, paths, straight lines and atlases; ``collision``: the model the map's classes
+    used, so that the straight line leaves C where it collides too.
     """
     from matplotlib.collections import LineCollection
     from matplotlib.colors import ListedColormap
@@ -139,7 +144,7 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
     total = max(1, sum(counts.values()))
     handles = [Patch(facecolor=CLASS_COLOURS[k], edgecolor='none',
                      label=f'{CLASS_NAMES[k]} ({100.0 * counts[CLASS_NAMES[k]] / total:.0f} %)')
-               for k in range(len(CLASS_NAMES))]
+               for k in range(len(CLASS_NAMES)) if k < 3 or counts[CLASS_NAMES[k]]]
     handles.append(Line2D([], [], color=SINGULAR_COLOUR, lw=1.2, label='det J = 0'))
 
     if atlas:
@@ -173,7 +178,7 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
     if straight and segments:
         for a, b in segments:
             line = straight_line(a, b)
-            cls, _ = classify_params(robot, constraint, line, workers=1)
+            cls, _ = classify_params(robot, constraint, line, workers=1, collision=collision)
             poly = periodic_polyline(line, cmap.periodic, ranges)
             ax.plot(poly[:, 0], poly[:, 1], color=STRAIGHT_COLOUR, lw=1.6, ls=(0, (5, 3)),
                     zorder=5)
@@ -187,6 +192,7 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
 
     chained = len(paths) > 1 and all(leg_names[i][1] == leg_names[i + 1][0]
                                      for i in range(len(paths) - 1))
+    configs = {doc.config for doc in paths}
     for i, doc in enumerate(paths):
         colour = PATH_COLOURS[0 if chained else i % len(PATH_COLOURS)]
         poly = periodic_polyline(doc.params, cmap.periodic, ranges)
@@ -196,6 +202,8 @@ def draw_map(cmap: CSpaceMap, out: str | Path, *, title: str, robot: HexapodRobo
         if not chained or i == 0:
             label = ('planned path' if chained
                      else f'planned {leg_names[i][0]} \u2192 {leg_names[i][1]}')
+            if len(configs) > 1 and doc.config:     # the same query planned with other configs
+                label += f' ({Path(doc.config).name})'
             handles.append(Line2D([], [], color=colour, lw=2.2, label=label))
 
     # queries: every named one small, start and goal large

@@ -254,6 +254,17 @@ class PlatformBody:
             return np.zeros((0, 3))
         return self.position + self.prism.vertices @ self.rotation.T
 
+    def triangles(self) -> np.ndarray:
+        """Return the faces of the polytope, split in three-vertex faces (T, 3), for drawing."""
+        if self.prism is None:
+            return np.zeros((0, 3), int)
+        out = []
+        for face in self.prism.faces:
+            loop = [int(v) for k, v in enumerate(face) if k == 0 or v != face[k - 1]]
+            loop = loop[:-1] if len(loop) > 3 and loop[-1] == loop[0] else loop
+            out += [(loop[0], loop[k], loop[k + 1]) for k in range(1, len(loop) - 1)]
+        return np.array(out, int)
+
 
 def make_platform(robot: HexapodRobot, shape_type: str = _default('platform.type'),
                   thickness: float = _default('platform.thickness'),

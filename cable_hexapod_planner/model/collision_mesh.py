@@ -12,19 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .orientation import frame_along
+
 
 def _coal():
     import coal  # loaded with the first mesh only
 
     return coal
-
-
-def _frame_along(u: np.ndarray) -> np.ndarray:
-    """Return a rotation whose z column is the unit vector u."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, u)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(u, x), u])
 
 
 class TriangleMesh:
@@ -65,7 +59,7 @@ class TriangleMesh:
         length = float(np.linalg.norm(axis))
         if length <= 1e-12:
             return self._distance(coal.Sphere(radius), np.eye(3), p0)
-        return self._distance(coal.Capsule(radius, length), _frame_along(axis / length),
+        return self._distance(coal.Capsule(radius, length), frame_along(axis / length),
                               0.5 * (p0 + p1))
 
     def body_distance(self, body, rotation: np.ndarray, position: np.ndarray) -> float:

@@ -152,6 +152,14 @@ def matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
     return np.where(q[..., 3:4] < 0.0, -q, q)
 
 
+def frame_along(u: np.ndarray) -> np.ndarray:
+    """Return a rotation whose z column is the unit vector u (3,)."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(u, x), u])
+
+
 def geodesic_midpoint(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     """Return the rotation(s) halfway between R1 and R2 along the geodesic (slerp at 1/2)."""
     q1, q2 = matrix_to_quaternion(r1), matrix_to_quaternion(r2)

@@ -11,6 +11,7 @@ PLAN_PATH = '~/plan_path'              # nav_msgs/srv/GetPlan
 CANCEL = '~/cancel'                    # std_srvs/srv/Trigger
 PLAN_STATUS = '~/plan_status'          # diagnostic_msgs/DiagnosticArray
 PATH = '~/path'                        # nav_msgs/Path, transient local
+MARKERS = '~/markers'                  # visualization_msgs/MarkerArray, transient local
 JOINT_TRAJECTORY = 'winch_controller/joint_trajectory'  # trajectory_msgs/JointTrajectory
 COMMANDS = 'winch_controller/commands'  # std_msgs/Float64MultiArray
 

@@ -35,16 +35,21 @@ Interface (names relative to the node; ``~`` is ``<namespace>/cable_hexapod_plan
     budget_exceeded; ERROR otherwise), name (``<node>: plan_path``), message, hardware_id (the
     robot's name), and values ``status`` (the error code:
     a PlanStatus value -- found, no_path, budget_exceeded, timeout, cancelled,
-    start_infeasible, goal_infeasible, start_off_constraint, goal_off_constraint,
-    invalid_request, verification_failed -- or busy, wrong_frame, no_previous_goal,
-    trajectory_rejected, internal_error), ``planning_time`` [s], ``charts`` (created by this
-    request), ``cost`` (the planner's metric), ``min_tension_margin`` [N]; also
+    start_infeasible, goal_infeasible, start_in_collision, goal_in_collision,
+    start_off_constraint, goal_off_constraint, invalid_request, verification_failed -- or busy,
+    wrong_frame, no_previous_goal, trajectory_rejected, internal_error), ``planning_time`` [s],
+    ``charts`` (created by this request), ``cost`` (the planner's metric),
+    ``min_tension_margin`` [N], ``min_cable_distance`` and ``min_obstacle_distance`` [m] (inf:
+    nothing of that kind checked) and ``closest_pair``; also
     ``charts_expanded``, ``charts_total``, ``strategy``, ``samples``, ``trajectory_points``,
     ``trajectory_duration`` [s], ``peak_speed``, ``peak_acceleration`` and ``request_stamp``
     (the goal's header.stamp, echoed so that a caller finds its own answer).  While planning:
     progress statuses (level OK) with ``status`` = planning, ``charts``, ``distance_to_goal``
     and ``elapsed``.
 ``~/path`` (nav_msgs/Path, reliable, transient local, depth 1): the last successful plan.
+``~/markers`` (visualization_msgs/MarkerArray, transient local, depth 1)
+    In ``frame_id``: the obstacles, and after a plan the path, the platform body and the cables
+    at its end coloured by tension margin (:mod:`.markers`); again after every change.
 ``winch_controller/joint_trajectory`` (trajectory_msgs/JointTrajectory)
     After a successful plan (``trajectory.publish``): joint_names the six winches,
     positions the cable lengths [m], velocities [m/s] (0 at the last point), time_from_start
@@ -58,12 +63,15 @@ Safety: before anything is published the timed trajectory is checked independent
 ``trajectory_rejected`` with the reason.
 
 Parameters: the flat names of a config file (robot.*, limits.*, wrench.*, constraint.*,
-queries.*, planner.*; every one is a row of :mod:`...settings`) plus
+queries.*, collision.*, planner.*; every one is a row of :mod:`...settings`) plus
 ``frame_id``, ``trajectory.{joint_names, max_speed, max_acceleration, start_time, publish,
 stream_rate}`` and ``rerun.{mode, path, url}``.  Each is validated by a callback registered
 before declaring, so a bad file fails at start with the reason; at runtime a rejected change
 returns the reason.  Planner settings may change at runtime; a change of geometry (robot,
 limits, wrench, constraint) rebuilds the model and drops the kept atlas and the last goal.
+A change of the collision parameters (an obstacle's pose, size, ..., or which of the declared
+obstacles collision.obstacles lists) keeps the atlas and drops the collision verdicts of its
+edges; an obstacle new at runtime needs its parameters declared, i.e. a restart with them.
 Changes made while a plan runs are applied when it ends.  ``trajectory.joint_names`` and
 ``rerun.*`` are read-only.
 """
@@ -91,9 +99,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from . import conversions as conv
 from . import interface as names
+from .markers import scene_markers
 from .parameters import (build_configuration, check_parameter, declared_defaults, descriptor,
                          NodeConfiguration, ParameterError)
 from .plan_requests import Outcome, plan_request, refused
@@ -119,6 +129,7 @@ class CableHexapodPlannerNode(Node):
         self._planner: Planner | None = None
         self._configuration: NodeConfiguration | None = None
         self._last_goal: Pose | None = None
+        self._last_path = None                  # the last plan, for ~/markers
         self._stream: tuple[Any, float] | None = None
         self._stream_timer = None
         self._stream_period = 0.0
@@ -147,7 +158,7 @@ class CableHexapodPlannerNode(Node):
             reason = check_parameter(name, value)
             if reason:
                 raise ParameterError(reason)
-        defaults = declared_defaults(set(overrides))
+        defaults = declared_defaults(overrides)
         for name, default in defaults.items():
             self.declare_parameter(name, default, descriptor(name))
         unknown = sorted(n for n in overrides
@@ -213,14 +224,36 @@ class CableHexapodPlannerNode(Node):
         if self._planner is None or configuration.geometry != previous.geometry:
             if self._planner is not None:
                 self.get_logger().info('geometry changed: model rebuilt, atlas dropped')
-            self._planner = Planner(config.robot, config.constraint, configuration.planner)
-            self._last_goal = None
+            self._planner = Planner(config.robot, config.constraint, configuration.planner,
+                                    collision=config.collision)
+            self._last_goal = self._last_path = None
             if self._viz is not None:
-                self._viz.log_robot(config.robot, config.constraint)
+                self._viz.log_robot(config.robot, config.constraint, config.collision)
         elif configuration.planner != previous.planner:
             self._planner.update_settings(configuration.planner)
+        if previous is not None and configuration.collision != previous.collision:
+            self._collision_changed(configuration, previous)
         self._configuration = configuration
         self._configure_stream(configuration.node.stream_rate)
+        self._publish_markers()
+
+    def _collision_changed(self, configuration: NodeConfiguration,
+                           previous: NodeConfiguration) -> None:
+        """Check the kept atlas's edges against the new obstacles (the atlas itself is kept)."""
+        if configuration.geometry == previous.geometry:
+            self._planner.set_collision(configuration.config.collision)
+            self.get_logger().info('collision parameters changed: the atlas is kept, the '
+                                   'collision verdicts of its edges are dropped and found again')
+            if self._viz is not None:
+                config = configuration.config
+                self._viz.log_robot(config.robot, config.constraint, config.collision)
+
+    def _publish_markers(self) -> None:
+        """Publish ~/markers: the obstacles and, after a plan, the plan and the robot."""
+        configuration = self._configuration
+        self._markers_pub.publish(scene_markers(
+            configuration.node.frame_id, self.get_clock().now().to_msg(),
+            configuration.config.robot, configuration.config.collision, self._last_path))
 
     # -- ROS interfaces ----------------------------------------------------------------------
     def _create_interfaces(self, configuration: NodeConfiguration) -> None:
@@ -231,6 +264,7 @@ class CableHexapodPlannerNode(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._status_pub = self.create_publisher(DiagnosticArray, names.PLAN_STATUS, 100)
         self._path_pub = self.create_publisher(Path, names.PATH, latched)
+        self._markers_pub = self.create_publisher(MarkerArray, names.MARKERS, latched)
         self._trajectory_pub = self.create_publisher(JointTrajectory, names.JOINT_TRAJECTORY, 10)
         self._commands_pub = self.create_publisher(Float64MultiArray, names.COMMANDS, 10)
         self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
@@ -340,6 +374,8 @@ class CableHexapodPlannerNode(Node):
                 if settings.stream_rate > 0:
                     self._stream = (traj, time.monotonic())
             self._last_goal = Pose(traj.positions[-1].copy(), traj.quaternions[-1].copy())
+            self._last_path = outcome.result.path
+            self._publish_markers()
             self._visualize(outcome, planner)
         return outcome
 
@@ -349,7 +385,8 @@ class CableHexapodPlannerNode(Node):
         try:
             traj = outcome.trajectory
             self._viz.log_plan(planner.robot, outcome.result.path, traj.time_from_start,
-                               planner.atlas_summary(), planner.constraint, traj.indices)
+                               planner.atlas_summary(), planner.constraint, traj.indices,
+                               planner.collision)
         except Exception:  # noqa: BLE001 - drawing must never break planning
             self.get_logger().warning('rerun logging failed:\n' + traceback.format_exc())
 

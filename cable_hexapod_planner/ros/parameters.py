@@ -2,8 +2,9 @@
 The node's parameters: declared from the rows of :mod:`...settings`, validated as one set.
 
 Every parameter the node declares is a row of the settings table (queries.<name> share one
-row); its ROS descriptor (description with unit, constraint text, FloatingPointRange or
-IntegerRange, read-only, dynamic typing for the geometry's numbers) is made here from the row.
+row, so do collision.<obstacle>.<field>); its ROS descriptor (description with unit,
+constraint text, FloatingPointRange or IntegerRange, read-only, dynamic typing for the
+geometry's numbers) is made here from the row.
 :func:`build_configuration` turns a complete set of values into what the node runs with, or
 refuses it with one reason: a runtime change is validated by building exactly what will be
 applied.
@@ -11,6 +12,7 @@ applied.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,12 +20,15 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from .. import settings
 from ..files.params_file import DEFAULT_CONFIG, read_parameters, shipped_config_path
+from ..model.collision_parameters import listed_only
 from ..model.parameters import config_from_parameters, PlannerConfig
 from ..planning.planner_settings import PlannerSettings
 from ..planning.trajectory import TrajectoryLimits
 
 #: parameters that define the robot model: a change rebuilds it and drops the atlas
 GEOMETRY_PREFIXES = ('robot.', 'limits.', 'wrench.', 'constraint.')
+#: parameters of the collision model: a change re-checks the atlas's edges, the atlas is kept
+COLLISION_PREFIX = 'collision.'
 
 
 class ParameterError(ValueError):
@@ -50,6 +55,7 @@ class NodeConfiguration:
     node: NodeSettings
     geometry: tuple
     rerun: dict[str, str]
+    collision: tuple = ()
 
 
 def descriptor(name: str) -> ParameterDescriptor:
@@ -66,26 +72,30 @@ def descriptor(name: str) -> ParameterDescriptor:
     return out
 
 
-def declared_defaults(overrides: set[str]) -> dict[str, Any]:
+def declared_defaults(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """
-    Name -> default of every parameter to declare, given the names of the overrides.
+    Name -> default of every parameter to declare, given the overrides (name -> value).
 
     Geometry and queries default to the shipped config, unless the overrides define a robot
     of their own (its anchors: then every geometry value must come from them, nothing is mixed
     in from the default robot), a wrench matrix, or other queries or another constraint.
-    Planner settings default to the shipped config's, the rest to their rows.
+    Planner settings default to the shipped config's, the rest to their rows.  Every field
+    of each obstacle of collision.obstacles (the overrides', else the shipped config's) is
+    declared, unset unless given, so that any of them may change at runtime.
     """
     shipped = read_parameters(shipped_config_path(DEFAULT_CONFIG))
-    if {'robot.base_anchors', 'robot.platform_anchors'} & overrides:
+    if {'robot.base_anchors', 'robot.platform_anchors'} & set(overrides):
         shipped = {k: v for k, v in shipped.items()
                    if not k.startswith(GEOMETRY_PREFIXES + ('queries.',))}
-    if {'wrench.matrix', 'wrench.matrix_diagonal'} & overrides:
+    if {'wrench.matrix', 'wrench.matrix_diagonal'} & set(overrides):
         shipped.pop('wrench.matrix', None)
         shipped.pop('wrench.matrix_diagonal', None)
     if any(n.startswith('queries.') for n in overrides) or 'constraint.type' in overrides:
         shipped = {k: v for k, v in shipped.items() if not k.startswith('queries.')}
-    names = {n for n in settings.SETTINGS if n != settings.QUERY.name}
+    names = {n for n in settings.SETTINGS if n not in settings.FAMILIES}
     names |= {n for n in shipped | dict.fromkeys(overrides) if n.startswith('queries.')}
+    obstacles = overrides.get('collision.obstacles', shipped.get('collision.obstacles')) or ()
+    names |= {pattern.replace('*', name) for name in obstacles for pattern in settings.OBSTACLE}
     defaults = {}
     for name in sorted(names):
         r = settings.row(name)
@@ -117,8 +127,9 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
         if reason:
             raise ParameterError(reason)
     try:
-        config = config_from_parameters({k: v for k, v in values.items()
-                                         if k.startswith(GEOMETRY_PREFIXES + ('queries.',))})
+        config = config_from_parameters(listed_only(
+            {k: v for k, v in values.items()
+             if k.startswith(GEOMETRY_PREFIXES + ('queries.', COLLISION_PREFIX))}))
         planner = PlannerSettings.from_mapping(
             {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('planner.')})
         limits = TrajectoryLimits(**{n: values[f'trajectory.{n}']
@@ -136,7 +147,9 @@ def build_configuration(values: dict[str, Any]) -> NodeConfiguration:
                         stream_rate=values['trajectory.stream_rate'])
     geometry = tuple(sorted((k, _frozen(v)) for k, v in values.items()
                             if k.startswith(GEOMETRY_PREFIXES)))
-    return NodeConfiguration(config, planner, node, geometry, rerun)
+    collision = tuple(sorted((k, _frozen(v)) for k, v in listed_only(values).items()
+                             if k.startswith(COLLISION_PREFIX)))
+    return NodeConfiguration(config, planner, node, geometry, rerun, collision)
 
 
 def _plain(value: Any) -> Any:

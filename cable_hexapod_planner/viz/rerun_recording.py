@@ -15,12 +15,17 @@ static
   constraint                  TextDocument, the pose constraint
                               (world/constraint/sphere: its sphere)
   plots/tension/limits/*      Scalars, f_min and f_max (one row per plan start and end)
+  world/obstacles/<name>      the obstacles of the collision model (Boxes3D, Ellipsoids3D,
+                              Cylinders3D, Mesh3D; a half-space as a 2 m square on its plane)
+  world/platform/body         Mesh3D, the platform body of the collision model
 
 per plan, on the timelines ``time`` (trajectory time [s], plans one after the other) and
 ``sample`` (sample index, cumulative over plans)
   world/platform              Transform3D, the platform moving along the path
   world/cables                LineStrips3D A_i -> p + R B_i, coloured by tension margin
                               (red: at a tension limit, green: a quarter of the range away)
+  world/cable_clearance       the same cables, coloured by clearance: each cable's least
+                              collision margin (red: touching, green: ``CLEARANCE_SCALE`` away)
   world/wrench                Transform3D, the load point (K translates with it, parallel to base)
   world/wrench/w0             Arrows3D, the centre force of K
   world/path                  LineStrips3D, the planned path of the platform origin
@@ -38,9 +43,11 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
+from .colors import margin_colors
+from ..model.collision import CollisionModel
 from ..model.constraints import SphereConstraint
 from ..model.feasibility import margin_group
-from ..model.orientation import matrix_to_quaternion
+from ..model.orientation import frame_along, matrix_to_quaternion
 from ..model.robot import HexapodRobot, N_CABLES
 from ..planning.cable_path import CablePath
 
@@ -50,19 +57,15 @@ MODES = ('off', 'save', 'connect')
 FORCE_SCALE = 0.01
 #: at most this many 3-D frames (platform, cables) per plan
 MAX_FRAMES = 400
+#: clearance [m] drawn fully green
+CLEARANCE_SCALE = 0.02
+#: side of the square drawn for a half-space [m]
+HALFSPACE_SIDE = 2.0
+_OBSTACLE_COLOUR = (140, 140, 155, 160)
 
 _EXPANDED = (40, 110, 220)
 _OPEN = (240, 150, 30)
 _BORDER = (150, 150, 150)
-
-
-def _margin_colors(margin: np.ndarray, scale: float) -> np.ndarray:
-    """RGB (..., 3) uint8 from red (margin <= 0) through yellow to green (margin >= scale)."""
-    t = np.clip(np.asarray(margin, float) / scale, 0.0, 1.0)
-    red = np.where(t < 0.5, 1.0, 2.0 * (1.0 - t))
-    green = np.where(t < 0.5, 2.0 * t, 1.0)
-    rgb = np.stack([red, green, np.full_like(t, 0.15)], axis=-1)
-    return (255 * rgb).astype(np.uint8)
 
 
 class Visualizer:
@@ -114,9 +117,12 @@ class Visualizer:
         return problem
 
     # -- static content ----------------------------------------------------------------------
-    def log_robot(self, robot: HexapodRobot, constraint: Any = None) -> None:
-        """Anchors, platform outline, the wrench ellipsoid and the tension limits."""
+    def log_robot(self, robot: HexapodRobot, constraint: Any = None,
+                  collision: CollisionModel | None = None) -> None:
+        """Anchors, platform outline, the wrench ellipsoid, the tension limits, the obstacles."""
         rec = self.rec
+        if collision is not None:
+            self._log_scene(collision)
         rec.log('world', rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
         labels = [f'A{i + 1}' for i in range(N_CABLES)]
         rec.log('world/base/anchors', rr.Points3D(robot.base_anchors, labels=labels,
@@ -160,15 +166,53 @@ class Visualizer:
             rec.log(f'plots/cable_length/cable_{i + 1}', rr.SeriesLines(names=f'cable {i + 1}'),
                     static=True)
 
+    def _log_scene(self, collision: CollisionModel) -> None:
+        """Log the obstacles (static, base frame) and the platform body (platform frame)."""
+        rec = self.rec
+        rec.log('world/obstacles', rr.Clear(recursive=True), static=True)
+        for ob in collision.obstacles:
+            quat = rr.Quaternion(xyzw=matrix_to_quaternion(ob.rotation))
+            entity = f'world/obstacles/{ob.name}'
+            if ob.shape_type == 'box':
+                shape = rr.Boxes3D(half_sizes=[0.5 * ob.size], centers=[ob.position],
+                                   quaternions=[quat], colors=_OBSTACLE_COLOUR, labels=[ob.name])
+            elif ob.shape_type == 'sphere':
+                shape = rr.Ellipsoids3D(half_sizes=[[ob.radius] * 3], centers=[ob.position],
+                                        colors=_OBSTACLE_COLOUR, labels=[ob.name])
+            elif ob.shape_type == 'cylinder':
+                shape = rr.Cylinders3D(lengths=[ob.length], radii=[ob.radius],
+                                       centers=[ob.position], quaternions=[quat],
+                                       colors=_OBSTACLE_COLOUR, labels=[ob.name])
+            elif ob.shape_type == 'halfspace':
+                square = frame_along(ob.rotation @ ob.normal)
+                half = 0.5 * HALFSPACE_SIDE
+                corners = ob.position + np.array([[-half, -half, 0], [half, -half, 0],
+                                                  [half, half, 0], [-half, half, 0]]) @ square.T
+                shape = rr.Mesh3D(vertex_positions=corners,
+                                  triangle_indices=[[0, 1, 2], [0, 2, 3]],
+                                  albedo_factor=_OBSTACLE_COLOUR)
+            else:
+                vertices = ob.position + ob.mesh.vertices @ ob.rotation.T
+                shape = rr.Mesh3D(vertex_positions=vertices, triangle_indices=ob.mesh.triangles,
+                                  albedo_factor=_OBSTACLE_COLOUR)
+            rec.log(entity, shape, static=True)
+        if collision.platform.shape_type != 'none':
+            rec.log('world/platform/body', rr.Mesh3D(
+                vertex_positions=collision.platform.vertices(),
+                triangle_indices=collision.platform.triangles(),
+                albedo_factor=(60, 60, 70, 200)), static=True)
+
     # -- one plan ----------------------------------------------------------------------------
     def log_plan(self, robot: HexapodRobot, path: CablePath, times: np.ndarray | None = None,
                  atlas: dict | None = None, constraint: Any = None,
-                 indices: np.ndarray | None = None) -> None:
+                 indices: np.ndarray | None = None,
+                 collision: CollisionModel | None = None) -> None:
         """
         Log a found path: platform, cables, load point, series and the atlas, after earlier plans.
 
         ``times`` (M,) with ``indices`` (M,) into the path's samples: the trajectory timing;
-        without them the path parameter s is the time axis.
+        without them the path parameter s is the time axis.  With a collision model, the cables
+        coloured by clearance too.
         """
         rec = self.rec
         if indices is None:
@@ -194,10 +238,12 @@ class Visualizer:
                                        min(len(indices), MAX_FRAMES)).astype(int))
         tension = np.minimum(margin_group(path.margins, 'tension_low'),
                              margin_group(path.margins, 'tension_high'))[indices]
-        colors = _margin_colors(tension,
-                                0.25 * float(np.min(robot.tension_max - robot.tension_min)))
+        colors = margin_colors(tension,
+                               0.25 * float(np.min(robot.tension_max - robot.tension_min)))
         tips = pos[:, None, :] + np.einsum('nij,kj->nki', rot, robot.platform_anchors)
         load = pos + rot @ np.asarray(robot.ellipsoid.load_point)
+        clearance = (None if collision is None
+                     else collision.cable_margins(pos[frames], rot[frames]))
         w0 = np.asarray(robot.ellipsoid.center[:3]) * self.force_scale
         for k in frames:
             rec.set_time('time', duration=float(times[k]))
@@ -207,6 +253,11 @@ class Visualizer:
             strips = np.stack([robot.base_anchors, tips[k]], axis=1)
             rec.log('world/cables', rr.LineStrips3D(strips, colors=colors[k], radii=0.0015,
                                                     labels=[f'{m:.3f} N' for m in tension[k]]))
+            if clearance is not None:
+                near = clearance[np.searchsorted(frames, k)]
+                rec.log('world/cable_clearance', rr.LineStrips3D(
+                    strips, colors=margin_colors(near, CLEARANCE_SCALE), radii=0.002,
+                    labels=[f'{1e3 * m:.1f} mm' for m in near]))
             rec.log('world/wrench', rr.Transform3D(translation=load[k]))
             rec.log('world/wrench/w0', rr.Arrows3D(vectors=[w0], colors=(160, 60, 200)))
 

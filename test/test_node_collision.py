@@ -150,3 +150,31 @@ def test_a_missing_mesh_file_fails_at_start(tmp_path):
     with pytest.raises(BAD_PARAMETER_ERRORS, match='collision.frame.file: no such mesh file'):
         with harness(params_file=params):
             pass
+
+
+def test_markers_follow_the_shapes_conventions(tmp_path):
+    from builtin_interfaces.msg import Time
+    from cable_hexapod_planner.model.collision import make_obstacle
+    from cable_hexapod_planner.model.orientation import quaternion_to_matrix
+    from cable_hexapod_planner.ros.markers import obstacle_marker
+    obj = tmp_path / 'tri.obj'
+    obj.write_text('v 1 1 0\nv 1.2 1 0\nv 1 1.2 0\nf 1 2 3\n')
+    tilt = [0.0, 0.0, 0.3826834, 0.9238795]
+    shapes = [make_obstacle('c', 'cylinder', pose=[0.1, 0.2, 0.3] + tilt, radius=0.05,
+                            length=0.4),
+              make_obstacle('b', 'box', pose=[0.0, 0.0, 0.5] + tilt, size=[0.1, 0.2, 0.3]),
+              make_obstacle('h', 'halfspace', pose=[0.0, 0.0, 0.45, 0.0, 0.0, 0.0, 1.0],
+                            normal=[0.0, 1.0, -1.0]),
+              make_obstacle('m', 'mesh', pose=[0.0] * 6 + [1.0], file=str(obj), scale=2.0)]
+    cyl, box, half, mesh = (obstacle_marker(s, k, 'base', Time()) for k, s in enumerate(shapes))
+    assert (cyl.type, cyl.scale.x, cyl.scale.y, cyl.scale.z) == (Marker.CYLINDER, 0.1, 0.1, 0.4)
+    assert (box.scale.x, box.scale.y, box.scale.z) == (0.1, 0.2, 0.3)
+    q = box.pose.orientation
+    np.testing.assert_allclose(quaternion_to_matrix(np.array([q.x, q.y, q.z, q.w])),
+                               shapes[1].rotation, atol=1e-7)
+    q = half.pose.orientation
+    up = quaternion_to_matrix(np.array([q.x, q.y, q.z, q.w]))[:, 2]
+    np.testing.assert_allclose(up, np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0), atol=1e-12)
+    assert half.pose.position.z == pytest.approx(0.45)
+    assert mesh.type == Marker.MESH_RESOURCE and mesh.mesh_resource == f'file://{obj}'
+    assert mesh.scale.x == 2.0

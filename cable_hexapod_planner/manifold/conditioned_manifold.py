@@ -278,14 +278,28 @@ class ConditionedNavigationManifold(Manifold):
         Return lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
 
         Without ``ts``: every ``edge_step`` (in the scaled lambda), the samples ``connects``
-        checks.
+        checks (:meth:`edge_params`).
         """
+        if ts is None:
+            return self.edge_params(np.asarray(xa)[None], np.asarray(xb)[None])[0]
         la = self.params(xa)
         delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
-        if ts is None:
-            gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
-            ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
         return la + np.asarray(ts, float)[:, None] * delta
+
+    def edge_params(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray]:
+        """
+        Return the lambdas of the straight segments from rows of xa to rows of xb (E, n).
+
+        Sampled every ``edge_step`` (in the scaled lambda), ends included: one array per edge.
+        """
+        lam = self.blocks['lam']
+        scaled = wrap_angles(xb[:, lam] - xa[:, lam], self.periodic[lam])
+        counts = np.ceil(np.linalg.norm(scaled, axis=1) / self.edge_step).astype(int) + 2
+        first = np.repeat(np.cumsum(counts) - counts, counts)
+        ts = (np.arange(counts.sum()) - first) / np.repeat(counts - 1, counts)
+        lams = (np.repeat(xa[:, lam], counts, axis=0) + ts[:, None]
+                * np.repeat(scaled, counts, axis=0)) / self.lam_scale
+        return np.split(lams, np.cumsum(counts)[:-1])
 
     def _segment(self, xa: np.ndarray, xb: np.ndarray,
                  ts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,

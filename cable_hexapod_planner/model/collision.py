@@ -624,6 +624,9 @@ class CollisionModel:
         """Precompute what :meth:`motion_bound` needs: anchor radii, coincident shared anchors."""
         self._anchor_radius = np.linalg.norm(self.anchors, axis=1)
         self._shared = self.shared_base | self.shared_platform
+        self._base_gaps = self.base[self.pair_i] - self.base[self.pair_j]
+        self._platform_gaps = self.anchors[self.pair_i] - self.anchors[self.pair_j]
+        self._ray_sign = np.where(self.shared_base, 1.0, -1.0)[:, None] * self.anchor_exclusion
         self._shared_gap = np.where(
             self.shared_base, np.linalg.norm(self.base[self.pair_i] - self.base[self.pair_j],
                                              axis=1),
@@ -635,20 +638,18 @@ class CollisionModel:
         """Return what :meth:`motion_bound` needs to know of poses (B, 3), (B, 3, 3)."""
         p = np.asarray(positions, float)
         rot = np.asarray(rotations, float)
-        tip = p[..., None, :] + np.einsum('...ij,kj->...ki', rot, self.anchors)
-        vec = tip - self.base
+        vec = p[..., None, :] + np.einsum('...ij,kj->...ki', rot, self.anchors) - self.base
         length = np.linalg.norm(vec, axis=-1)
         u = vec / length[..., None]
-        i, j, base = self.pair_i, self.pair_j, self.shared_base[:, None]
-        sign = np.where(base, 1.0, -1.0)                     # rays away from the shared anchor
-        ends_i = np.where(base, self.base[i], tip[..., i, :]) + sign * self.anchor_exclusion * u[
-            ..., i, :]
-        ends_j = np.where(base, self.base[j], tip[..., j, :]) + sign * self.anchor_exclusion * u[
-            ..., j, :]
-        cos = np.sum(u[..., i, :] * u[..., j, :], axis=-1)
+        i, j = self.pair_i, self.pair_j
+        turn = u[..., i, :] - u[..., j, :]
+        # the trimmed ends of each pair: l u from the shared base anchors, -l u from the tips
+        gap = np.where(self.shared_base[:, None], self._base_gaps,
+                       np.einsum('...ij,kj->...ki', rot, self._platform_gaps))
+        near = np.linalg.norm(gap + self._ray_sign * turn, axis=-1)
+        sine = 0.5 * np.linalg.norm(turn, axis=-1)          # |u_i - u_j| = 2 sin(gamma / 2)
         reach = np.max(np.linalg.norm(self.base - p[..., None, :], axis=-1), axis=-1)
-        return PoseState(length, np.sqrt(np.clip(0.5 * (1.0 - cos), 0.0, 1.0)),
-                         np.linalg.norm(ends_i - ends_j, axis=-1), reach)
+        return PoseState(length, sine, near, reach)
 
     def motion_bound(self, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray,
                      path: tuple[np.ndarray, np.ndarray] | None = None,

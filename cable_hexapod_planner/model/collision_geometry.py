@@ -48,6 +48,11 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def _unit_clip(t: np.ndarray) -> np.ndarray:
+    """Return t clipped to [0, 1] (two ufuncs: np.clip costs more on small arrays)."""
+    return np.minimum(np.maximum(t, 0.0), 1.0)
+
+
 def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(_dot(a, a))
 
@@ -58,7 +63,7 @@ def point_segment(x: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> tuple[np.nda
     """Distance from points x to segments [p0, p1] (..., 3), and the parameter t of the foot."""
     d = p1 - p0
     dd = _dot(d, d)
-    t = np.clip(_dot(x - p0, d) / np.where(dd > _EPS_LENGTH2, dd, 1.0), 0.0, 1.0)
+    t = _unit_clip(_dot(x - p0, d) / np.where(dd > _EPS_LENGTH2, dd, 1.0))
     t = np.where(dd > _EPS_LENGTH2, t, 0.0)
     return _norm(p0 + t[..., None] * d - x), t
 
@@ -85,14 +90,14 @@ def segment_segment(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
     se = np.where(e_ok, e, 1.0)
     denom = a * e - b * b
     skew = denom > 1e-12 * a * e  # not parallel: the lines have one closest pair
-    s = np.where(skew, np.clip((b * f - c * e) / np.where(skew, denom, 1.0), 0.0, 1.0), 0.0)
+    s = np.where(skew, _unit_clip((b * f - c * e) / np.where(skew, denom, 1.0)), 0.0)
     t = (b * s + f) / se
-    s = np.where(t < 0.0, np.clip(-c / sa, 0.0, 1.0),
-                 np.where(t > 1.0, np.clip((b - c) / sa, 0.0, 1.0), s))
-    t = np.clip(t, 0.0, 1.0)
+    s = np.where(t < 0.0, _unit_clip(-c / sa),
+                 np.where(t > 1.0, _unit_clip((b - c) / sa), s))
+    t = _unit_clip(t)
     # degenerate segments: a point against a segment, or two points
-    t = np.where(a_ok, np.where(e_ok, t, 0.0), np.where(e_ok, np.clip(f / se, 0.0, 1.0), 0.0))
-    s = np.where(a_ok, np.where(e_ok, s, np.clip(-c / sa, 0.0, 1.0)), 0.0)
+    t = np.where(a_ok, np.where(e_ok, t, 0.0), np.where(e_ok, _unit_clip(f / se), 0.0))
+    s = np.where(a_ok, np.where(e_ok, s, _unit_clip(-c / sa)), 0.0)
     gap = r + s[..., None] * d1 - t[..., None] * d2
     return _norm(gap), s, t
 
@@ -223,7 +228,7 @@ def _polygon_sd(xy: np.ndarray, prism: Prism) -> tuple[np.ndarray, np.ndarray]:
     e = np.roll(poly, -1, axis=0) - poly
     ee = np.einsum('ij,ij->i', e, e)
     rel = xy[..., None, :] - poly                                             # (..., n, 2)
-    t = np.clip((rel[..., 0] * e[:, 0] + rel[..., 1] * e[:, 1]) / ee, 0.0, 1.0)
+    t = _unit_clip((rel[..., 0] * e[:, 0] + rel[..., 1] * e[:, 1]) / ee)
     foot = poly + t[..., None] * e
     gap = xy[..., None, :] - foot
     dist2 = gap[..., 0] ** 2 + gap[..., 1] ** 2
@@ -238,7 +243,7 @@ def _polygon_distance(xy: np.ndarray, prism: Prism) -> np.ndarray:
     """Return the signed distance of 2-D points (..., 2) to the prism's polygon (lean)."""
     inside = np.max(xy @ prism.edge_normals_2d.T - prism.edge_offsets_2d, axis=-1)
     rel = xy[..., None, :] - prism.polygon                                    # (..., n, 2)
-    t = np.clip(np.sum(rel * prism.edges_2d, axis=-1) / prism.edge_lengths2_2d, 0.0, 1.0)
+    t = _unit_clip(np.sum(rel * prism.edges_2d, axis=-1) / prism.edge_lengths2_2d)
     gap = rel - t[..., None] * prism.edges_2d
     out = np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
     return np.where(inside <= 0.0, inside, out)
@@ -283,7 +288,7 @@ def _deepest(p0: np.ndarray, d: np.ndarray, planes: np.ndarray,
     cross = np.where(ok, (alpha[..., k] - alpha[..., m]) / np.where(ok, db, 1.0), 0.0)
     shape = alpha.shape[:-1]
     cand = np.concatenate([np.zeros(shape + (1,)), np.ones(shape + (1,)),
-                           np.clip(cross, 0.0, 1.0)], axis=-1)                 # (..., C)
+                           _unit_clip(cross)], axis=-1)                 # (..., C)
     depth = np.min(alpha[..., None, :] - cand[..., :, None] * beta[..., None, :], axis=-1)
     j = np.argmax(depth, axis=-1)[..., None]
     return (np.take_along_axis(depth, j, axis=-1)[..., 0],

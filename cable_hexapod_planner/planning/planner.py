@@ -97,7 +97,8 @@ class Planner:
     def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]
                     ) -> list[tuple[np.ndarray, np.ndarray]]:
         """Return the poses of edges (pairs of points of M), sampled as their feasibility is."""
-        lams = [self.manifold.segment_params(xa, xb) for xa, xb in edges]
+        lams = self.manifold.edge_params(np.array([xa for xa, _ in edges]),
+                                         np.array([xb for _, xb in edges]))
         p, tau = self.constraint.pose(np.concatenate(lams))
         cut = np.cumsum([len(lam) for lam in lams])[:-1]
         return list(zip(np.split(p, cut), np.split(tilt_torsion_to_matrix(tau), cut)))

@@ -5,11 +5,13 @@ Cost of the collision checks per pose, beside the wrench-feasibility check's own
 
 Robot 2 (config/robot2_sphere.yaml) at random poses on its sphere constraint (alpha1 in
 [0, 2 pi), alpha2 in [0.3, pi/2]), with the default collision model (cable-cable, shared
-anchors, cable-platform prism) and four primitive obstacles around the workpiece: the floor
-(half-space), the workpiece (sphere), a table (box) and a column (cylinder).  Mesh checks (the
-table as a 12-triangle mesh plus a 4-beam frame, 48 triangles, through coal) are timed
-separately.  Prints microseconds per pose for batches of 1 to 10^4 poses (best of the
-repeats) and writes them to JSON.
+anchors, cable-platform prism) and five primitive obstacles: the four of the obstacle example
+(config/robot2_obstacles.yaml: two balls in the cables' way, the floor, a table) and a column
+(cylinder) beside the sphere.  Mesh checks (the table as a 12-triangle mesh plus a 4-beam
+frame, 48 triangles, through coal) are timed separately.  Prints microseconds per pose for
+batches of 1 to 10^4 poses (best of the repeats), and the cost per sample of certifying a
+planned path collision-free between its samples (check_motion on the example's q2 -> q3 path),
+and writes them to JSON.
 """
 
 from __future__ import annotations
@@ -24,6 +26,10 @@ from cable_hexapod_planner.files.params_file import load_config, shipped_config_
 from cable_hexapod_planner.model import feasibility
 from cable_hexapod_planner.model.collision import CollisionModel, make_obstacle
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.collisions import check_motion
+from cable_hexapod_planner.planning.planner import Planner
+from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 import numpy as np
 
 BATCHES = (1, 10, 100, 1000, 10000)
@@ -31,18 +37,10 @@ SEED = 7
 
 
 def primitive_obstacles() -> list:
-    """
-    Return the floor, workpiece sphere, table box and column cylinder of the bench scene.
-
-    Base frame, z down: the floor is below everything at z = 0.45 m.
-    """
-    return [
-        make_obstacle('floor', 'halfspace', pose=[0, 0, 0.45, 0, 0, 0, 1], normal=[0, 0, -1]),
-        make_obstacle('workpiece', 'sphere', pose=[0, 0, 0.306, 0, 0, 0, 1], radius=0.1),
-        make_obstacle('table', 'box', pose=[0, 0, 0.43, 0, 0, 0, 1], size=[0.5, 0.5, 0.04]),
-        make_obstacle('column', 'cylinder', pose=[0.3, 0.25, 0.3, 0, 0, 0, 1], radius=0.03,
-                      length=0.3),
-    ]
+    """Return the obstacle example's four primitives and a column (cylinder) beside the sphere."""
+    scene = load_config(shipped_config_path('robot2_obstacles.yaml')).collision.obstacles
+    return [*scene, make_obstacle('column', 'cylinder', pose=[0.15, 0.15, 0.3, 0, 0, 0, 1],
+                                  radius=0.02, length=0.2)]
 
 
 def _box_triangles(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -73,6 +71,15 @@ def mesh_obstacles(folder: Path) -> list:
     frame = write_obj(folder / 'frame.obj', beams)
     return [make_obstacle('table_mesh', 'mesh', pose=[0, 0, 0, 0, 0, 0, 1], file=str(table)),
             make_obstacle('frame', 'mesh', pose=[0, 0, 0, 0, 0, 0, 1], file=str(frame))]
+
+
+def planned_path():
+    """Return the obstacle example's q2 -> q3 path (Greedy Best-First), collision-free."""
+    config = load_config(shipped_config_path('robot2_obstacles.yaml'))
+    planner = Planner(config.robot, config.constraint, PlannerSettings(strategy='gbf'),
+                      collision=config.collision)
+    return planner.plan(ConstraintParams(config.queries['q2']),
+                        ConstraintParams(config.queries['q3'])).path
 
 
 def poses(config, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -116,9 +123,9 @@ def main() -> None:
     config = load_config(shipped_config_path('robot2_sphere.yaml'))
     robot = config.robot
     models = {'self (cable-cable, cable-platform)': CollisionModel(robot),
-              'self + 4 primitives': CollisionModel(robot, obstacles=primitive_obstacles())}
+              'self + 5 primitives': CollisionModel(robot, obstacles=primitive_obstacles())}
     unpruned = CollisionModel(robot, obstacles=primitive_obstacles())
-    models['self + 4 primitives, every pair exact (no pruning)'] = _Unpruned(unpruned)
+    models['self + 5 primitives, every pair exact (no pruning)'] = _Unpruned(unpruned)
     with tempfile.TemporaryDirectory() as tmp:
         meshes = mesh_obstacles(Path(tmp))
         models['self + 2 meshes (coal)'] = CollisionModel(robot, obstacles=meshes)
@@ -134,9 +141,16 @@ def main() -> None:
                 continue
             row[name] = per_pose_us(lambda: model.query(p, rot), batch, args.repeats,
                                     args.seconds)
-        free = models['self + 4 primitives'].query(p, rot).collision_free
+        free = models['self + 5 primitives'].query(p, rot).collision_free
         row['collision-free fraction (primitives)'] = float(np.mean(free))
         rows.append(row)
+    path = planned_path()
+    scene = models['self + 5 primitives']
+    certify = {'samples': len(path.positions), 'check_motion us per sample': per_pose_us(
+        lambda: check_motion(scene, path.positions, path.rotations), len(path.positions),
+        args.repeats, args.seconds), 'query us per sample': per_pose_us(
+        lambda: scene.query(path.positions, path.rotations), len(path.positions),
+        args.repeats, args.seconds)}
     names = list(rows[0])
     width = max(len(n) for n in names)
     print('microseconds per pose (best of %d), robot2_sphere, random poses on the sphere'
@@ -146,8 +160,11 @@ def main() -> None:
         cells = [r[name] for r in rows]
         text = [f"{'-':>10}" if c is None else f'{c:>10.2f}' for c in cells]
         print(f'{name:{width}}' + ''.join(text))
-    args.json.write_text(json.dumps({'unit': 'us per pose', 'seed': SEED, 'rows': rows},
-                                    indent=1) + '\n')
+    print(f"certifying the example's q2 -> q3 path ({certify['samples']} samples) collision-free "
+          f"between its samples: {certify['check_motion us per sample']:.2f} us per sample "
+          f"(the query alone: {certify['query us per sample']:.2f})")
+    args.json.write_text(json.dumps({'unit': 'us per pose', 'seed': SEED, 'rows': rows,
+                                     'certify_path': certify}, indent=1) + '\n')
     print(f'written {args.json}')
 
 

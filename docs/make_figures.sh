@@ -3,6 +3,7 @@
 # and tension envelopes of the paper's queries, planned by this package:
 #   Robot 1, slice p = [0, 0, 0.35] m, sigma = 34 deg:  q_s -> q_g
 #   Robot 2, sphere of Eq. 16:                          q1 -> q2 -> q3
+#   Robot 2 among obstacles (robot2_obstacles.yaml):   q2 -> q3, old and new path
 # Usage: bash docs/make_figures.sh [RESOLUTION]   (default 600: a 600 x 300 grid per map)
 # Headless (matplotlib Agg); the path.json files go to a temporary folder.
 set -euo pipefail
@@ -27,3 +28,11 @@ R2="$ROOT/config/robot2_sphere.yaml"
 "$CLI" plan --config "$R2" --start q2 --goal q3 --atlas --output "$TMP/robot2_q2_q3.json"
 "$CLI" map --config "$R2" --resolution "$RES" --path "$TMP/robot2_q1_q2.json" --path "$TMP/robot2_q2_q3.json" \
     --straight --atlas --out "$OUT/robot2_q1_q2_q3_map.png" --envelope "$OUT/robot2_q1_q2_q3_envelope.png"
+
+# Robot 2 among obstacles (config/robot2_obstacles.yaml): today's q2 -> q3 path (planned without
+# the obstacles) crosses the probe; the collision-aware path goes round it; q4 is walled off
+R2O="$ROOT/config/robot2_obstacles.yaml"
+"$CLI" plan --config "$R2O" --start q2 --goal q3 --output "$TMP/robot2_obstacles_q2_q3.json"
+"$CLI" map --config "$R2O" --resolution "$RES" --path "$TMP/robot2_q2_q3.json" \
+    --path "$TMP/robot2_obstacles_q2_q3.json" --straight \
+    --out "$OUT/robot2_obstacles_q2_q3_map.png" --envelope "$OUT/robot2_obstacles_q2_q3_envelope.png"

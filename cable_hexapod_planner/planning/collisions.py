@@ -240,26 +240,45 @@ def motions_collision_free(model: CollisionModel,
     """
     Tell for each motion (poses (N_k, 3), (N_k, 3, 3)) whether it is collision-free all along.
 
-    Samples are evaluated only where the bounds need them, all motions in one query per round.
-    ``ends``: per motion, what is known of its first and last sample, (margins (5,),
-    :class:`~..model.collision.PoseState`) or None.  Returns the verdicts and what is then known
-    of every motion's first and last sample.
+    Samples are evaluated only where the bounds need them, all motions in one query per round:
+    first each motion's ends (those not given), whose margins certify most motions at once;
+    the others go on with :class:`_Motions`.  ``ends``: per motion, what is known of its first
+    and last sample, (margins (5,), :class:`~..model.collision.PoseState`) or None.  Returns the
+    verdicts and what is then known of every motion's first and last sample.
     """
-    batch = _Motions(_Least(model), motions)
-    last = np.concatenate([batch.first[1:], [len(batch.p)]]) - 1
-    given = [(k, value) for m, pair in enumerate(ends or [])
-             for k, value in zip((batch.first[m], last[m]), pair) if value is not None]
-    if given:
-        samples = np.array([k for k, _ in given])
-        batch.know(samples, np.array([value[0] for _, value in given]),
-                   PoseState.concatenate([value[1][np.newaxis] for _, value in given]))
-        for k in samples[np.min(batch.margins[samples], axis=1) <= 0.0]:
-            batch.fail_step(int(k), 'starts or ends in collision')
-    known = np.union1d(batch.first, last)
-    batch.evaluate(np.setdiff1d(known, [k for k, _ in given]))
-    verdicts = [not reason for reason in batch.certify(known, max_splits)]
-    return verdicts, [tuple((batch.margins[k], batch.states[k]) for k in (f, e))
-                      for f, e in zip(batch.first, last)]
+    sizes = np.array([len(p) for p, _ in motions])
+    first = np.cumsum(sizes) - sizes
+    last = first + sizes - 1
+    p = np.concatenate([np.asarray(q, float).reshape(-1, 3) for q, _ in motions])
+    rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
+    ends = ends or [(None, None)] * len(motions)
+    known = [value for pair in ends for value in pair]
+    tips = np.ravel(np.column_stack([first, last]))
+    todo = [k for k, value in enumerate(known) if value is None]
+    if todo:
+        report = model.query(p[tips[todo]], rot[tips[todo]])
+        state = model.pose_state(p[tips[todo]], rot[tips[todo]])
+        for row, k in enumerate(todo):
+            known[k] = (report.margins[row], state[row])
+    margins = np.array([m for m, _ in known])
+    states = PoseState.concatenate([s[np.newaxis] for _, s in known])
+    moved = np.append(np.linalg.norm(np.diff(p, axis=0), axis=1), 0.0)
+    turned = np.append(so3_distance(rot[:-1], rot[1:]), 0.0)
+    moved[last], turned[last] = 0.0, 0.0                        # no step between two motions
+    bound = model.motion_bound(p[first], rot[first], p[last], rot[last],
+                               (np.add.reduceat(moved, first), np.add.reduceat(turned, first)),
+                               (states[0::2], states[1::2]))
+    clear = np.all(margins > 0.0, axis=1).reshape(-1, 2).all(axis=1)
+    verdicts = clear & _certified(margins[0::2], margins[1::2], bound)
+    rest = np.flatnonzero(clear & ~verdicts)
+    if rest.size:
+        batch = _Motions(_Least(model), [motions[m] for m in rest])
+        ends_rest = np.ravel(np.column_stack([batch.first, batch.first + sizes[rest] - 1]))
+        pick = np.ravel(np.column_stack([2 * rest, 2 * rest + 1]))
+        batch.know(ends_rest, margins[pick], states[pick])
+        verdicts[rest] = [not reason for reason in batch.certify(np.unique(ends_rest),
+                                                                 max_splits)]
+    return verdicts.tolist(), [(known[2 * m], known[2 * m + 1]) for m in range(len(motions))]
 
 
 def check_trajectory_collisions(model: CollisionModel, trajectory: object) -> MotionCheck:

@@ -91,6 +91,7 @@ class Planner:
         search next relaxes them.
         """
         self.collision = collision
+        self._centres: tuple[Atlas | None, dict[bytes, int]] = (None, {})
         self._guard = (None if collision is None
                        else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
 
@@ -105,10 +106,14 @@ class Planner:
 
     def _neighbour_centres(self, x: np.ndarray) -> list[np.ndarray]:
         """Return the centres of the neighbours of the chart centred at x (none: no such chart)."""
-        for chart in self.atlas.nearby(x, 1e-12):
-            if np.array_equal(chart.center, x):
-                return [self.atlas.charts[j].center for j in chart.neighbours]
-        return []
+        charts = self.atlas.charts
+        if self._centres[0] is not self.atlas:
+            self._centres = (self.atlas, {})
+        index = self._centres[1]
+        for chart in charts[len(index):]:
+            index[chart.center.tobytes()] = chart.index
+        k = index.get(x.tobytes())
+        return [] if k is None else [charts[j].center for j in charts[k].neighbours]
 
     def _allowed(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         """Tell whether the transition xa -> xb passes the given check and is collision-free."""

@@ -149,6 +149,9 @@ def test_batched_motions_agree_with_single_checks_and_brute_force():
     motions = _edges(ROBOT2, 40, rng)
     verdicts, ends = motions_collision_free(model, motions)
     single = [check_motion(model, p, r).ok for p, r in motions]
+    sparse = [check_motion(model, p, r, dense=False) for p, r in motions]
+    assert [c.ok for c in sparse] == single
+    assert sum(c.poses_checked for c in sparse) < sum(len(p) for p, _ in motions) / 2
     brute = [_brute_force_free(model, p, r) for p, r in motions]
     assert 5 < sum(verdicts) < 35                  # the scene cuts some of these edges
     for ok, one, free in zip(verdicts, single, brute):

@@ -216,17 +216,20 @@ class _Motions:
 
 
 def check_motion(model: CollisionModel, positions: np.ndarray, rotations: np.ndarray,
-                 max_splits: int = MAX_SPLITS) -> MotionCheck:
+                 dense: bool = True, max_splits: int = MAX_SPLITS) -> MotionCheck:
     """
     Certify that the motion through poses (N, 3), (N, 3, 3) is collision-free all along.
 
-    Every sample is evaluated: the distances reported are those of the whole motion.
+    ``dense``: every sample is evaluated, and the distances reported are those of the whole
+    motion; otherwise samples are evaluated only where the bounds need them (the same verdict,
+    the distances of the poses evaluated).
     """
     least = _Least(model)
     if len(positions) == 0:
         return least.result('no poses to check')
     motions = _Motions(least, [(positions, rotations)])
-    known = np.arange(len(motions.p))
+    n = len(motions.p)
+    known = np.arange(n) if dense else np.unique([0, n - 1])
     motions.evaluate(known)
     return least.result(motions.certify(known, max_splits)[0])
 

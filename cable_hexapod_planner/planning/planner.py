@@ -301,7 +301,9 @@ class Planner:
         return PlanResult(PlanStatus.VERIFICATION_FAILED,
                           f'the path failed verification: {failure}', stats=stats)
 
-    def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
+    def _verified_path(self, points: list[np.ndarray],
+                       dense: bool = True) -> tuple[CablePath, PathVerification]:
+        """Return the path of points and its verification (collisions at every sample if dense)."""
         m = self.manifold
         xs = np.array(points)
         params = xs[:, m.blocks['lam']] / m.lam_scale
@@ -311,7 +313,7 @@ class Planner:
         path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
         check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
                             self.settings.max_translation_step, feasibility=ev,
-                            collision=self.collision)
+                            collision=self.collision, dense_collision=dense)
         return path, check
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray,
@@ -329,7 +331,7 @@ class Planner:
         required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
         if float(m.clearance(samples).min()) < required:
             return None
-        _, check = self._verified_path(list(samples))
+        _, check = self._verified_path(list(samples), dense=False)    # the path is verified again
         return list(samples) if check.ok else None
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:

@@ -37,12 +37,15 @@ class PathVerification:
 def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarray,
                 max_rotation_step: float, max_translation_step: float,
                 feasibility: WrenchFeasibility | None = None,
-                collision: CollisionModel | None = None) -> PathVerification:
+                collision: CollisionModel | None = None,
+                dense_collision: bool = True) -> PathVerification:
     """
     Check samples (N, 3) positions and (N, 3, 3) rotations of one path.
 
     ``feasibility`` is evaluate(robot, positions, rotations) when the caller already has it;
-    ``collision`` the collision model the path must keep clear of (None: not checked).
+    ``collision`` the collision model the path must keep clear of (None: not checked), every
+    sample evaluated unless not ``dense_collision`` (a candidate whose distances nobody reads:
+    the same verdict, :func:`~.collisions.check_motion`).
     """
     positions = np.asarray(positions, float)
     rotations = np.asarray(rotations, float)
@@ -73,7 +76,7 @@ def verify_path(robot: HexapodRobot, positions: np.ndarray, rotations: np.ndarra
         return PathVerification(False, f"translation step {result['max_translation_step']:.4g} m "
                                 f'exceeds {max_translation_step:g} m', **result)
     if collision is not None:
-        result['collision'] = check_motion(collision, positions, rotations)
+        result['collision'] = check_motion(collision, positions, rotations, dense_collision)
         if not result['collision'].ok:
             return PathVerification(False, f"not collision-free: {result['collision'].reason}",
                                     **result)

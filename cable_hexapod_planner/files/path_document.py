@@ -141,6 +141,7 @@ class PathDoc:
     status: str
     atlas: dict | None          # params (C, 2), edges (E, 2), expanded (C,), border (C,)
     trajectory: 'TrajectoryDoc | None' = None
+    config: str | None = None   # the config it was planned with
 
 
 @dataclass(frozen=True)
@@ -272,5 +273,6 @@ def load_path(path: str | Path, constraint: ParametricConstraint) -> PathDoc:
                 raise ValueError(f'{name}: atlas {key!r} must have one flag per chart ({m})')
             flags[key] = val
         atlas = {'params': centres, 'edges': edges.astype(int), **flags}
+    config = doc.get('config')
     return PathDoc(path, params, s, t_lo, t_hi, lengths, start, goal, status, atlas,
-                   _trajectory(doc, name))
+                   _trajectory(doc, name), config if isinstance(config, str) else None)

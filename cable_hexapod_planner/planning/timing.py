@@ -8,9 +8,11 @@ then replays it with :func:`.trajectory_check.check_trajectory`.  A trajectory c
 when both succeeded; otherwise the status says which failed and the message why (the worst
 sample of a rejected trajectory, the limiting constraint of a failed timing).
 
-Further checks of the replayed trajectory (e.g. obstacle clearances) are
-:data:`.trajectory_check.SampleCheck` functions handed to :func:`time_and_check` as
-``extra_checks``: the rejection then names their worst sample like any other limit.
+Further checks of the replayed trajectory are :data:`.trajectory_check.SampleCheck`
+functions handed to :func:`time_and_check` as ``extra_checks``: the rejection then names their
+worst sample like any other limit.  With a collision model, the replayed motion (the poses the
+cables impose, at >= 1 kHz) is certified collision-free between its samples as well
+(:func:`.collisions.check_motion`).
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ import time
 import numpy as np
 
 from .cable_path import CablePath
+from .collisions import check_motion, MotionCheck
 from .status import ServiceStatus, TimingStatus
 from .time_optimal import time_optimal_trajectory, TimingResult
 from .trajectory import QUASI_STATIC, time_cable_path, TimedTrajectory, TrajectoryLimits
 from .trajectory_check import check_trajectory, SampleCheck, TrajectoryCheck
+from ..model.collision import CollisionModel
 from ..model.constraints import ParametricConstraint
 from ..model.dynamics import PlatformDynamics
 from ..model.robot import HexapodRobot
@@ -59,6 +63,7 @@ class TimedPath:
     timing: TimingResult
     check: TrajectoryCheck | None
     limits: TrajectoryLimits
+    collision: MotionCheck | None = None
 
     @property
     def ok(self) -> bool:
@@ -88,23 +93,34 @@ class TimedPath:
         if check is not None and not check.ok:
             out.update(worst_limit=check.worst_limit, worst_time=check.worst_time,
                        worst_margin=check.worst_margin)
+        if self.collision is not None:
+            out.update({f'trajectory_{k}': v for k, v in self.collision.summary().items()
+                        if k in ('min_cable_distance', 'min_obstacle_distance')})
         return out
 
 
 def time_and_check(robot: HexapodRobot, body: PlatformDynamics, path: CablePath,
                    constraint: ParametricConstraint, limits: TrajectoryLimits,
-                   extra_checks: Sequence[SampleCheck] = ()) -> TimedPath:
+                   extra_checks: Sequence[SampleCheck] = (),
+                   collision: CollisionModel | None = None) -> TimedPath:
     """Time a found path and check the result; the trajectory comes out only when verified."""
     timing = time_path(robot, body, path, constraint, limits)
     if not timing.ok:
         return TimedPath(timing.status.value, timing.message, timing, None, limits)
     check = check_trajectory(robot, body, timing.trajectory, limits, extra_checks)
+    rejected = f'the {limits.time_scaling} trajectory failed the independent check: '
     if not check.ok:
-        return TimedPath(ServiceStatus.TRAJECTORY_REJECTED.value,
-                         f'the {limits.time_scaling} trajectory failed the independent check: '
-                         f'{check.reason}', timing, check, limits)
+        return TimedPath(ServiceStatus.TRAJECTORY_REJECTED.value, rejected + check.reason,
+                         timing, check, limits)
+    motion = None
+    if collision is not None:
+        motion = check_motion(collision, check.replay.positions, check.replay.rotations)
+        if not motion.ok:
+            return TimedPath(ServiceStatus.TRAJECTORY_REJECTED.value,
+                             f'{rejected}the motion collides: {motion.reason}', timing, check,
+                             limits, motion)
     margin = check.min_tension_margin
     return TimedPath(TimingStatus.TIMED.value,
                      f'{timing.message}, checked at {check.samples} samples (smallest dynamic '
                      f'tension margin {margin:.4g} N)' if np.isfinite(margin) else timing.message,
-                     timing, check, limits)
+                     timing, check, limits, motion)

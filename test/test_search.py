@@ -622,19 +622,27 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
 
 
 def test_forbidden_transitions_are_never_taken_and_the_search_goes_round_them():
+    """
+    Go round a transition the cost does not allow, and reach no goal whose every leg is banned.
+
+    The one mechanism of forbidden transitions (collisions, undrawable legs): ``allowed``.
+    """
     goal = on_sphere(2.0)
     atlas, start, out = search(Sphere(2), NORTH, goal, GREAT_CIRCLE, Strategy.ASTAR)
     assert out.status is SearchStatus.FOUND and len(out.charts) > 2
     first = (out.charts[0], out.charts[1])
-    again = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR,
-                              SearchLimits(max_charts=5000), forbidden=frozenset({first}))
+    a, b = (atlas.charts[i].center for i in first)
+    banned = CheckedCost(GREAT_CIRCLE, lambda xa, xb: not (np.array_equal(xa, a)
+                                                           and np.array_equal(xb, b)))
+    again = best_first_search(atlas, start, goal, banned, Strategy.ASTAR,
+                              SearchLimits(max_charts=5000))
     assert again.status is SearchStatus.FOUND
     assert first not in set(zip(again.charts[:-1], again.charts[1:]))
     assert again.cost >= out.cost - 1e-12
     # every way into the goal forbidden: nothing reaches it
-    every = frozenset((c.index, -1) for c in atlas.charts)
-    none = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR,
-                             SearchLimits(max_charts=len(atlas)), grow=False, forbidden=every)
+    no_goal = CheckedCost(GREAT_CIRCLE, lambda xa, xb: not np.array_equal(xb, goal))
+    none = best_first_search(atlas, start, goal, no_goal, Strategy.ASTAR,
+                             SearchLimits(max_charts=len(atlas)), grow=False)
     assert none.status is SearchStatus.NO_PATH
 
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .collision_text import collision_line
 from .pose_tokens import HELP as POSE_HELP
 from .pose_tokens import parse_waypoint
 from .. import settings
@@ -158,7 +159,7 @@ def planner_for(config: PlannerConfig, constraint_kind: str | None, overrides: d
     if constraint_kind is not None:
         constraint = constraint_variant(config.constraint, constraint_kind)
     planner_settings = PlannerSettings.from_mapping({**config.planner, **overrides})
-    return (Planner(config.robot, constraint, planner_settings),
+    return (Planner(config.robot, constraint, planner_settings, collision=config.collision),
             *(convert_params(lam, config.constraint, constraint) for lam in waypoints))
 
 
@@ -196,7 +197,8 @@ def run(args: argparse.Namespace) -> int:
         print(f'atlas of {len(planner.atlas)} charts written to {args.save_atlas}')
     timed = None
     if result.success:
-        timed = time_and_check(config.robot, body, result.path, planner.constraint, limits)
+        timed = time_and_check(config.robot, body, result.path, planner.constraint, limits,
+                               collision=planner.collision)
         _report_timing(timed)
     if args.output is not None:
         extra = {'atlas': planner.atlas_summary()} if args.atlas else {}
@@ -219,6 +221,8 @@ def _report(result: PlanResult) -> None:
     if result.path is not None:
         print(f'cost {result.cost:.4f}, {len(result.path)} samples, min tension margin '
               f'{result.path.min_tension_margin:.4f} N')
+    if result.path is not None and 'closest_pair' in s:
+        print(collision_line(s))
 
 
 def _report_timing(timed: TimedPath) -> None:

@@ -247,18 +247,45 @@ class ConditionedNavigationManifold(Manifold):
         x[:, b['slack']] = -self.slack_weight * np.log(y)
         return wrap_angles(x, self.periodic)
 
-    def _segment(self, xa: np.ndarray, xb: np.ndarray,
-                 ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                          np.ndarray]:
+    def segment_params(self, xa: np.ndarray, xb: np.ndarray,
+                       ts: np.ndarray | None = None) -> np.ndarray:
         """
-        Evaluate lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
+        Return lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
+
+        Without ``ts``: every ``edge_step`` (in the scaled lambda), the samples ``connects``
+        checks (:meth:`edge_params`).
+        """
+        if ts is None:
+            return self.edge_params(np.asarray(xa)[None], np.asarray(xb)[None])[0]
+        la = self.params(xa)
+        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
+        return la + np.asarray(ts, float)[:, None] * delta
+
+    def edge_params(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray]:
+        """
+        Return the lambdas of the straight segments from rows of xa to rows of xb (E, n).
+
+        Sampled every ``edge_step`` (in the scaled lambda), ends included: one array per edge.
+        """
+        lam = self.blocks['lam']
+        scaled = wrap_angles(xb[:, lam] - xa[:, lam], self.periodic[lam])
+        counts = np.ceil(np.linalg.norm(scaled, axis=1) / self.edge_step).astype(int) + 2
+        first = np.repeat(np.cumsum(counts) - counts, counts)
+        ts = (np.arange(counts.sum()) - first) / np.repeat(counts - 1, counts)
+        lams = (np.repeat(xa[:, lam], counts, axis=0) + ts[:, None]
+                * np.repeat(scaled, counts, axis=0)) / self.lam_scale
+        return np.split(lams, np.cumsum(counts)[:-1])
+
+    def _segment(self, xa: np.ndarray, xb: np.ndarray,
+                 ts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray]:
+        """
+        Evaluate the segment's lambdas (:meth:`segment_params`) at every t.
 
         Returns the lambdas, the poses, the margins relative to their intervals and det J (0
         where J is singular).
         """
-        la = self.params(xa)
-        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
-        lams = la + np.asarray(ts, float)[:, None] * delta
+        lams = self.segment_params(xa, xb, ts)
         p, tau = self.constraint.pose(lams)
         margins, det = margins_many(self._model, p, tau)
         return lams, p, tau, margins / self.ranges, det
@@ -291,9 +318,7 @@ class ConditionedNavigationManifold(Manifold):
         thinner than a chart; this check keeps such hops out of the atlas, and keeps every edge
         at the clearance the search box promises at the chart centres.
         """
-        gap = np.linalg.norm(self.difference(xa, xb)[self.blocks['lam']])
-        ts = np.linspace(0.0, 1.0, int(np.ceil(gap / self.edge_step)) + 2)
-        return self._in_search_box(*self._segment(xa, xb, ts)[3:])
+        return self._in_search_box(*self._segment(xa, xb, None)[3:])
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""

@@ -30,6 +30,15 @@ class Cost:
         """Lower bound of the cost to the goal (the paper uses h = c(x, x_g))."""
         return self(x, goal)
 
+    @property
+    def unchecked(self) -> 'Cost':
+        """Return the metric itself, without the checks of forbidden transitions."""
+        return self
+
+    def allowed(self, xa: Vector, xb: Vector) -> bool:
+        """Tell whether the transition xa -> xb may be taken (a metric forbids none)."""
+        return True
+
     def along(self, points: np.ndarray) -> float:
         """
         Return the cost of a curve sampled densely (rows).
@@ -127,8 +136,10 @@ class CheckedCost(Cost):
     """
     A cost whose transitions pass a check first: a failed check is an infinite cost.
 
-    This is how collisions enter the search (Sec. IV): the check returns False for a
-    chart-to-chart transition that collides, and the search never takes it.
+    This is how forbidden transitions enter the search (Sec. IV), whatever forbids them: the
+    check returns False for a chart-to-chart transition that collides, or that the planner
+    could not draw as a continuous path on M above the margin floor, and the search never
+    takes it (it relaxes an edge only if ``allowed``).
     """
 
     def __init__(self, base: Cost, allowed: Callable[[Vector, Vector], bool]) -> None:
@@ -142,13 +153,10 @@ class CheckedCost(Cost):
     def heuristic(self, x: Vector, goal: Vector) -> float:
         return self.base.heuristic(x, goal)
 
-    def along(self, points: np.ndarray) -> float:
-        """Return the base cost along a drawn curve (the check is on chart-to-chart steps)."""
-        return self.base.along(points)
-
-    def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
-        allowed = np.array([self.allowed(x, y) for y in ys], dtype=bool)
-        return np.where(allowed, self.base.many(x, ys), np.inf)
+    @property
+    def unchecked(self) -> Cost:
+        """Return the base metric."""
+        return self.base
 
     def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
         return self.base.heuristic_many(xs, goal)

@@ -19,17 +19,19 @@ import time
 import numpy as np
 
 from .cable_path import CablePath
+from .collisions import check_motion, CollisionGuard
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
 from .path import atlas_path, densify, flatten, shortcut
 from .planner_settings import PlannerSettings
-from .search import best_first_search, GOAL, SearchLimits, SearchStatus, Strategy
+from .search import best_first_search, SearchLimits, SearchStatus, Strategy
 from .status import PlanStatus
 from .verification import PathVerification, verify_path
 from ..atlas.atlas import Atlas, SETTING_OF
 from ..atlas.atlas_store import AtlasStamp, load_atlas, save_atlas
 from ..manifold.conditioned_manifold import ConditionedNavigationManifold
 from ..manifold.manifold import wrap_angles
+from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
@@ -75,8 +77,8 @@ class Planner:
 
     def __init__(self, robot: HexapodRobot, constraint: ParametricConstraint,
                  settings: PlannerSettings | None = None,
-                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None
-                 ) -> None:
+                 transition_allowed: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+                 collision: CollisionModel | None = None) -> None:
         self.robot = robot
         self.constraint = constraint
         self.settings = settings or PlannerSettings()
@@ -85,6 +87,51 @@ class Planner:
         self.atlas = self._start_atlas(self.settings, self.manifold)
         self._memo_atlas: Atlas | None = None
         self._memos: dict[str, dict] = {}
+        self.set_collision(collision)
+
+    def set_collision(self, collision: CollisionModel | None) -> None:
+        """
+        Plan clear of a collision model's bodies (None: collisions are not checked).
+
+        The atlas is kept: it charts the wrench-feasible C-space and knows nothing of
+        collisions.  The collision verdicts of its edges are dropped and found again when the
+        search next relaxes them.
+        """
+        self.collision = collision
+        self._centres: tuple[Atlas | None, dict[bytes, int]] = (None, {})
+        self._guard = (None if collision is None
+                       else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
+
+    def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]
+                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Return the poses of edges (pairs of points of M), sampled as their feasibility is."""
+        lams = self.manifold.edge_params(np.array([xa for xa, _ in edges]),
+                                         np.array([xb for _, xb in edges]))
+        p, tau = self.constraint.pose(np.concatenate(lams))
+        cut = np.cumsum([len(lam) for lam in lams])[:-1]
+        return list(zip(np.split(p, cut), np.split(tilt_torsion_to_matrix(tau), cut)))
+
+    def _neighbour_centres(self, x: np.ndarray) -> list[np.ndarray]:
+        """Return the centres of the neighbours of the chart centred at x (none: no such chart)."""
+        charts = self.atlas.charts
+        if self._centres[0] is not self.atlas:
+            self._centres = (self.atlas, {})
+        index = self._centres[1]
+        for chart in charts[len(index):]:
+            index[chart.center.tobytes()] = chart.index
+        k = index.get(x.tobytes())
+        return [] if k is None else [charts[j].center for j in charts[k].neighbours]
+
+    def _allowed(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """
+        Tell whether the transition xa -> xb may be taken: the one mechanism of forbidden ones.
+
+        It must pass the given check, be one the planner could draw on M above the margin floor
+        (:meth:`plan` forbids those it could not) and be collision-free.
+        """
+        return ((self.transition_allowed is None or self.transition_allowed(xa, xb))
+                and (xa.tobytes(), xb.tobytes()) not in self._memo('undrawable')
+                and (self._guard is None or self._guard(xa, xb)))
 
     # -- configuration ---------------------------------------------------------------------
     def update_settings(self, settings: PlannerSettings) -> None:
@@ -138,8 +185,10 @@ class Planner:
                                              *self._manifold_arguments(settings))
 
     def reset_atlas(self) -> None:
-        """Forget every chart."""
+        """Forget every chart (and the collision verdicts of their edges)."""
         self.atlas = Atlas(self.manifold, self.settings.atlas_parameters())
+        if self._guard is not None:
+            self._guard.forget()
 
     def atlas_stamp(self, settings: PlannerSettings | None = None) -> AtlasStamp:
         """
@@ -200,8 +249,7 @@ class Planner:
             periodic = m.periodic[pose_block]
             kind = SquaredEuclideanCost if name == 'squared_euclidean' else EuclideanCost
             cost = kind(lambda x: x[..., pose_block], lambda a, b: wrap_angles(a - b, periodic))
-        if self.transition_allowed is not None:
-            cost = CheckedCost(cost, self.transition_allowed)
+        return CheckedCost(cost, self._allowed)
         return cost
 
     # -- planning ----------------------------------------------------------------------------
@@ -242,6 +290,9 @@ class Planner:
                                   stats=self._stats(t0, 0, 0, 0))
             lifted[name] = x
         xs, xg = lifted['start'], lifted['goal']
+        collides = self._in_collision(xs, xg)
+        if collides is not None:
+            return PlanResult(*collides, stats=self._stats(t0, 0, 0, 0))
         if self._same_pose(xs, xg):
             return PlanResult(PlanStatus.INVALID_REQUEST, 'start and goal are the same pose',
                               stats=self._stats(t0, 0, 0, 0))
@@ -257,20 +308,22 @@ class Planner:
                               goal_tolerance=goal_tolerance)
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
         start_chart = self.atlas.chart_covering(xs)
+        if start_chart is not None and not np.isfinite(cost(xs, start_chart.center)):
+            start_chart = None      # its centre cannot be reached from the start: a chart here
         kept_first = start_chart is not None and self.atlas.chart_covering(xg) is not None
-        forbidden: set[tuple[int, int]] = set()
+        undrawable = self._memo('undrawable')
+        undrawable_before = len(undrawable)
         while True:
             kept = kept_first
             if kept:
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR,
-                                            limits, grow=False, forbidden=frozenset(forbidden),
+                                            limits, grow=False,
                                             edge_costs=self._memo('cost ' + cost.name))
                 kept = outcome.status is SearchStatus.FOUND
             if not kept:
                 if start_chart is None:
                     start_chart = self.atlas.add_chart(xs)
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits,
-                                            forbidden=frozenset(forbidden),
                                             edge_costs=self._memo('cost ' + cost.name))
             if outcome.status is not SearchStatus.FOUND or not self.atlas.consistent:
                 break
@@ -284,14 +337,17 @@ class Planner:
             if bad == 0:  # from the start to a covering chart: start from a chart at xs itself
                 start_chart = self.atlas.add_chart(xs)
             else:
-                forbidden.add((chain[bad - 1], chain[bad] if bad < len(chain) else GOAL))
+                ends = self.atlas.charts[chain[bad - 1]].center, (
+                    self.atlas.charts[chain[bad]].center if bad < len(chain) else end)
+                undrawable[tuple(x.tobytes() for x in ends)] = True
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
         interrupted = self._interrupted('planning', stats)
         if interrupted is not None:
             return interrupted
         stats.update(kept_atlas=kept, best_heuristic=outcome.best_heuristic, strategy=strat.value,
-                     search_time=time.monotonic() - t0, transitions_not_drawn=len(forbidden))
+                     search_time=time.monotonic() - t0,
+                     transitions_not_drawn=len(undrawable) - undrawable_before)
         if outcome.status is not SearchStatus.FOUND:
             return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)
         if not outcome.reached_goal:
@@ -308,7 +364,9 @@ class Planner:
         path is): queries between its poses are then answered from the kept atlas, and queries
         leaving it are proved to have no path without a new chart.  Otherwise BUDGET_EXCEEDED
         (also when some expansion was given up), TIMEOUT or CANCELLED with what was charted
-        kept, or the refusal of the start, as :meth:`plan` refuses one.
+        kept, or the refusal of the start, as :meth:`plan` refuses one.  The component is the
+        wrench-feasible one, collisions ignored: the atlas knows nothing of them, and queries
+        check their transitions for collisions as they relax them.
         """
         t0 = time.monotonic()
         params = self._request_params(start, start, t0)
@@ -325,7 +383,8 @@ class Planner:
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
         start_chart = self.atlas.chart_covering(x) or self.atlas.add_chart(x)
         outcome = best_first_search(self.atlas, start_chart, None,
-                                    self.cost_function(Strategy.BFS), Strategy.BFS, limits)
+                                    self.cost_function(Strategy.BFS).unchecked, Strategy.BFS,
+                                    limits)
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
         interrupted = self._interrupted('covering', stats)
@@ -380,6 +439,7 @@ class Planner:
     def _finish(self, legs: list[list[np.ndarray]], cost: Cost, stats: dict, t0: float,
                 n_charts: int) -> PlanResult:
         """Smooth the drawn chart path, verify it, and package the result."""
+        cost = cost.unchecked          # a length along a verified path: nothing to check
         candidates = []
         if self.settings.smoothing:
             connect = functools.partial(self._connect, cost=cost)
@@ -393,6 +453,8 @@ class Planner:
                 stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
                              min_margin=check.min_margin,
                              min_tension_margin=check.min_tension_margin)
+                if check.collision is not None:
+                    stats.update(check.collision.summary())
                 return PlanResult(PlanStatus.FOUND, f'path found through {n_charts} charts',
                                   path, cost.along(np.array(points)), stats)
             failure = check.reason
@@ -404,7 +466,8 @@ class Planner:
         """
         Return a memo of something the kept atlas's edges always give.
 
-        A cost between chart centres, a drawn leg: the memos are new with every new atlas.
+        The metric between chart centres, a drawn leg, the transitions that could not be
+        drawn: the memos are new with every new atlas.
         """
         if self._memo_atlas is not self.atlas:
             self._memo_atlas, self._memos = self.atlas, {}
@@ -414,17 +477,23 @@ class Planner:
         """Tell whether every sample (a point of M) keeps each margin at the margin floor."""
         return bool(self.manifold.clearance(samples).min() >= self.settings.margin_floor)
 
+    def _poses(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the positions (N, 3) and rotations (N, 3, 3) of points of M (rows)."""
+        m = self.manifold
+        return (points[:, m.blocks['position']] * m.rho,
+                tilt_torsion_to_matrix(points[:, m.blocks['angles']]))
+
     def _verified_path(self, points: list[np.ndarray]) -> tuple[CablePath, PathVerification]:
+        """Return the path of points and its verification (collisions at every sample)."""
         m = self.manifold
         xs = np.array(points)
         params = xs[:, m.blocks['lam']] / m.lam_scale
-        positions = xs[:, m.blocks['position']] * m.rho
-        rotations = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
+        positions, rotations = self._poses(xs)
         ev = evaluate(self.robot, positions, rotations)
         path = CablePath.from_feasibility(self.robot, params, positions, rotations, ev)
         check = verify_path(self.robot, positions, rotations, self.settings.max_rotation_step,
                             self.settings.max_translation_step, feasibility=ev,
-                            margin_floor=self.settings.margin_floor)
+                            margin_floor=self.settings.margin_floor, collision=self.collision)
         return path, check
 
     def _connect(self, xa: np.ndarray, xb: np.ndarray, skipped: list[list[np.ndarray]],
@@ -446,7 +515,12 @@ class Planner:
         if samples is None:
             return None
         required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
-        return None if float(m.clearance(samples).min()) < required else list(samples)
+        if float(m.clearance(samples).min()) < required:
+            return None
+        if self.collision is not None and not check_motion(
+                self.collision, *self._poses(samples), dense=False).ok:
+            return None
+        return list(samples)
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
         """
@@ -460,6 +534,19 @@ class Planner:
         d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
         return np.maximum(d_rot / self.settings.max_rotation_step,
                           d_pos / self.settings.max_translation_step)
+
+    def _in_collision(self, xs: np.ndarray, xg: np.ndarray) -> tuple[PlanStatus, str] | None:
+        """Return the status and message of a start or goal in collision, else None."""
+        if self.collision is None:
+            return None
+        (ps, taus), (pg, taug) = self.manifold.pose(xs), self.manifold.pose(xg)
+        report = self.collision.query(np.array([ps, pg]), tilt_torsion_to_matrix(
+            np.array([taus, taug])))
+        for k, (name, status) in enumerate((('start', PlanStatus.START_IN_COLLISION),
+                                            ('goal', PlanStatus.GOAL_IN_COLLISION))):
+            if not report.collision_free[k]:
+                return status, f'{name} is in collision: {report.describe(k)}'
+        return None
 
     def _same_pose(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         return bool(self._spacing(np.array([xa, xb]))[0] < 1e-6)

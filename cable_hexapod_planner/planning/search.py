@@ -109,16 +109,16 @@ def best_first_search(
     strategy: Strategy,
     limits: SearchLimits,
     grow: bool = True,
-    forbidden: frozenset[tuple[int, int]] = frozenset(),
     edge_costs: dict[tuple[int, int], float] | None = None,
 ) -> SearchOutcome:
     """
     Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``.
 
-    ``forbidden`` transitions (i, j) (j may be GOAL) are never taken: the planner adds those
-    it could not draw as a continuous path on M and searches again.  ``edge_costs`` memoises
-    c between chart centres across searches of one atlas with one cost (the caller keeps it
-    as long as both); the costs of a chart's edges are computed in one vectorised call.  With
+    A transition that ``cost`` does not allow (an infinite cost: it collides, or the planner
+    could not draw it) is never taken.  ``edge_costs`` memoises the metric between chart
+    centres (``cost.unchecked``) across searches of one atlas with one cost (the caller keeps
+    it as long as both); the metric of a chart's edges is computed in one vectorised call, and
+    each edge then asks ``cost.allowed``.  With
     ``goal`` None there is no goal: h is 0 and the search ends when the component of the start
     is exhausted (NO_PATH), or with its budget.
     """
@@ -153,17 +153,18 @@ def best_first_search(
         return h_cache[i]
 
     def relax_all(i: int, js: list[int]) -> None:
-        """Relax the edges from chart i to charts js (costs from the memo, or all at once)."""
+        """Relax the allowed edges from chart i to charts js (the metric from the memo)."""
+        centre = atlas.charts[i].center
         todo = [j for j in js if (i, j) not in memo]
         if todo:
-            steps = cost.many(atlas.charts[i].center, atlas.centers[todo])
+            steps = cost.unchecked.many(centre, atlas.centers[todo])
             memo.update(zip(((i, j) for j in todo), steps.tolist()))
         for j in js:
-            relax(i, j, memo[(i, j)])
+            if cost.allowed(centre, atlas.charts[j].center):
+                relax(i, j, memo[(i, j)])
 
     def relax(i: int, j: int, step: float) -> None:
-        if (i, j) not in forbidden:
-            _relax(g, hops, parent, heap, tie, priority, i, j, step)
+        _relax(g, hops, parent, heap, tie, priority, i, j, step)
 
     def priority(i: int, g_i: float) -> float:
         if strategy is Strategy.ASTAR:
@@ -205,8 +206,8 @@ def best_first_search(
             goal_checked.add(i)
             if may_cover_goal(i) and reaches_goal(atlas, chart, goal):
                 relax(i, GOAL, cost(chart.center, goal))
-            elif limits.goal_tolerance > 0.0 and cost(chart.center, goal) <= limits.goal_tolerance:
-                relax(i, GOAL, 0.0)
+            elif limits.goal_tolerance > 0.0 and h(i) <= limits.goal_tolerance:
+                relax(i, GOAL, 0.0)     # the path ends at this chart's centre
                 near_goal.add(i)
         if grow and not chart.expanded:
             try:

@@ -2,24 +2,32 @@
 The planner beside a sampling peer, in one run: Greedy Best-First, A* and OMPL's RRTConnect.
 
     .venv/bin/pip install -r requirements-bench.txt      # OMPL (benchmark only)
-    .venv/bin/python bench/peer.py [--repeats N] [--astar-6d-cap S] [--json FILE] [--only IDS]
+    .venv/bin/python bench/peer.py [--repeats N] [--collisions shipped|off] [--astar-6d-cap S]
+                                   [--json FILE] [--only IDS]
 
 Rows: the Table I queries of the issue (Robot 1 q_s -> q_g and theta = 0 -> q_g, Robot 2
 q1 -> q2, q2 -> q3 on the sphere, with free torsion (3-D) and free-flying (6-D)), proofs of
 non-existence on the two 2-D maps, and queries answered from a kept atlas.  Every repetition
-runs every row, and within a row GBF, A* and RRTConnect one after the other (interleaved, so
-the shared machine's load falls on all of them alike); times are in-process wall seconds of
-one query (a fresh Planner each time; for kept rows, the second query of one Planner), and
-the table gives medians and the ratios to RRTConnect's median.
+runs every row, and within a row GBF, A* and both RRTConnect peers one after the other
+(interleaved, so the shared machine's load falls on all of them alike); times are in-process
+wall seconds of one query (a fresh Planner each time, the compiled kernels loaded once before
+any timing), and the table gives medians and the ratios to each peer's median.
 
 RRTConnect (OMPL 2.0.1 from PyPI) plans on the same model: the constraint's parameters
 (periodic ones as SO(2), positions weighted 1/rho as in the planner's metric), a state is
-valid when J is regular and every margin is at least the margin floor of its interval (the
-planner's C), checked at every 0.001 of the space's extent; the time is that of its first
-solution, with no proof of non-existence and no continuity between its checks.  Its state
-check is by default the compiled kernel the atlas itself uses (the strongest peer this model
-allows); ``--rrt-check numpy`` uses the numpy model (feasibility.evaluate), as the issue's
-measurements did.
+valid when J is regular, every margin is at least the margin floor of its interval (the
+planner's C) and, with the shipped collision model, the pose is collision-free; states are
+checked at every 0.001 of the space's extent, and the time is that of its first solution, with
+no proof of non-existence and no continuity between its checks.  Two peers, in the same run:
+``rrtc`` checks the margins with the compiled kernel the atlas itself uses (the strongest peer
+this model allows), ``rrtc_numpy`` with the numpy model (feasibility.evaluate), as the issue's
+measurements did.  The collision model has no compiled form: both peers query it as the
+planner's verification does.
+
+Kept rows: ``cover`` charts the component of a query (not timed), then each of the config's
+queries in that component is planned once from it, in turn (start and goal in charts already
+built); every repetition covers anew.  Planning, path drawing, smoothing and verification are
+timed, as ``stats.wall_time`` has them.
 """
 
 from __future__ import annotations
@@ -39,6 +47,10 @@ from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 import numpy as np
 
+#: Robot 1's slice, a pose in another component than q_g (collision-free), and Robot 2's sphere,
+#: two poses in different components of its lower lobes (an independent grid says so, with and
+#: without the shipped collision model: test/test_planner.py, test/test_atlas_files.py)
+SLICE_ISLAND, SPHERE_ISLANDS = [0.8378, 2.0885], ([1.5708, -0.781], [-0.5236, -0.781])
 #: id -> (config, start, goal, constraint variant, kind); starts and goals are query names or
 #: constraint parameters of the config's constraint
 ROWS = {
@@ -48,51 +60,60 @@ ROWS = {
     'r2_q2_q3': ('robot2_sphere', 'q2', 'q3', None, 'path'),
     'r2_q2_q3_3d': ('robot2_sphere', 'q2', 'q3', 'sphere-free-torsion', 'path'),
     'r2_q2_q3_6d': ('robot2_sphere', 'q2', 'q3', 'free', 'path'),
-    'no_path_sphere': ('robot2_sphere', [1.571, -0.541], [-0.524, -0.541], None, 'no_path'),
-    'no_path_slice_island': ('robot1_slice', [2.33, 2.323], 'q_g', None, 'no_path'),
-    'no_path_slice_main': ('robot1_slice', 'q_g', [2.33, 2.323], None, 'no_path'),
-    'no_path_slice_strip': ('robot1_slice', [-1.9373, 1.4288], [-1.8893, 1.4725], None,
-                            'no_path'),
-    'kept_r1_qs_qg': ('robot1_slice', 'q_s', 'q_g', None, 'kept'),
-    'kept_r2_q2_q3': ('robot2_sphere', 'q2', 'q3', None, 'kept'),
+    'no_path_sphere': ('robot2_sphere', *SPHERE_ISLANDS, None, 'no_path'),
+    'no_path_slice_island': ('robot1_slice', SLICE_ISLAND, 'q_g', None, 'no_path'),
+    'no_path_slice_main': ('robot1_slice', 'q_g', SLICE_ISLAND, None, 'no_path'),
+    'kept_robot1': ('robot1_slice', 'q_g', ['q_s', 'q_g', 'q_s_prime', 'q_g', 'q_s_second'],
+                    None, 'kept'),
+    'kept_robot2': ('robot2_sphere', 'q2', ['q1', 'q2', 'q3', 'q1'], None, 'kept'),
 }
+PEERS = ('rrtc', 'rrtc_numpy')
 
 
 def _query(config, value) -> np.ndarray:
     return config.queries[value] if isinstance(value, str) else np.asarray(value, float)
 
 
-def _planner(row: tuple, strategy: str, timeout: float):
-    name, start, goal, variant = row[:4]
-    config = load_config(shipped_config_path(name))
-    return planner_for(config, variant, {'strategy': strategy, 'timeout': timeout,
-                                         'max_charts': 10_000_000},
-                       _query(config, start), _query(config, goal))
+def _planner(row: tuple, strategy: str, timeout: float, collisions: bool, *waypoints):
+    config = load_config(shipped_config_path(row[0]))
+    planner, *lams = planner_for(config, row[3], {'strategy': strategy, 'timeout': timeout,
+                                                  'max_charts': 10_000_000},
+                                 *(_query(config, w) for w in waypoints))
+    if not collisions:
+        planner.set_collision(None)
+    return planner, lams
 
 
-def run_ours(row: tuple, strategy: str, timeout: float) -> dict:
-    planner, start, goal = _planner(row, strategy, timeout)
-    start, goal = ConstraintParams(start), ConstraintParams(goal)
-    if row[4] == 'kept':  # build the atlas first, then time the query answered from it
-        planner.plan(start, goal)
-    t0 = time.perf_counter()
-    result = planner.plan(start, goal)
-    seconds = time.perf_counter() - t0
-    return {'status': result.status.value, 'seconds': seconds,
-            'charts': result.stats.get('charts_created'),
-            'kept_atlas': result.stats.get('kept_atlas'),
-            'cost': result.cost if result.success else None}
+def run_ours(row: tuple, strategy: str, timeout: float, collisions: bool) -> list[dict]:
+    """Plan one row: one entry, or one per kept query."""
+    if row[4] == 'kept':
+        planner, lams = _planner(row, strategy, timeout, collisions, row[1], *row[2])
+        planner.cover(ConstraintParams(lams[0]))
+        legs = list(zip(lams[1:-1], lams[2:]))
+    else:
+        planner, (start, goal) = _planner(row, strategy, timeout, collisions, row[1], row[2])
+        legs = [(start, goal)]
+    out = []
+    for start, goal in legs:
+        t0 = time.perf_counter()
+        result = planner.plan(ConstraintParams(start), ConstraintParams(goal))
+        out.append({'status': result.status.value, 'seconds': time.perf_counter() - t0,
+                    'charts': result.stats.get('charts_created'),
+                    'kept_atlas': result.stats.get('kept_atlas'),
+                    'cost': result.cost if result.success else None})
+    return out
 
 
-def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = 'kernel') -> dict:
+def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str,
+                   collisions: bool) -> dict:
     from ompl import base as ob, geometric as og, util as ou
 
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(seed)
-    planner, start, goal = _planner(row, 'gbf', timeout)
+    planner, (start, goal) = _planner(row, 'gbf', timeout, collisions, row[1], row[2])
     con, m = planner.constraint, planner.manifold
     model, widths = kernels.RobotArrays(planner.robot), m.ranges
-    floor = planner.settings.margin_floor
+    floor, collision = planner.settings.margin_floor, planner.collision
     lower, upper = np.array(con.param_lower, float), np.array(con.param_upper, float)
     space = ob.CompoundStateSpace()
     unbounded = ~np.isfinite(lower) | ~np.isfinite(upper)
@@ -119,11 +140,14 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = 'kernel')
 
     def valid(state) -> bool:
         p, tau = con.pose(read(state)[None])
-        if check == 'numpy':
+        if check == 'rrtc_numpy':
             ev = evaluate(planner.robot, p, tilt_torsion_to_matrix(tau))
-            return bool(ev.feasible[0] and np.all(ev.margins[0] / widths >= floor))
-        margins, det = kernels.margins_many(model, p, tau)
-        return bool(det[0] != 0.0 and np.all(margins[0] / widths >= floor))
+            ok = bool(ev.feasible[0] and np.all(ev.margins[0] / widths >= floor))
+        else:
+            margins, det = kernels.margins_many(model, p, tau)
+            ok = bool(det[0] != 0.0 and np.all(margins[0] / widths >= floor))
+        return ok and (collision is None
+                       or bool(collision.query(p, tilt_torsion_to_matrix(tau)).collision_free[0]))
 
     def state_of(lam: np.ndarray):
         state = space.allocState()
@@ -146,58 +170,64 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str = 'kernel')
     return {'status': 'found' if exact else 'timeout', 'seconds': seconds}
 
 
+def _fmt(value, digits=3) -> str:
+    return '-' if value is None else f'{value:.{digits}f}'
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=5)
     parser.add_argument('--timeout', type=float, default=120.0, help='per run [s]')
     parser.add_argument('--astar-6d-cap', type=float, default=60.0,
                         help='cap of the 6-D A* row [s] (the goal: 60 s; the paper: > 6000 s)')
+    parser.add_argument('--collisions', choices=('shipped', 'off'), default='shipped',
+                        help="the configs' collision model (default), or none: the wrench-"
+                             'feasible C of the paper and of the issue')
     parser.add_argument('--json', type=Path, default=Path('bench/peer.json'))
     parser.add_argument('--only', help='comma-separated row ids')
-    parser.add_argument('--rrt-check', choices=('kernel', 'numpy'), default='kernel',
-                        help="RRTConnect's state check: the compiled kernel the atlas uses "
-                             '(default, ~10 us) or feasibility.evaluate (numpy, ~150 us)')
     args = parser.parse_args(argv)
+    collisions = args.collisions == 'shipped'
     chosen = args.only.split(',') if args.only else list(ROWS)
     runs: dict[str, dict[str, list[dict]]] = {r: {} for r in chosen}
     # load the compiled kernels and OMPL once, outside every timing
-    run_ours(ROWS['r2_q1_q2'], 'gbf', args.timeout)
-    run_rrtconnect(ROWS['r2_q1_q2'], args.timeout, seed=0)
+    run_ours(ROWS['r2_q1_q2'], 'gbf', args.timeout, collisions)
+    for peer in PEERS:
+        run_rrtconnect(ROWS['r2_q1_q2'], args.timeout, 0, peer, collisions)
     for rep in range(args.repeats):
         for rid in chosen:
             row = ROWS[rid]
-            entrants = ['gbf', 'astar'] + (['rrtconnect'] if row[4] == 'path' else [])
-            for who in entrants:
-                if who == 'rrtconnect':
-                    out = run_rrtconnect(row, args.timeout, 1 + rep, args.rrt_check)
+            for who in ['gbf', 'astar'] + (list(PEERS) if row[4] == 'path' else []):
+                if who in PEERS:
+                    out = [run_rrtconnect(row, args.timeout, 1 + rep, who, collisions)]
                 else:
-                    six_d_astar = row[3] == 'free' and who == 'astar'
-                    out = run_ours(row, who, args.astar_6d_cap if six_d_astar else args.timeout)
-                runs[rid].setdefault(who, []).append(out)
-                print(f"rep {rep + 1} {rid:22} {who:10} {out['status']:10} "
-                      f"{out['seconds']:8.3f} s", file=sys.stderr, flush=True)
+                    cap = args.astar_6d_cap if row[3] == 'free' and who == 'astar' else None
+                    out = run_ours(row, who, cap or args.timeout, collisions)
+                runs[rid].setdefault(who, []).extend(out)
+                print(f'rep {rep + 1} {rid:22} {who:10} '
+                      + ' '.join(f"{o['status']} {o['seconds']:.3f}s" for o in out),
+                      file=sys.stderr, flush=True)
     table = []
-    header = (f"{'row':22} {'GBF s':>8} {'A* s':>8} {'RRTC s':>8} {'GBF/RRTC':>9} "
-              f"{'A*/RRTC':>8}  status (GBF, A*, RRTC)")
+    header = (f"{'row':22} {'GBF s':>8} {'A* s':>8} {'RRTC s':>8} {'RRTCnp s':>8} "
+              f"{'GBF/RRTC':>9} {'A*/RRTC':>8} {'GBF/np':>7} {'A*/np':>7}  status (GBF, A*)")
+    print(f'collisions: {args.collisions}; medians of {args.repeats} (kept rows: of every '
+          'query of every repetition)')
     print(header)
     print('-' * len(header))
     for rid in chosen:
         med = {who: statistics.median(r['seconds'] for r in rs) for who, rs in runs[rid].items()}
         statuses = {who: sorted({r['status'] for r in rs}) for who, rs in runs[rid].items()}
-        rrtc = med.get('rrtconnect')
-        ratio = {who: (med[who] / rrtc if rrtc else None) for who in ('gbf', 'astar')}
+        ratio = {f'{who}/{peer}': (med[who] / med[peer] if peer in med else None)
+                 for who in ('gbf', 'astar') for peer in PEERS}
         table.append({'row': rid, 'config': ROWS[rid][0], 'kind': ROWS[rid][4],
-                      'median_seconds': med, 'ratio_to_rrtconnect': ratio,
-                      'statuses': statuses, 'runs': runs[rid]})
-
-        def fmt(value, digits=3):
-            return '-' if value is None else f'{value:.{digits}f}'
-        print(f"{rid:22} {fmt(med['gbf']):>8} {fmt(med['astar']):>8} {fmt(rrtc):>8} "
-              f"{fmt(ratio['gbf'], 2):>9} {fmt(ratio['astar'], 2):>8}  "
-              f"{'/'.join(statuses['gbf'])}, {'/'.join(statuses['astar'])}, "
-              f"{'/'.join(statuses.get('rrtconnect', ['-']))}")
+                      'median_seconds': med, 'ratios': ratio, 'statuses': statuses,
+                      'runs': runs[rid]})
+        print(f"{rid:22} {_fmt(med['gbf']):>8} {_fmt(med['astar']):>8} "
+              f"{_fmt(med.get('rrtc')):>8} {_fmt(med.get('rrtc_numpy')):>8} "
+              f"{_fmt(ratio['gbf/rrtc'], 2):>9} {_fmt(ratio['astar/rrtc'], 2):>8} "
+              f"{_fmt(ratio['gbf/rrtc_numpy'], 2):>7} {_fmt(ratio['astar/rrtc_numpy'], 2):>7}  "
+              f"{'/'.join(statuses['gbf'])}, {'/'.join(statuses['astar'])}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({'repeats': args.repeats, 'rrt_check': args.rrt_check,
+    args.json.write_text(json.dumps({'repeats': args.repeats, 'collisions': args.collisions,
                                      'rows': table}, indent=1))
     print(f'wrote {args.json}')
     return 0

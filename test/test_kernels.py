@@ -2,9 +2,12 @@
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.manifold.conditioned_manifold import ConditionedNavigationManifold
+from cable_hexapod_planner.manifold.manifold import Manifold
 from cable_hexapod_planner.model import kernels
+from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
 from cable_hexapod_planner.model.feasibility import evaluate, margins_with_jacobian_many
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.robot import ModelError
 import numpy as np
 import pytest
 
@@ -97,3 +100,100 @@ def test_compiled_lift_is_the_graph_of_the_conditioned_manifold():
             np.testing.assert_allclose(dxi[:, j], fd, rtol=1e-5, atol=1e-6)
     off = m.lift_many_with_jacobian(np.array([[0.0, 0.0]]))[2]  # infeasible (test_planner)
     assert not off[0]
+
+
+def _constraints():
+    """Every shipped kind of pose constraint: slice, sphere (fixed and free torsion), free."""
+    sphere = ROBOT2.constraint
+    return [ROBOT1.constraint, sphere,
+            SphereConstraint(sphere.center, sphere.radius, free_torsion=True),
+            FreeConstraint()]
+
+
+@pytest.mark.parametrize('constraint', _constraints(), ids=lambda c: type(c).__name__)
+def test_compiled_pose_constraint_equals_constraints_py(constraint):
+    rng = np.random.default_rng(11)
+    lams = rng.uniform(-np.pi, np.pi, size=(50, constraint.dim))
+    kind, prm = kernels.constraint_arrays(constraint)
+    p, tau, d_pose = kernels.constraint_pose_many(kind, prm, lams)
+    want_p, want_tau = constraint.pose(lams)
+    np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tau, want_tau, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d_pose, constraint.pose_jacobian(lams), rtol=0, atol=1e-12)
+
+
+def _manifold_and_centres(cfg):
+    m = ConditionedNavigationManifold(cfg.robot, cfg.constraint)
+    return m, [m.lift(np.asarray(q, float)) for q in cfg.queries.values()]
+
+
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
+def test_compiled_projection_lands_where_the_generic_newton_does(cfg):
+    """
+    The compiled psi(u) lands where the generic Newton does.
+
+    On M, over u in the chart, and at the point the textbook Newton on
+    [F(x); B^T (x - c) - u] = 0 (Manifold.project) converges to.
+    """
+    m, centres = _manifold_and_centres(cfg)
+    rng = np.random.default_rng(5)
+    agreed = 0
+    for c in centres:
+        basis = m.tangent_basis(c)
+        for _ in range(6):
+            u = rng.normal(scale=0.05, size=basis.shape[1])
+            got = m.project(c, basis, u, tol=1e-11, max_iter=30, max_step=0.5)
+            want = Manifold.project(m, c, basis, u, tol=1e-11, max_iter=30)
+            assert got.converged == want.converged
+            if got.converged:
+                agreed += 1
+                assert np.max(np.abs(m.F(got.x))) < 1e-9
+                np.testing.assert_allclose(basis.T @ m.difference(got.x, c), u, atol=1e-10)
+                np.testing.assert_allclose(m.difference(got.x, want.x), 0.0, atol=1e-8)
+    assert agreed >= 3 * len(centres)
+
+
+def test_compiled_projection_of_a_guess_off_the_c_space_fails():
+    """A first guess c + B u whose lambda is off C: not converged, no iteration, x the guess."""
+    m, centres = _manifold_and_centres(ROBOT1)
+    c = centres[0]
+    basis = m.tangent_basis(c)
+    for length in np.linspace(0.1, 3.0, 30):
+        u = np.array([length, 0.0])
+        guess = c + basis @ u
+        if not m.lift_many_with_jacobian(m.params(guess)[None])[2][0]:
+            break
+    else:
+        pytest.fail('no guess off C found along the first tangent direction')
+    out = m.project(c, basis, u, tol=1e-10, max_iter=30, max_step=np.inf)
+    assert not out.converged and out.iterations == 0
+    np.testing.assert_array_equal(out.x, guess)
+
+
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
+def test_compiled_edge_check_equals_the_numpy_model(cfg):
+    """connects_many: every sample of the segment regular, det J of one sign, margins >= floor."""
+    m, centres = _manifold_and_centres(cfg)
+    rng = np.random.default_rng(8)
+    xa, xb = [], []
+    for c in centres:
+        for _ in range(15):
+            lam = m.params(c) + rng.normal(scale=0.6, size=m.params(c).shape)
+            try:
+                other = m.lift(lam)
+            except ModelError:
+                continue
+            xa.append(c)
+            xb.append(other)
+    xa, xb = np.array(xa), np.array(xb)
+    got = m.connects_many(xa, xb)
+    want = []
+    for a, b in zip(xa, xb):
+        p, tau = cfg.constraint.pose(m.segment_params(a, b))
+        ev = evaluate(cfg.robot, p, tilt_torsion_to_matrix(tau))
+        regular = bool(ev.nonsingular.all()
+                       and (np.all(ev.det_J > 0.0) or np.all(ev.det_J < 0.0)))
+        want.append(regular and bool(np.all(ev.margins / m.ranges >= m.margin_floor)))
+    np.testing.assert_array_equal(got, want)
+    assert 0 < got.sum() < len(got)  # both verdicts occur
+    assert m.connects(xa[0], xb[0]) == got[0]

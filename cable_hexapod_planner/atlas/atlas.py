@@ -111,12 +111,12 @@ class Atlas:
             basis = self.manifold.tangent_basis(center)
         chart = Chart(len(self.charts), center, basis, self.params.radius,
                       Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
-        for other in self.nearby(chart.center, 2.0 * self.params.radius):
+        others = self.nearby(chart.center, 2.0 * self.params.radius)
+        for other, linked in zip(others, self._linkable(chart, others, parent)):
             if should_stop():
                 self.consistent = False
                 raise AtlasInterrupted('stopped while adding a chart')
-            if other is parent or (self._compatible(chart, other)
-                                   and self.manifold.connects(other.center, chart.center)):
+            if linked:
                 self._clip_pair(chart, other)
         self._clip_box(chart)
         self.insert(chart)
@@ -161,16 +161,33 @@ class Atlas:
                     best, best_d = chart, d
         return best
 
-    def _compatible(self, a: Chart, b: Chart) -> bool:
+    def _linkable(self, chart: Chart, others: list[Chart], parent: Chart | None) -> np.ndarray:
         """
-        Tell whether two nearby charts map the same sheet of M (Henderson's neighbour test).
+        Tell for each nearby chart whether it becomes a neighbour of ``chart`` (all at once).
 
-        The segment between them is checked by the manifold's ``connects`` as well.
+        The parent always does; any other must map the same sheet of M (Henderson's neighbour
+        test: tangent spaces within max_tangent_angle, each centre within epsilon of the other's
+        tangent plane), and the manifold must connect its centre to the new one.
         """
-        eps = self.params.epsilon
-        return (tangent_cosine(a.basis, b.basis) >= self._cos_max
-                and a.distance_to_tangent(self.manifold, b.center) <= eps
-                and b.distance_to_tangent(self.manifold, a.center) <= eps)
+        if not others:
+            return np.zeros(0, dtype=bool)
+        m, eps = self.manifold, self.params.epsilon
+        centers = np.array([o.center for o in others])
+        bases = np.array([o.basis for o in others])
+        cosines = np.linalg.svd(chart.basis.T @ bases, compute_uv=False).min(axis=-1)
+        to_others = m.difference(centers, chart.center)
+        off_mine = to_others - (to_others @ chart.basis) @ chart.basis.T
+        to_mine = m.difference(chart.center[None], centers)
+        off_theirs = to_mine - np.einsum('ek,enk->en', np.einsum('en,enk->ek', to_mine, bases),
+                                         bases)
+        is_parent = np.array([o is parent for o in others])
+        linked = (~is_parent & (cosines >= self._cos_max)
+                  & (np.linalg.norm(off_mine, axis=1) <= eps)
+                  & (np.linalg.norm(off_theirs, axis=1) <= eps))
+        if linked.any():
+            linked[linked] = m.connects_many(centers[linked],
+                                             np.broadcast_to(chart.center, centers[linked].shape))
+        return linked | is_parent
 
     def _clip_box(self, chart: Chart) -> None:
         """

@@ -18,6 +18,7 @@ cuts in the order they were made.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 
@@ -45,12 +46,27 @@ class Polytope:
         self._coords[:self._n] = corners * half_width
         self._faces[:self._n] = 2 * np.arange(dim) + (corners > 0)
         self._alive[:self._n] = True
+        self._live = self._n
         self._link_all()
-        self.normals = np.zeros((0, dim))
-        self.offsets = np.zeros(0)
-        self.n_cuts = 0
+        self._cuts: list[np.ndarray] = []
+        self._cut_offsets: list[float] = []
 
     # -- views -------------------------------------------------------------------------------
+    @property
+    def n_cuts(self) -> int:
+        """Return the number of cuts made (each a face numbered 2k + its rank)."""
+        return len(self._cut_offsets)
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Return the unit normals of the cuts, one per row (A of A u <= b)."""
+        return np.array(self._cuts, dtype=float).reshape(-1, self.dim)
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Return the offsets of the cuts (b of A u <= b)."""
+        return np.array(self._cut_offsets, dtype=float)
+
     @property
     def vertices(self) -> np.ndarray:
         """Return the vertices, one per row."""
@@ -100,24 +116,25 @@ class Polytope:
         out._faces = np.zeros((max(2 * n, 16), dim), dtype=np.int64)
         out._alive = np.zeros(max(2 * n, 16), dtype=bool)
         out._coords[:n], out._faces[:n], out._alive[:n] = vertices, faces, True
-        out._n = n
-        out.normals = np.array(normals, dtype=float).reshape(-1, dim)
-        out.offsets = np.array(offsets, dtype=float).reshape(-1)
-        out.n_cuts = len(out.offsets)
+        out._n = out._live = n
+        out._cuts = list(np.array(normals, dtype=float).reshape(-1, dim))
+        out._cut_offsets = np.array(offsets, dtype=float).reshape(-1).tolist()
         out._link_all()
         return out
 
     # -- clipping ------------------------------------------------------------------------------
     def clip(self, normal: np.ndarray, offset: float) -> bool:
         """Intersect with {u : normal . u <= offset}; returns whether any vertex was removed."""
-        scale = float(np.linalg.norm(normal))
+        normal = np.asarray(normal, dtype=float)
+        scale = math.sqrt(float(normal @ normal))
         if scale == 0.0:
             return False
-        normal = np.asarray(normal, dtype=float) / scale
+        normal = normal / scale
         offset = offset / scale
+        cuts = len(self._cut_offsets)
         # Deterministic perturbation keeps the polytope simple (see module docstring).
-        offset -= 1e-9 * (1.0 + abs(offset)) * (((self.n_cuts + 1) * 0.6180339887) % 1.0)
-        face = 2 * self.dim + self.n_cuts
+        offset -= 1e-9 * (1.0 + abs(offset)) * (((cuts + 1) * 0.6180339887) % 1.0)
+        face = 2 * self.dim + cuts
         if face >= kernels.MAX_FACES:
             raise ValueError(f'a polytope has at most {kernels.MAX_FACES} faces')
         while True:
@@ -132,12 +149,11 @@ class Polytope:
             self._link_all(removed * self.dim ** 2)
         if removed == 0:
             return False
+        self._live += n - self._n - removed
         self._n = n
-        self.n_cuts += 1
-        self.normals = np.vstack([self.normals, normal])
-        self.offsets = np.append(self.offsets, offset)
-        live = int(np.count_nonzero(self._alive[:n]))
-        if n > 2 * max(live, 16):
+        self._cuts.append(normal)
+        self._cut_offsets.append(offset)
+        if n > 2 * max(self._live, 16):
             self._compact()
         return True
 
@@ -157,8 +173,7 @@ class Polytope:
         With room for as many again and ``extra`` more: small tables stay in cache (lookups
         are random accesses, and a six-dimensional chart has thousands of vertices).
         """
-        live = int(np.count_nonzero(self._alive[:self._n]))
-        self._edges = kernels.EdgeTable(live * self.dim + extra)
+        self._edges = kernels.EdgeTable(self._live * self.dim + extra)
         e = self._edges
         kernels.link_all(e.keys, e.slots, e.used, self._faces, self._alive, self._n)
 

@@ -1,9 +1,20 @@
 """
-Compiled (numba) lift of the conditioned navigation manifold: X(lam) and dX/dlam in one call.
+Compiled (numba) lift, projection and edge check of the conditioned navigation manifold.
 
 The layout is that of :class:`~.conditioned_manifold.ConditionedNavigationManifold`
-(x = (lam * scale, p / rho, tau, -w log(y)), y = margins / ranges); the margins and their pose
-Jacobian come from :func:`~..model.kernels.pose_margins`, pose by pose.
+(x = (lam * scale, p / rho, tau, -w log(y)), y = margins / ranges), with the pose
+Omega(lam) of :func:`~..model.kernels.constraint_pose` and the margins and their pose Jacobian
+of :func:`~..model.kernels.pose_margins`, pose by pose.  The kernels take the manifold's
+constants as :class:`ManifoldArrays` (the robot's, then the manifold's own).
+
+Profiled on a proof of non-existence on Robot 1's slice (896 charts), a chart cost about 1.8
+ms after the margins were compiled, most of it numpy's per-call overhead on one point: the
+Newton projections (a lift per iterate: the constraint's pose, its Jacobian, the margins,
+about 30 us each) and the edge checks (about 75 us for a handful of samples).  Here each is
+one call: the whole Newton iteration of :meth:`~.conditioned_manifold.
+ConditionedNavigationManifold.project` (the same steps, halvings and stops), and the edge
+check of ``connects`` for many edges at once (stopping at an edge's first sample outside the
+search box).
 """
 
 from __future__ import annotations
@@ -11,64 +22,247 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.jit import njit
-from ..model.kernels import JIT, pose_margins, RobotArrays
+from ..model.kernels import (constraint_arrays, constraint_pose, JIT, lu_factor, lu_solve,
+                             pose_margins, RobotArrays)
+from ..model.robot import HexapodRobot
+
+
+class ManifoldArrays:
+    """The constants the kernels take, in their order: the robot's, then the manifold's."""
+
+    def __init__(self, robot: HexapodRobot, constraint, lam_scale: np.ndarray, rho: float,
+                 ranges: np.ndarray, slack_weight: float, periodic: np.ndarray) -> None:
+        kind, prm = constraint_arrays(constraint)
+        self.args = RobotArrays(robot).args + (
+            np.int64(kind), prm, np.ascontiguousarray(lam_scale, dtype=np.float64),
+            float(rho), np.ascontiguousarray(ranges, dtype=np.float64), float(slack_weight),
+            np.ascontiguousarray(periodic, dtype=np.bool_))
 
 
 @njit(**JIT)
-def _lift_batch(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau, d_pose,
-                lams, lam_scale, rho, ranges, weight, periodic, x, dx, ok):
-    batch, k = lams.shape
+def _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm, lam_scale,
+          rho, ranges, weight, periodic, lam, x, dx):
+    """Write X(lam) into x (n,) and dX/dlam into dx (n, k); True if lam is on M."""
+    k = lam.shape[0]
+    p = np.empty(3)
+    tau = np.empty(3)
+    d_pose = np.empty((6, k))
+    constraint_pose(kind, prm, lam, p, tau, d_pose)
     margins = np.empty(24)
     dmargins = np.empty((24, 6))
-    for b in range(batch):
-        det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
-                           p[b], tau[b], margins, dmargins, True)
-        good = det != 0.0
-        for i in range(24):
-            if not margins[i] > 0.0:
-                good = False
-        ok[b] = good
-        for j in range(k):
-            x[b, j] = lams[b, j] * lam_scale[j]
+    det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
+                       margins, dmargins, True)
+    good = det != 0.0
+    for i in range(24):
+        if not margins[i] > 0.0:
+            good = False
+    for j in range(k):
+        x[j] = lam[j] * lam_scale[j]
+    for a in range(3):
+        x[k + a] = p[a] / rho
+        x[k + 3 + a] = tau[a]
+    for i in range(24):
+        x[k + 6 + i] = -weight * np.log(margins[i] / ranges[i]) if good else 0.0
+    for j in range(x.shape[0]):
+        if periodic[j]:
+            x[j] = (x[j] + np.pi) % (2.0 * np.pi) - np.pi
+    dx[:, :] = 0.0
+    for j in range(k):
+        dx[j, j] = lam_scale[j]
         for a in range(3):
-            x[b, k + a] = p[b, a] / rho
-            x[b, k + 3 + a] = tau[b, a]
-        for i in range(24):
-            x[b, k + 6 + i] = -weight * np.log(margins[i] / ranges[i]) if good else 0.0
-        for j in range(x.shape[1]):
-            if periodic[j]:
-                x[b, j] = (x[b, j] + np.pi) % (2.0 * np.pi) - np.pi
-        dx[b, :, :] = 0.0
-        for j in range(k):
-            dx[b, j, j] = lam_scale[j]
-            for a in range(3):
-                dx[b, k + a, j] = d_pose[b, a, j] / rho
-                dx[b, k + 3 + a, j] = d_pose[b, 3 + a, j]
-            if good:
-                for i in range(24):
-                    s = 0.0
-                    for a in range(6):
-                        s += dmargins[i, a] * d_pose[b, a, j]
-                    dx[b, k + 6 + i, j] = -weight * s / margins[i]
+            dx[k + a, j] = d_pose[a, j] / rho
+            dx[k + 3 + a, j] = d_pose[3 + a, j]
+        if good:
+            for i in range(24):
+                s = 0.0
+                for a in range(6):
+                    s += dmargins[i, a] * d_pose[a, j]
+                dx[k + 6 + i, j] = -weight * s / margins[i]
+    return good
 
 
-def lift_many(model: RobotArrays, p: np.ndarray, tau: np.ndarray, d_pose: np.ndarray,
-              lams: np.ndarray, lam_scale: np.ndarray, rho: float, ranges: np.ndarray,
-              weight: float, periodic: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@njit(**JIT)
+def _lift_batch(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                lam_scale, rho, ranges, weight, periodic, lams, x, dx, ok):
+    for b in range(lams.shape[0]):
+        ok[b] = _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                      lam_scale, rho, ranges, weight, periodic, lams[b], x[b], dx[b])
+
+
+def lift_many(arrays: ManifoldArrays,
+              lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Return points x (B, n) and tangents dx/dlam (B, n, k) of the conditioned manifold.
+    Return points x (B, n) and tangents dx/dlam (B, n, k) of the manifold at lams (B, k).
 
-    At poses (p, tau) = Omega(lam) with dOmega/dlam ``d_pose``, x = (lam * scale, p / rho, tau,
-    -w log(y)), y = margins / ranges; and which are on M (J regular, every margin positive; the
-    slack rows of the others are 0).
+    And which are on M (J regular, every margin positive; the slack rows of the others are 0).
     """
     lams = np.ascontiguousarray(lams, dtype=np.float64)
     batch, k = lams.shape
     x = np.empty((batch, k + 30))
     dx = np.empty((batch, k + 30, k))
     ok = np.empty(batch, dtype=np.bool_)
-    _lift_batch(*model.args, np.ascontiguousarray(p, dtype=np.float64),
-                np.ascontiguousarray(tau, dtype=np.float64),
-                np.ascontiguousarray(d_pose, dtype=np.float64), lams, lam_scale, float(rho),
-                ranges, float(weight), periodic, x, dx, ok)
+    _lift_batch(*arrays.args, lams, x, dx, ok)
     return x, dx, ok
+
+
+@njit(**JIT)
+def _project(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+             lam_scale, rho, ranges, weight, periodic, x_c, basis, u, tol, max_iter, max_step,
+             x, dx):
+    """
+    Run the Newton projection of ConditionedNavigationManifold.project into x and dx.
+
+    Returns (converged, iterations, residual, lifted): lifted False when the first guess is
+    off M (x is then the guess itself).
+    """
+    n, k = basis.shape
+    lam = np.empty(k)
+    for j in range(n):
+        s = x_c[j]
+        for a in range(k):
+            s += basis[j, a] * u[a]
+        x[j] = s
+    for a in range(k):
+        lam[a] = x[a] / lam_scale[a]
+    if not _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                 lam_scale, rho, ranges, weight, periodic, lam, x, dx):
+        for j in range(n):
+            s = x_c[j]
+            for a in range(k):
+                s += basis[j, a] * u[a]
+            x[j] = s
+        return False, 0, np.inf, False
+    g = np.empty(k)
+    lhs = np.empty((k, k))
+    step = np.empty((k, 1))
+    piv = np.empty(k, dtype=np.int64)
+    trial = np.empty(k)
+    xt = np.empty(n)
+    dxt = np.empty((n, k))
+    res = np.inf
+    it = 0
+    for it in range(max_iter + 1):
+        previous = res
+        res = 0.0
+        for a in range(k):
+            s = -u[a]
+            for j in range(n):
+                d = x[j] - x_c[j]
+                if periodic[j]:
+                    d = (d + np.pi) % (2.0 * np.pi) - np.pi
+                s += basis[j, a] * d
+            g[a] = s
+            res = max(res, abs(s))
+        if res < tol:
+            return True, it, res, True
+        if it == max_iter or not res < previous:
+            break
+        for a in range(k):
+            for b in range(k):
+                s = 0.0
+                for j in range(n):
+                    s += basis[j, a] * dx[j, b]
+                lhs[a, b] = s
+            step[a, 0] = -g[a]
+        if lu_factor(lhs, piv) == 0.0:
+            break
+        lu_solve(lhs, piv, step)
+        moved = 0.0
+        finite = True
+        for a in range(k):
+            finite = finite and np.isfinite(step[a, 0])
+        for j in range(n):
+            s = 0.0
+            for a in range(k):
+                s += dx[j, a] * step[a, 0]
+            moved += s * s
+        if not (finite and np.sqrt(moved) <= max_step):
+            break
+        lifted = False
+        for _ in range(7):
+            for a in range(k):
+                trial[a] = lam[a] + step[a, 0]
+            if _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                     lam_scale, rho, ranges, weight, periodic, trial, xt, dxt):
+                lifted = True
+                break
+            for a in range(k):
+                step[a, 0] *= 0.5
+        if not lifted:
+            break
+        lam[:] = trial
+        x[:] = xt
+        dx[:, :] = dxt
+    return False, it, res, True
+
+
+def project(arrays: ManifoldArrays, center: np.ndarray, basis: np.ndarray, u: np.ndarray,
+            tol: float, max_iter: int,
+            max_step: float) -> tuple[np.ndarray, np.ndarray, bool, int, float, bool]:
+    """Return x, dx/dlam, converged, iterations, residual and lifted of :func:`_project`."""
+    n, k = basis.shape
+    x, dx = np.empty(n), np.empty((n, k))
+    converged, iterations, residual, lifted = _project(
+        *arrays.args, np.ascontiguousarray(center, dtype=np.float64),
+        np.ascontiguousarray(basis, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64),
+        float(tol), int(max_iter), float(max_step), x, dx)
+    return x, dx, bool(converged), int(iterations), float(residual), bool(lifted)
+
+
+@njit(**JIT)
+def _edges_in_box(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                  lam_scale, rho, ranges, weight, periodic, xa, xb, edge_step, floor, out):
+    """out[e]: the segment xa[e] -> xb[e] in the scaled lambda is in the search box."""
+    edges, k = xa.shape
+    lam = np.empty(k)
+    delta = np.empty(k)
+    p = np.empty(3)
+    tau = np.empty(3)
+    d_pose = np.empty((6, k))
+    margins = np.empty(24)
+    dmargins = np.empty((1, 1))
+    for e in range(edges):
+        length = 0.0
+        for a in range(k):
+            d = xb[e, a] - xa[e, a]
+            if periodic[a]:
+                d = (d + np.pi) % (2.0 * np.pi) - np.pi
+            delta[a] = d
+            length += d * d
+        count = int(np.ceil(np.sqrt(length) / edge_step)) + 2
+        ok = True
+        sign = 0.0
+        for i in range(count):
+            t = i / (count - 1)
+            for a in range(k):
+                lam[a] = (xa[e, a] + t * delta[a]) / lam_scale[a]
+            constraint_pose(kind, prm, lam, p, tau, d_pose)
+            det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
+                               p, tau, margins, dmargins, False)
+            if det == 0.0 or (sign != 0.0 and (det > 0.0) != (sign > 0.0)):
+                ok = False
+                break
+            sign = det
+            for j in range(24):
+                if not margins[j] / ranges[j] >= floor:
+                    ok = False
+                    break
+            if not ok:
+                break
+        out[e] = ok
+
+
+def edges_in_box(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_step: float,
+                 floor: float) -> np.ndarray:
+    """
+    Tell for each row e whether the segment in lambda from xa[e] to xb[e] is in the search box.
+
+    xa, xb (E, k) are the lambda blocks of points (scaled, angles wrapped), sampled every
+    ``edge_step`` with both ends (as ConditionedNavigationManifold.edge_params): every sample
+    regular with det J of one sign and every margin at least ``floor`` of its interval.
+    """
+    out = np.empty(len(xa), dtype=np.bool_)
+    _edges_in_box(*arrays.args, np.ascontiguousarray(xa, dtype=np.float64),
+                  np.ascontiguousarray(xb, dtype=np.float64), float(edge_step), float(floor),
+                  out)
+    return out

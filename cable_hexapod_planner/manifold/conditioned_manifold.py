@@ -37,7 +37,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .conditioned_kernels import lift_many
+from .conditioned_kernels import edges_in_box, lift_many, ManifoldArrays, project
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from ..model.constraints import ParametricConstraint
 from ..model.feasibility import margin_widths, margins_with_jacobian, N_MARGINS
@@ -86,6 +86,8 @@ class ConditionedNavigationManifold(Manifold):
         self.upper[self.blocks['slack']] = self.slack_weight * -np.log(self.margin_floor)
         self.ranges = margin_widths(robot)
         self._model = RobotArrays(robot)
+        self._arrays = ManifoldArrays(robot, constraint, self.lam_scale, self.rho, self.ranges,
+                                      self.slack_weight, self.periodic)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
     @property
@@ -114,15 +116,16 @@ class ConditionedNavigationManifold(Manifold):
     def lift_many_with_jacobian(
             self, lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """X (B, n) and dX/dlam (B, n, k) at many lam (B, k), and which of them are on M (B,)."""
-        p, tau = self.constraint.pose(lams)
-        d_pose = self.constraint.pose_jacobian(lams)
-        x, dx, ok = lift_many(self._model, p, tau, d_pose, lams, self.lam_scale, self.rho,
-                              self.ranges, self.slack_weight, self.periodic)
+        x, dx, ok = lift_many(self._arrays, lams)
         for i in np.flatnonzero(ok):
-            self._recent[self.params(x[i]).tobytes()] = (x[i], dx[i])
+            self._remember(x[i], dx[i])
+        return x, dx, ok
+
+    def _remember(self, x: np.ndarray, dx: np.ndarray) -> None:
+        """Keep a recent lift, by its normalised lambda."""
+        self._recent[self.params(x).tobytes()] = (x, dx)
         while len(self._recent) > _RECENT_LIFTS:
             self._recent.popitem(last=False)
-        return x, dx, ok
 
     def lift(self, lam: np.ndarray) -> np.ndarray:
         """
@@ -193,39 +196,14 @@ class ConditionedNavigationManifold(Manifold):
         Every iterate is exactly on M; a step that leaves the C-space (X undefined) is halved
         up to six times before the projection is declared failed.  So is a residual that stops
         decreasing: inside its basin Newton's residual falls at every step, and a projection
-        that leaves it would otherwise spend all ``max_iter`` iterations there.
+        that leaves it would otherwise spend all ``max_iter`` iterations there.  The iteration
+        is one compiled call (conditioned_kernels.py); the lift it ends on is remembered.
         """
-        u = np.asarray(u, float)
-        guess = center + basis @ u
-        lam = guess[self.blocks['lam']] / self.lam_scale
-        lifted = self.lift_with_jacobian(lam)
-        if lifted is None:
-            return Projection(guess, False, 0, np.inf)
-        x, dx = lifted
-        res = np.inf
-        for it in range(max_iter + 1):
-            g = basis.T @ self.difference(x, center) - u
-            previous, res = res, float(np.max(np.abs(g)))
-            if res < tol:
-                return Projection(x, True, it, res)
-            if it == max_iter or not res < previous:
-                break
-            try:
-                step = np.linalg.solve(basis.T @ dx, -g)
-            except np.linalg.LinAlgError:
-                break
-            if not (np.all(np.isfinite(step)) and np.linalg.norm(dx @ step) <= max_step):
-                break
-            for _ in range(7):
-                lifted = self.lift_with_jacobian(lam + step)
-                if lifted is not None:
-                    break
-                step = 0.5 * step
-            if lifted is None:
-                break
-            lam = lam + step
-            x, dx = lifted
-        return Projection(x, False, it, res)
+        x, dx, converged, iterations, residual, lifted = project(
+            self._arrays, center, basis, u, tol, max_iter, max_step)
+        if lifted:
+            self._remember(x, dx)
+        return Projection(x, converged, iterations, residual)
 
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """
@@ -318,7 +296,13 @@ class ConditionedNavigationManifold(Manifold):
         thinner than a chart; this check keeps such hops out of the atlas, and keeps every edge
         at the clearance the search box promises at the chart centres.
         """
-        return self._in_search_box(*self._segment(xa, xb, None)[3:])
+        return bool(self.connects_many(np.asarray(xa)[None], np.asarray(xb)[None])[0])
+
+    def connects_many(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Tell for each row i whether connects(xa[i], xb[i]); one compiled call for all."""
+        lam = self.blocks['lam']
+        return edges_in_box(self._arrays, np.asarray(xa)[:, lam], np.asarray(xb)[:, lam],
+                            self.edge_step, self.margin_floor)
 
     def clearance(self, xs: np.ndarray) -> np.ndarray:
         """Smallest margin of each point as a fraction of its limit interval (rows of xs)."""

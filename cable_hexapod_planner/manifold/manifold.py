@@ -172,6 +172,10 @@ class Manifold(ABC):
         """
         return True
 
+    def connects_many(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Tell for each row i whether ``connects(xa[i], xb[i])``."""
+        return np.array([self.connects(a, b) for a, b in zip(xa, xb)], dtype=bool)
+
     def interpolate(self, xa: np.ndarray, xb: np.ndarray, t: float) -> np.ndarray | None:
         """
         Return a point of M between xa (t = 0) and xb (t = 1).

@@ -11,18 +11,23 @@ factorisation shared by all right-hand sides.
 
 :func:`~.feasibility.evaluate` stays the independent model that every returned path is
 verified against; the kernels serve the manifold and the atlas only
-(:mod:`~..manifold.conditioned_kernels` builds the lift on :func:`pose_margins`).
+(:mod:`~..manifold.conditioned_kernels` builds the lift, the projection and the edge check on
+:func:`pose_margins` and :func:`constraint_pose`, the compiled Omega of the shipped pose
+constraints of constraints.py, tested against them).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
 from .feasibility import SINGULAR_TOL
 from .jit import njit
 from .robot import HexapodRobot
 
 JIT = {'cache': True, 'nogil': True, 'fastmath': False, 'error_model': 'numpy'}
+#: kinds of compiled pose constraint (:func:`constraint_pose`)
+SLICE, SPHERE, FREE = 0, 1, 2
 
 
 class RobotArrays:
@@ -33,6 +38,75 @@ class RobotArrays:
         self.args = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (
             robot.base_anchors, robot.platform_anchors, robot.tension_min, robot.tension_max,
             robot.length_min, robot.length_max, ell.center, ell.factor, ell.load_point))
+
+
+def constraint_arrays(constraint: ParametricConstraint) -> tuple[int, np.ndarray]:
+    """Return the kind and the parameters of a constraint's compiled pose (TypeError: none)."""
+    if isinstance(constraint, SliceConstraint):
+        return SLICE, np.r_[constraint.position, constraint.torsion].astype(np.float64)
+    if isinstance(constraint, SphereConstraint):
+        return SPHERE, np.r_[constraint.center, constraint.radius,
+                             float(constraint.free_torsion)].astype(np.float64)
+    if isinstance(constraint, FreeConstraint):
+        return FREE, np.zeros(0)
+    raise TypeError(f'no compiled pose for {type(constraint).__name__}')
+
+
+@njit(**JIT)
+def constraint_pose(kind, prm, lam, p, tau, d_pose):
+    """
+    Write Omega(lam) of Eq. 14 into p (3,), tau (3,) and dOmega/dlam into d_pose (6, k).
+
+    The pose of a constraint of ``kind`` with parameters ``prm`` (:func:`constraint_arrays`),
+    as ``pose`` and ``pose_jacobian`` of constraints.py compute it.
+    """
+    d_pose[:, :] = 0.0
+    if kind == SLICE:
+        for a in range(3):
+            p[a] = prm[a]
+        tau[0], tau[1], tau[2] = lam[0], lam[1], prm[3]
+        d_pose[3, 0] = 1.0
+        d_pose[4, 1] = 1.0
+    elif kind == SPHERE:
+        r = prm[3]
+        c1, s1 = np.cos(lam[0]), np.sin(lam[0])
+        c2, s2 = np.cos(lam[1]), np.sin(lam[1])
+        p[0] = prm[0] + r * (c2 * c1)
+        p[1] = prm[1] + r * (c2 * s1)
+        p[2] = prm[2] + r * -s2
+        tau[0], tau[1] = lam[0] - np.pi, 0.5 * np.pi - lam[1]
+        tau[2] = lam[2] if prm[4] != 0.0 else 0.0
+        d_pose[0, 0] = -r * c2 * s1
+        d_pose[1, 0] = r * c2 * c1
+        d_pose[0, 1] = -r * s2 * c1
+        d_pose[1, 1] = -r * s2 * s1
+        d_pose[2, 1] = -r * c2
+        d_pose[3, 0] = 1.0
+        d_pose[4, 1] = -1.0
+        if prm[4] != 0.0:
+            d_pose[5, 2] = 1.0
+    else:
+        for a in range(3):
+            p[a] = lam[a]
+            tau[a] = lam[3 + a]
+        for a in range(6):
+            d_pose[a, a] = 1.0
+
+
+@njit(**JIT)
+def _constraint_pose_batch(kind, prm, lams, p, tau, d_pose):
+    for b in range(lams.shape[0]):
+        constraint_pose(kind, prm, lams[b], p[b], tau[b], d_pose[b])
+
+
+def constraint_pose_many(kind: int, prm: np.ndarray,
+                         lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return p (B, 3), tau (B, 3) and dOmega/dlam (B, 6, k) at lams (B, k), compiled."""
+    lams = np.ascontiguousarray(lams, dtype=np.float64)
+    batch, k = lams.shape
+    p, tau, d_pose = np.empty((batch, 3)), np.empty((batch, 3)), np.empty((batch, 6, k))
+    _constraint_pose_batch(kind, prm, lams, p, tau, d_pose)
+    return p, tau, d_pose
 
 
 @njit(**JIT)
@@ -74,8 +148,8 @@ def _rotation(tau, rot, d_rot, with_derivatives):
 
 
 @njit(**JIT)
-def _lu(a, piv):
-    """In-place LU with partial pivoting of a 6 x 6 matrix; returns det(a)."""
+def lu_factor(a, piv):
+    """In-place LU with partial pivoting of a square matrix; returns det(a) (0: singular)."""
     n = a.shape[0]
     det = 1.0
     for k in range(n):
@@ -102,8 +176,8 @@ def _lu(a, piv):
 
 
 @njit(**JIT)
-def _lu_solve(lu, piv, b):
-    """Solve in place for every column of b (6, m) with the factors of :func:`_lu`."""
+def lu_solve(lu, piv, b):
+    """Solve in place for every column of b (n, m) with the factors of :func:`lu_factor`."""
     n = lu.shape[0]
     m = b.shape[1]
     for k in range(n):
@@ -158,7 +232,7 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
         scale *= col
     lu = jac.copy()
     piv = np.empty(6, dtype=np.int64)
-    det = _lu(lu, piv)
+    det = lu_factor(lu, piv)
     if not (np.isfinite(det) and abs(det) > SINGULAR_TOL * np.sqrt(scale)):
         margins[:] = np.nan
         if with_jacobian:
@@ -180,7 +254,7 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
         sol[3, j] = mx + r[1] * fz - r[2] * fy
         sol[4, j] = my + r[2] * fx - r[0] * fz
         sol[5, j] = mz + r[0] * fy - r[1] * fx
-    _lu_solve(lu, piv, sol)
+    lu_solve(lu, piv, sol)
     v = np.empty(6)
     for i in range(6):
         s = 0.0
@@ -237,7 +311,7 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
                 rhs[3, j] -= m0 * s
                 rhs[4, j] -= m1 * s
                 rhs[5, j] -= m2 * s
-        _lu_solve(lu, piv, rhs)
+        lu_solve(lu, piv, rhs)
         for i in range(6):
             dv = 0.0
             for j in range(1, 7):

@@ -19,6 +19,7 @@ from cable_hexapod_planner.files.params_file import load_config, shipped_config_
 from cable_hexapod_planner.model.feasibility import evaluate, margin_widths
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning import collisions
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.status import PlanStatus
@@ -129,17 +130,30 @@ def _grid_component(config, query: str, floor: float):
 
 
 @pytest.mark.parametrize('config, query', [(ROBOT2, 'q2'), (ROBOT1, 'q_g')])
-def test_a_covered_component_answers_every_query_in_it_from_the_atlas(config, query):
+def test_a_covered_component_answers_every_query_in_it_from_the_atlas(config, query,
+                                                                      monkeypatch):
     """
     Answer random queries of the component from the covered atlas, and prove the others.
 
     Queries between random poses of the component of an independent grid (at twice the margin
-    floor, so that no sample sits on the floor itself) are found with no new chart; a query to
-    another component is proved to have no path, also without a chart.
+    floor, so that no sample sits on the floor itself) are found with no new chart and no new
+    collision check of an edge (cover certified them all); a query to another component is
+    proved to have no path, also without a chart.
     """
-    p = planner(config)
+    p = Planner(config.robot, config.constraint, PlannerSettings.from_mapping(config.planner),
+                collision=config.collision)
+    assert p.collision is not None  # the shipped self-collision checks
     result = p.cover(ConstraintParams(config.queries[query]))
     assert result.status is PlanStatus.COVERED, result.message
+
+    centres = {c.center.tobytes() for c in p.atlas.charts}
+    certify = collisions.CollisionGuard._certify
+
+    def only_new_legs(guard, edges):  # the legs from the start and to the goal are new
+        assert not any(a.tobytes() in centres and b.tobytes() in centres
+                       and a.tobytes() != b.tobytes() for a, b in edges)
+        certify(guard, edges)
+    monkeypatch.setattr(collisions.CollisionGuard, '_certify', only_new_legs)
     charts = len(p.atlas)
     points = _grid_component(config, query, 2.0 * p.settings.margin_floor)
     rng = np.random.default_rng(5)

@@ -326,6 +326,14 @@ class CollisionGuard:
             self._certify(list(edges.values()))
         return self._verdicts[key]
 
+    def certify_all(self, edges: list[tuple[np.ndarray, np.ndarray]],
+                    batch: int = 256) -> None:
+        """Certify every edge (pair of points) without a verdict yet, in batches."""
+        unknown = list({self._key(xa, xb): (xa, xb) for xa, xb in edges
+                        if self._key(xa, xb) not in self._verdicts}.values())
+        for first in range(0, len(unknown), batch):
+            self._certify(unknown[first:first + batch])
+
     def _certify(self, edges: list[tuple[np.ndarray, np.ndarray]]) -> None:
         """Certify edges (pairs of points) in one batch."""
         known = [(self._ends.get(xa.tobytes()), self._ends.get(xb.tobytes())) for xa, xb in edges]

@@ -88,6 +88,8 @@ class Planner:
         self._memo_atlas: Atlas | None = None
         self._memos: dict[str, dict] = {}
         self.set_collision(collision)
+        if self.settings.atlas_file:
+            self._certify_atlas_edges()
 
     def set_collision(self, collision: CollisionModel | None) -> None:
         """
@@ -150,6 +152,10 @@ class Planner:
         manifold = self.manifold if same_manifold else self._manifold(settings)
         atlas = self._start_atlas(settings, manifold)
         self.settings, self.manifold, self.atlas = settings, manifold, atlas
+        if self._guard is not None:
+            self._guard.forget()
+        if settings.atlas_file:
+            self._certify_atlas_edges()
 
     def keeps_atlas(self, settings: PlannerSettings) -> bool:
         """
@@ -183,6 +189,18 @@ class Planner:
     def _manifold(self, settings: PlannerSettings) -> ConditionedNavigationManifold:
         return ConditionedNavigationManifold(self.robot, self.constraint,
                                              *self._manifold_arguments(settings))
+
+    def _certify_atlas_edges(self) -> None:
+        """
+        Give every edge of the kept atlas its collision verdict now, not at its first query.
+
+        After a cover, and when an atlas is read from a file: its queries then only look the
+        verdicts up.
+        """
+        if self._guard is not None:
+            charts = self.atlas.charts
+            self._guard.certify_all([(c.center, charts[j].center) for c in charts
+                                     for j in c.neighbours if j > c.index])
 
     def reset_atlas(self) -> None:
         """Forget every chart (and the collision verdicts of their edges)."""
@@ -365,8 +383,9 @@ class Planner:
         leaving it are proved to have no path without a new chart.  Otherwise BUDGET_EXCEEDED
         (also when some expansion was given up), TIMEOUT or CANCELLED with what was charted
         kept, or the refusal of the start, as :meth:`plan` refuses one.  The component is the
-        wrench-feasible one, collisions ignored: the atlas knows nothing of them, and queries
-        check their transitions for collisions as they relax them.
+        wrench-feasible one, collisions ignored: the atlas knows nothing of them.  Once it is
+        charted, every edge of the atlas is certified against the collision model (verdicts
+        the planner keeps until the scene changes), so that its queries only look them up.
         """
         t0 = time.monotonic()
         params = self._request_params(start, start, t0)
@@ -391,6 +410,7 @@ class Planner:
         if interrupted is not None:
             return interrupted
         if outcome.status is SearchStatus.NO_PATH:
+            self._certify_atlas_edges()
             return PlanResult(PlanStatus.COVERED, 'the connected component of the start is '
                               f'charted ({len(self.atlas)} charts)', stats=stats)
         return PlanResult(_SEARCH_TO_PLAN[outcome.status], outcome.message, stats=stats)

@@ -112,13 +112,17 @@ def _constraints():
 
 @pytest.mark.parametrize('constraint', _constraints(), ids=lambda c: type(c).__name__)
 def test_compiled_pose_constraint_equals_constraints_py(constraint):
+    """The pose blocks of the compiled lift: Omega(lam) and dOmega/dlam of constraints.py."""
     rng = np.random.default_rng(11)
     lams = rng.uniform(-np.pi, np.pi, size=(50, constraint.dim))
-    kind, prm = kernels.constraint_arrays(constraint)
-    p, tau, d_pose = kernels.constraint_pose_many(kind, prm, lams)
+    m = ConditionedNavigationManifold(ROBOT2.robot, constraint)
+    x, dx, _ = m.lift_many_with_jacobian(lams)  # pose rows are written on M or off it
+    p, tau = m.pose(x)
     want_p, want_tau = constraint.pose(lams)
     np.testing.assert_allclose(p, want_p, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tau, want_tau, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (tau - want_tau))), 0.0, atol=1e-12)
+    d_pose = np.concatenate([dx[:, m.blocks['position']] * m.rho, dx[:, m.blocks['angles']]],
+                            axis=1)
     np.testing.assert_allclose(d_pose, constraint.pose_jacobian(lams), rtol=0, atol=1e-12)
 
 

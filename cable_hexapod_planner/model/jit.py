@@ -5,6 +5,11 @@ numba's configuration module imports yaml, when it is installed, to read an opti
 ``.numba_config.yaml`` in the working directory.  The planning core loads no YAML (the files/
 adapter alone does: test/test_layering.py), so yaml is hidden while numba loads: numba then
 reads its NUMBA_* environment variables as always, and no ``.numba_config.yaml``.
+
+The kernels are cached on disk (``cache=True``, in ``__pycache__``), and numba checks a cached
+kernel against its own source file only: a kernel of manifold/ that calls one of
+model/kernels.py keeps the old callee after an edit of model/kernels.py alone.  After editing
+a kernel, remove the cache: ``find cable_hexapod_planner -name '*.nb[ic]' -delete``.
 """
 
 import sys

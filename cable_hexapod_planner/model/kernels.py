@@ -94,22 +94,6 @@ def constraint_pose(kind, prm, lam, p, tau, d_pose):
 
 
 @njit(**JIT)
-def _constraint_pose_batch(kind, prm, lams, p, tau, d_pose):
-    for b in range(lams.shape[0]):
-        constraint_pose(kind, prm, lams[b], p[b], tau[b], d_pose[b])
-
-
-def constraint_pose_many(kind: int, prm: np.ndarray,
-                         lams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return p (B, 3), tau (B, 3) and dOmega/dlam (B, 6, k) at lams (B, k), compiled."""
-    lams = np.ascontiguousarray(lams, dtype=np.float64)
-    batch, k = lams.shape
-    p, tau, d_pose = np.empty((batch, 3)), np.empty((batch, 3)), np.empty((batch, 6, k))
-    _constraint_pose_batch(kind, prm, lams, p, tau, d_pose)
-    return p, tau, d_pose
-
-
-@njit(**JIT)
 def _rotation(tau, rot, d_rot, with_derivatives):
     """R = Rz(phi) Ry(theta) Rz(sigma - phi) and, if asked, dR/dphi, dR/dtheta, dR/dsigma."""
     cf, sf = np.cos(tau[0]), np.sin(tau[0])

@@ -268,7 +268,6 @@ class Planner:
             kind = SquaredEuclideanCost if name == 'squared_euclidean' else EuclideanCost
             cost = kind(lambda x: x[..., pose_block], lambda a, b: wrap_angles(a - b, periodic))
         return CheckedCost(cost, self._allowed)
-        return cost
 
     # -- planning ----------------------------------------------------------------------------
     def plan(self, start: Waypoint, goal: Waypoint,

@@ -8,8 +8,8 @@ analytic derivative.
 from cable_hexapod_planner.files.params_file import load_config, read_parameters
 from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
-                                                  path_wrench_coefficients, PlatformDynamics,
-                                                  weight_mismatch)
+                                                  PlatformDynamics, weight_mismatch)
+from cable_hexapod_planner.model.dynamics_kernels import path_tensions
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
@@ -18,7 +18,7 @@ from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.pose_spline import (angular_velocity_map,
                                                         angular_velocity_map_rate, cable_jet,
-                                                        PoseSpline)
+                                                        PoseJet, PoseSpline)
 import numpy as np
 import pytest
 
@@ -159,15 +159,33 @@ def test_newton_euler_with_the_cable_forces_summed_one_by_one():
                                rtol=1e-8, atol=1e-12)
 
 
-def test_path_coefficients_are_linear_in_s_ddot_and_s_dot_squared():
+def test_compiled_path_tensions_are_the_numpy_model_linear_in_s_ddot_and_s_dot_squared():
+    """f0 + fa s'' + fb s'^2 of the kernel = J^-1 (w0 + w_in) of the numpy model, any motion."""
     rng = np.random.default_rng(2)
+    robot = ROBOT2.robot
     p, rot = _pose(ROBOT2, 'q3')
-    dp, ddp, w, dw = (rng.normal(size=3) for _ in range(4))
-    a, b = path_wrench_coefficients(SKEWED, p, rot, dp, ddp, w, dw)
+    dp, ddp, w, dw = (rng.normal(size=(1, 3)) for _ in range(4))
+    got = path_tensions(robot, SKEWED, p[None], rot[None], dp, ddp, w, dw)
+    ev = evaluate(robot, p, rot)
+    np.testing.assert_allclose(got.f0[0], ev.f0, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got.v[0], ev.v, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got.lengths[0], ev.lengths, rtol=1e-14)
+    jet = PoseJet(np.zeros(1), p[None], rot[None], dp, ddp, w, dw)
+    cables = cable_jet(robot, jet)
+    np.testing.assert_allclose(got.dl, cables.dl, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(got.ddl, cables.ddl, rtol=1e-12, atol=1e-12)
     for sd, sdd in ((0.3, -1.2), (2.0, 0.5), (0.0, 3.0)):
-        direct = inertial_wrench(SKEWED, p, rot, w * sd, dp * sdd + ddp * sd ** 2,
-                                 w * sdd + dw * sd ** 2)
-        np.testing.assert_allclose(a * sdd + b * sd ** 2, direct, rtol=1e-12, atol=1e-15)
+        direct = inertial_wrench(SKEWED, p, rot, w[0] * sd, dp[0] * sdd + ddp[0] * sd ** 2,
+                                 w[0] * sdd + dw[0] * sd ** 2)
+        np.testing.assert_allclose(ev.J @ (got.fa[0] * sdd + got.fb[0] * sd ** 2), direct,
+                                   rtol=1e-10, atol=1e-12)
+
+
+def test_compiled_path_tensions_refuse_a_jacobian_they_cannot_factor():
+    p, rot = _pose(ROBOT2, 'q3')
+    p = np.stack([p, np.full(3, np.nan)])
+    with pytest.raises(ModelError, match='singular'):
+        path_tensions(ROBOT2.robot, SKEWED, p, np.stack([rot, rot]), *(np.zeros((2, 3)),) * 4)
 
 
 # -- derivatives along the path, by finite differences --------------------------------------
@@ -246,6 +264,6 @@ def test_dynamic_tensions_along_the_path_match_finite_differences_in_time(spline
     omega, alpha = 0.5 * (w_minus + w_plus), (w_plus - w_minus) / h
     fd = evaluate_dynamic(robot, SKEWED, poses[1][0], poses[1][1], omega, acc, alpha)
     jet = sp.jet(np.array([s_of(t)]))
-    a, b = path_wrench_coefficients(SKEWED, jet.p, jet.rot, jet.dp, jet.ddp, jet.w, jet.dw)
-    f = fd.f0 + np.linalg.solve(fd.J, (a[0] * 2 * c + b[0] * (2 * c * t) ** 2))
+    got = path_tensions(robot, SKEWED, jet.p, jet.rot, jet.dp, jet.ddp, jet.w, jet.dw)
+    f = got.f0[0] + got.fa[0] * 2 * c + got.fb[0] * (2 * c * t) ** 2
     np.testing.assert_allclose(fd.tensions, f, rtol=1e-5, atol=1e-7)

@@ -4,19 +4,21 @@ import dataclasses
 from cable_hexapod_planner.files.params_file import load_config, read_parameters
 from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.files.path_document import dumps, timing_fields
-from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, path_wrench_coefficients,
+from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
                                                   PlatformDynamics)
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
-from cable_hexapod_planner.planning.path_limits import canonical_rows, PathLimits
+from cable_hexapod_planner.planning.path_limits import (canonical_coefficients, canonical_limits,
+                                                        LIMIT_NAMES, PathLimits)
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.pose_spline import (angular_velocity_map,
                                                         angular_velocity_map_rate, cable_jet)
+from cable_hexapod_planner.planning.stage_rows import binding_rows
 from cable_hexapod_planner.planning.status import ServiceStatus, TimingStatus
 from cable_hexapod_planner.planning.time_optimal import (QUINTIC_TOLERANCE,
-                                                         time_optimal_trajectory)
+                                                         time_optimal_trajectory, toppra_classes)
 from cable_hexapod_planner.planning.timing import time_and_check, time_path
 from cable_hexapod_planner.planning.trajectory import hermite, TrajectoryLimits
 from cable_hexapod_planner.planning.trajectory_check import check_trajectory
@@ -65,8 +67,9 @@ def _planned_tensions(cfg, body, result, t):
     s, sd, sdd = result.path_state(t)
     jet = result.spline.jet(s)
     ev = evaluate(cfg.robot, jet.p, jet.rot)
-    a_w, b_w = path_wrench_coefficients(body, jet.p, jet.rot, jet.dp, jet.ddp, jet.w, jet.dw)
-    w_in = a_w * sdd[:, None] + b_w * (sd * sd)[:, None]
+    sd2, sdd = (sd * sd)[:, None], sdd[:, None]
+    w_in = inertial_wrench(body, jet.p, jet.rot, jet.w * sd[:, None], jet.dp * sdd + jet.ddp * sd2,
+                           jet.w * sdd + jet.dw * sd2)
     return ev.f0 + np.linalg.solve(ev.J, w_in[..., None])[..., 0], ev.f0, ev.v
 
 
@@ -299,22 +302,28 @@ def test_canonical_rows_hold_every_fine_point_in_toppras_model(timed):
     result = timed['r1']
     spline = result.spline
     knots = spline.knots
-    m = 8
+    m, n = 8, len(knots)
     fine = np.r_[(knots[:-1, None] + np.diff(knots)[:, None] * np.arange(m) / m).ravel(),
                  knots[-1]]
     rows = PathLimits.compute(ROBOT1.robot, BODY1, spline, fine, SETTINGS)
-    reserve = np.full(len(knots), SAFETY)
-    a, b, c, xbound = canonical_rows(rows, reserve)
     rng = np.random.default_rng(5)
-    i, q = 17, 5
-    u, x = rng.normal(), abs(rng.normal())
-    j = i * m + q
-    x_at = x + 2.0 * (fine[j] - fine[i * m]) * u
-    value = rows.a[j, :24] * u + rows.b[j, :24] * x_at - (1 - SAFETY) * rows.bound[j, :24]
-    cols = slice(q * 24, (q + 1) * 24)
-    np.testing.assert_allclose(a[i, cols] * u + b[i, cols] * x + c[i, cols], value, atol=1e-12)
-    xmax = ((1 - SAFETY) ** 2 * rows.bound[:, 24:] / rows.b[:, 24:]).min(axis=1)
-    assert xbound[i, 1] == pytest.approx(xmax[(i - 1) * m:(i + 1) * m + 1].min())
+    reserve = rng.uniform(0.01, 0.2, n)
+    a, b = canonical_coefficients(rows)
+    c, xbound = canonical_limits(rows, reserve)
+    assert a.shape == b.shape == c.shape == (n, 24 * (m + 1))
+    u, x = rng.normal(size=(n, 1)), np.abs(rng.normal(size=(n, 1)))
+    keep = 1.0 - reserve[np.minimum(np.arange(len(fine)) // m, n - 1)]  # of each fine point
+    for q in range(m + 1):
+        j = np.minimum(np.arange(n) * m + q, len(fine) - 1)   # the last stage: the end
+        x_at = x + 2.0 * (fine[j] - knots)[:, None] * u
+        value = rows.a[j, :24] * u + rows.b[j, :24] * x_at - keep[j, None] * rows.bound[j, :24]
+        cols = slice(q * 24, (q + 1) * 24)
+        np.testing.assert_allclose(a[:, cols] * u + b[:, cols] * x + c[:, cols], value,
+                                   atol=1e-12)
+    xmax = (keep[:, None] ** 2 * rows.bound[:, 24:] / rows.b[:, 24:]).min(axis=1)
+    for i in (0, 17, n - 1):
+        points = xmax[max(i - 1, 0) * m:min(i + 1, n - 1) * m + 1]
+        assert xbound[i, 1] == pytest.approx(min(points.min(), 1e8))
 
 
 def test_the_document_holds_the_trajectory_with_its_tensions(paths):
@@ -336,3 +345,78 @@ def test_the_document_holds_the_trajectory_with_its_tensions(paths):
                             np.array(traj['time_from_start']))
     np.testing.assert_allclose(lengths, traj['cable_lengths'], atol=1e-15)
     assert dumps(doc)  # valid JSON, no NaN
+
+
+def test_peak_usage_is_the_largest_share_of_the_interpolated_rows(timed):
+    """The compiled peak usage against the rows lerped in numpy, and the limit it names."""
+    result = timed['r1']
+    knots = result.spline.knots
+    rows = PathLimits.compute(ROBOT1.robot, BODY1, result.spline, knots, SETTINGS)
+    rng = np.random.default_rng(8)
+    s = np.r_[rng.uniform(knots[0], knots[-1], 300), knots[:50]]
+    sd, sdd = rng.uniform(0.0, 0.3, len(s)), rng.normal(0.0, 0.5, len(s))
+    usage, which = rows.peak_usage(s, sd, sdd)
+    at = rows.at(s)
+    value = at.a * sdd[:, None] + at.b * (sd * sd)[:, None]
+    share = np.where(at.bound > 0.0, value / at.bound, np.inf)
+    named = np.c_[share[:, :12], np.maximum(share[:, 12:18], share[:, 18:24]),
+                  np.sqrt(np.maximum(share[:, 24:], 0.0))]
+    assert named.shape[1] == len(LIMIT_NAMES)
+    np.testing.assert_allclose(usage, named.max(axis=1), rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(which, named.argmax(axis=1))
+    exact = rows.peak_usage(knots[:50], sd[-50:], sdd[-50:])[0]   # at the rows' own s
+    np.testing.assert_array_equal(exact, usage[-50:])
+
+
+def _stage_rows(result, cfg, body, reserve_seed):
+    spline = result.spline
+    knots = spline.knots
+    m = 8
+    fine = np.r_[(knots[:-1, None] + np.diff(knots)[:, None] * np.arange(m) / m).ravel(),
+                 knots[-1]]
+    rows = PathLimits.compute(cfg.robot, body, spline, fine, SETTINGS)
+    reserve = np.random.default_rng(reserve_seed).uniform(0.01, 0.2, len(knots))
+    c, xbound = canonical_limits(rows, reserve)
+    return rows, canonical_coefficients(rows), c, xbound
+
+
+@pytest.mark.parametrize('name', ['q2-q3', 'r1'])
+def test_binding_rows_describe_the_same_stage_polygons(timed, name):
+    """Every (u, x) of the box is feasible for the binding rows exactly when for all rows."""
+    cfg = {'q2-q3': ROBOT2, 'r1': ROBOT1}[name]
+    body = {'q2-q3': BODY2, 'r1': BODY1}[name]
+    _, (a, b), c, xbound = _stage_rows(timed[name], cfg, body, 6)
+    a2, b2, c2 = binding_rows(a, b, c, xbound)
+    assert a2.shape[1] < a.shape[1] / 4     # most rows are implied by the others
+    rng = np.random.default_rng(7)
+    for i in range(len(a)):
+        # the polygon is bounded in u by the winch accelerations: sample around it
+        u_span = 2.0 * np.max(np.abs(c[i]) / np.maximum(np.abs(a[i]), 1e-12))
+        u = rng.uniform(-u_span, u_span, 400)
+        x = rng.uniform(0.0, xbound[i, 1], 400)
+        full = a[i] * u[:, None] + b[i] * x[:, None] + c[i]
+        kept = a2[i] * u[:, None] + b2[i] * x[:, None] + c2[i]
+        scale = (np.abs(a[i] * u[:, None]) + np.abs(b[i] * x[:, None]) + np.abs(c[i])).max(1)
+        clear = np.abs(full.max(axis=1)) > 1e-8 * scale       # not on the boundary
+        np.testing.assert_array_equal((full.max(axis=1) <= 0)[clear],
+                                      (kept.max(axis=1) <= 0)[clear])
+
+
+def test_toppra_gives_the_same_velocities_with_the_binding_rows_alone(timed):
+    """TOPP-RA's s' over all rows and over the binding ones: the same optimum."""
+    result = timed['r1']
+    rows, (a, b), c, xbound = _stage_rows(result, ROBOT1, BODY1, 9)
+    tp = toppra_classes()
+    lpath = tp['path'](ROBOT1.robot, result.spline)
+
+    def solve(a, b, c):
+        blocks = [tp['block'](a[:, k:k + 12], b[:, k:k + 12], c[:, k:k + 12],
+                              xbound if k == 0 else None) for k in range(0, a.shape[1], 12)]
+        algo = tp['algorithm'].TOPPRA(blocks, lpath, gridpoints=result.spline.knots,
+                                      solver_wrapper='seidel',
+                                      parametrizer='ParametrizeConstAccel')
+        return algo.compute_parameterization(0.0, 0.0)[1]
+
+    full, kept = solve(a, b, c), solve(*binding_rows(a, b, c, xbound))
+    assert np.all(np.isfinite(full)) and full.max() > 0.0
+    np.testing.assert_allclose(kept, full, rtol=1e-9, atol=1e-12)

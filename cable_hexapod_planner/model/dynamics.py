@@ -16,7 +16,8 @@ depend on the motion, so v_ii (Eqs. 5-7) is the quasi-static one and the dynamic
 those of Eqs. 8-9 with f0 replaced by f = J^-1 (w0 + w_in).
 
 Along a path s -> (p(s), R(s)) with omega = w(s) s', the inertial wrench is linear in
-(s'', s'^2): w_in = A(s) s'' + B(s) s'^2 (:func:`path_wrench_coefficients`).
+(s'', s'^2): w_in = A(s) s'' + B(s) s'^2, with A = w_in(omega = 0, p'' = p', alpha = w) and
+B = w_in(omega = w, p'' = p'', alpha = w') (compiled along a path in :mod:`.dynamics_kernels`).
 """
 
 from __future__ import annotations
@@ -143,22 +144,6 @@ def inertial_wrench(body: PlatformDynamics, p: np.ndarray, rot: np.ndarray, omeg
     out[..., :3] = force
     out[..., 3:] = -moment_c + cross(p + rc, force)
     return out
-
-
-def path_wrench_coefficients(body: PlatformDynamics, p: np.ndarray, rot: np.ndarray,
-                             dp: np.ndarray, ddp: np.ndarray, w: np.ndarray,
-                             dw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Return (A, B) (..., 6) with w_in = A s'' + B s'^2 along a path.
-
-    dp, ddp = dp/ds, d2p/ds2; omega = w s', alpha = w s'' + dw s'^2 (w, dw in F1).  w_in is
-    linear in (p'', alpha) and quadratic in omega, so A = w_in(omega = 0, p'' = dp, alpha = w)
-    and B = w_in(omega = w, p'' = ddp, alpha = dw), as toppra's SecondOrderConstraint forms
-    a(s), b(s) from an inverse-dynamics function.
-    """
-    a = inertial_wrench(body, p, rot, np.zeros(np.shape(w)), dp, w)
-    b = inertial_wrench(body, p, rot, w, ddp, dw)
-    return a, b
 
 
 @dataclass(frozen=True)

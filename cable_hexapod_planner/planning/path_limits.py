@@ -4,7 +4,8 @@ Every limit of a timed path, linear in (u, x) = (s'', s'^2): TOPP-RA's constrain
 Along the pose spline s -> pose(s), the dynamic tensions (Eqs. 8-9 in motion, see
 :mod:`..model.dynamics`), the winch accelerations and the winch speeds are linear in
 (s'', s'^2); :class:`PathLimits` holds their coefficients at path parameters s and
-:func:`canonical_rows` hands them to TOPP-RA in its canonical form a u + b x + c <= 0, enforced
+:func:`canonical_coefficients` and :func:`canonical_limits` hand them to TOPP-RA in its canonical
+form a u + b x + c <= 0, enforced
 at SUBDIVISION + 1 points of every sample interval.
 """
 
@@ -13,12 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
-from .pose_spline import cable_jet, PoseSpline
+from .pose_spline import PoseSpline
 from .trajectory import TrajectoryLimits
-from ..model.dynamics import path_wrench_coefficients, PlatformDynamics
-from ..model.feasibility import force_jacobian
-from ..model.robot import HexapodRobot, ModelError, N_CABLES
+from ..model.dynamics import PlatformDynamics
+from ..model.dynamics_kernels import path_tensions
+from ..model.jit import njit
+from ..model.robot import HexapodRobot, N_CABLES
 
 #: names of the limits, in the order of the constraint rows and the usage arrays
 LIMIT_NAMES: tuple[str, ...] = (
@@ -63,31 +66,20 @@ class PathLimits:
         tension rows) turn negative there and the timing reports the limit violated at rest.
         """
         jet = spline.jet(s)
-        cables = cable_jet(robot, jet)
-        jac = force_jacobian(robot, cables.unit_vectors)
-        w0, l_o = robot.ellipsoid.in_base_frame(jet.p, jet.rot)
-        a_w, b_w = path_wrench_coefficients(body, jet.p, jet.rot, jet.dp, jet.ddp, jet.w, jet.dw)
-        # one solve: f0 = J^-1 w0 (Eq. 4), M = J^-1 L_O (v_ii = |M_i|), J^-1 A, J^-1 B
-        try:
-            sol = np.linalg.solve(jac, np.concatenate([w0[..., None], l_o, a_w[..., None],
-                                                       b_w[..., None]], axis=-1))
-        except np.linalg.LinAlgError:
-            raise ModelError('the force Jacobian is singular on the path') from None
-        f0, v = sol[..., 0], np.linalg.norm(sol[..., 1:7], axis=-1)
-        fa, fb = sol[..., 7], sol[..., 8]
-        dl, ddl = cables.dl, cables.ddl
-        amax = np.broadcast_to(limits.acceleration_limit, dl.shape)
-        vmax2 = np.broadcast_to(limits.speed_limit ** 2, dl.shape)
-        return cls(np.asarray(s, float), np.concatenate([-fa, fa, dl, -dl, 0.0 * dl], axis=-1),
-                   np.concatenate([-fb, fb, ddl, -ddl, dl * dl], axis=-1),
-                   np.concatenate([f0 - v - robot.tension_min, robot.tension_max - f0 - v,
-                                   amax, amax, vmax2], axis=-1))
-
-    def reserve_factor(self, reserve: np.ndarray) -> np.ndarray:
-        """Return the share of each row's bound TOPP-RA may use: 1 - reserve (squared: speeds)."""
-        keep = np.repeat((1.0 - np.asarray(reserve, float))[:, None], self.a.shape[1], axis=1)
-        keep[:, _LP_ROWS:] **= 2
-        return keep
+        t = path_tensions(robot, body, jet.p, jet.rot, jet.dp, jet.ddp, jet.w, jet.dw)
+        n = N_CABLES
+        a, b, bound = (np.empty(t.dl.shape[:-1] + (5 * n,)) for _ in range(3))
+        for out, rows in ((a, (t.fa, t.dl, 0.0)), (b, (t.fb, t.ddl, t.dl * t.dl))):
+            np.negative(rows[0], out=out[..., :n])
+            out[..., n:2 * n] = rows[0]
+            out[..., 2 * n:3 * n] = rows[1]
+            np.negative(rows[1], out=out[..., 3 * n:4 * n])
+            out[..., 4 * n:] = rows[2]
+        np.subtract(t.f0 - t.v, robot.tension_min, out=bound[..., :n])
+        np.subtract(robot.tension_max - t.f0, t.v, out=bound[..., n:2 * n])
+        bound[..., 2 * n:3 * n] = bound[..., 3 * n:4 * n] = limits.acceleration_limit
+        bound[..., 4 * n:] = limits.speed_limit ** 2
+        return cls(np.asarray(s, float), a, b, bound)
 
     def at(self, s: np.ndarray) -> 'PathLimits':
         """Return the rows linearly interpolated at s (between their path parameters)."""
@@ -100,20 +92,20 @@ class PathLimits:
 
         return PathLimits(s, lerp(self.a), lerp(self.b), lerp(self.bound))
 
-    def usage(self, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
+    def peak_usage(self, s: np.ndarray, sd: np.ndarray,
+                   sdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return the share of each limit used (..., 24), in the order of LIMIT_NAMES.
+        Return the largest share of a limit used at (s, s', s'') (n,) and which (LIMIT_NAMES).
 
-        1 is at the limit; a tension's share is of its static margin, so 1 is a zero dynamic
-        margin.
+        The rows are interpolated linearly in s as :meth:`at` does (exact at their own s).  1 is
+        at the limit; a tension's share is of its static margin, so 1 is a zero dynamic margin;
+        a speed's is |L' s'| / v_max.
         """
-        value = self.a * sdd[..., None] + self.b * (sd * sd)[..., None]
-        with np.errstate(divide='ignore', invalid='ignore'):
-            share = np.where(self.bound > 0.0, value / self.bound, np.inf)
-        n = N_TENSION_ROWS
-        acc = np.maximum(share[..., n:n + N_CABLES], share[..., n + N_CABLES:_LP_ROWS])
-        speed = np.sqrt(np.maximum(share[..., _LP_ROWS:], 0.0))
-        return np.concatenate([share[..., :n], acc, speed], axis=-1)
+        s, sd, sdd = (np.ascontiguousarray(x, dtype=np.float64) for x in (s, sd, sdd))
+        usage = np.empty(len(s))
+        which = np.empty(len(s), dtype=np.int64)
+        _peak_usage(self.s, self.a, self.b, self.bound, s, sd, sdd, usage, which)
+        return usage, which
 
     def binding(self, sd: np.ndarray | None = None,
                 sdd: np.ndarray | None = None) -> tuple[str, float]:
@@ -126,42 +118,96 @@ class PathLimits:
             k, j = np.unravel_index(int(np.argmin(self.bound[:, :N_TENSION_ROWS])),
                                     (len(self.s), N_TENSION_ROWS))
         else:
-            usage = self.usage(sd, sdd)
-            k, j = np.unravel_index(int(np.nanargmax(usage)), usage.shape)
+            usage, which = self.peak_usage(self.s, sd, sdd)
+            k = int(np.nanargmax(usage))
+            j = which[k]
         return LIMIT_NAMES[j], float(self.s[k])
 
 
-def canonical_rows(rows: PathLimits, reserve: np.ndarray) -> tuple[np.ndarray, ...]:
+def _stages(v: np.ndarray) -> np.ndarray:
     """
-    Return TOPP-RA's canonical a u + b x + c <= 0 (stages, 24 (SUBDIVISION + 1)) and x bounds.
+    Return v (fine points, ...) by stage (stages, SUBDIVISION + 1, ...).
+
+    Stage i holds the fine points of its segment, from its gridpoint to the next; the last
+    stage, the path's end, holds its own point m + 1 times.
+    """
+    m = SUBDIVISION
+    n_stage = (len(v) - 1) // m + 1
+    out = np.empty((n_stage, m + 1) + v.shape[1:])
+    out[:-1] = np.moveaxis(sliding_window_view(v, m + 1, axis=0)[::m], -1, 1)
+    out[-1] = v[-1]
+    return out
+
+
+def canonical_coefficients(rows: PathLimits) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return a, b of TOPP-RA's canonical a u + b x + c <= 0 (stages, 24 (SUBDIVISION + 1)).
 
     The stages are every SUBDIVISION-th row (the spline's knots).  Stage i holds the rows at s_i
     and at the points s_i + q (s_{i+1} - s_i), q = 1/m, ..., 1, of the fine grid, where
     TOPP-RA's own model (u constant on the segment, x(s) = x_i + 2 (s - s_i) u) makes them
     linear in (u, x_i): the Interpolation scheme with m - 1 points inside each segment.  The
-    speeds become x bounds: x is linear on a segment, so x_i and x_{i+1} below the smallest
-    bound over the segment keep it below everywhere (seidel mishandles the nearly u-parallel
-    rows L'^2 x <= v^2).  ``reserve`` (stages,): the share of each limit kept back, per
-    segment.
+    limits c (:func:`canonical_limits`) are the only part that a reserve changes.
+    """
+    n_stage = (len(rows.s) - 1) // SUBDIVISION + 1
+    b = _stages(rows.b[:, :_LP_ROWS])
+    frac = _stages(rows.s) - rows.s[::SUBDIVISION][:, None]
+    a = _stages(rows.a[:, :_LP_ROWS]) + 2.0 * frac[..., None] * b
+    return a.reshape(n_stage, -1), b.reshape(n_stage, -1)
+
+
+def canonical_limits(rows: PathLimits, reserve: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return c of :func:`canonical_coefficients`' rows and TOPP-RA's bounds of x (stages, 2).
+
+    ``reserve`` (stages,): the share of each limit kept back, per segment (of a speed, of
+    v_max: its bound on x is squared).  The speeds become x bounds: x is linear on a
+    segment, so x_i and x_{i+1} below the smallest bound over the segment keep it below
+    everywhere (seidel mishandles the nearly u-parallel rows L'^2 x <= v^2).
     """
     m = SUBDIVISION
-    idx = np.arange(0, len(rows.s), m)
-    keep = rows.reserve_factor(np.r_[np.repeat(reserve[:-1], m), reserve[-1]])
-    limit = keep * rows.bound
-    n_stage = len(idx)
-    a = np.empty((n_stage, (m + 1) * _LP_ROWS))
-    b = np.empty_like(a)
-    c = np.empty_like(a)
-    for q in range(m + 1):
-        j = np.minimum(idx + q, idx[-1])  # the last stage repeats its point
-        frac = (rows.s[j] - rows.s[idx])[:, None]
-        cols = slice(q * _LP_ROWS, (q + 1) * _LP_ROWS)
-        a[:, cols] = rows.a[j, :_LP_ROWS] + 2.0 * frac * rows.b[j, :_LP_ROWS]
-        b[:, cols] = rows.b[j, :_LP_ROWS]
-        c[:, cols] = -limit[j, :_LP_ROWS]
+    keep = 1.0 - np.r_[np.repeat(reserve[:-1], m), reserve[-1]]
+    limit = rows.bound * keep[:, None]
+    limit[:, _LP_ROWS:] *= keep[:, None]
+    c = -_stages(limit[:, :_LP_ROWS]).reshape(len(reserve), -1)
     with np.errstate(divide='ignore'):
         xmax = np.min(limit[:, _LP_ROWS:] / rows.b[:, _LP_ROWS:], axis=1)
+    idx = np.arange(0, len(rows.s), m)
     seg = np.minimum(np.minimum.reduceat(xmax, idx[:-1]), xmax[idx[1:]])
-    xbound = np.zeros((n_stage, 2))
+    xbound = np.zeros((len(idx), 2))
     xbound[:, 1] = np.minimum(np.minimum(np.r_[seg, np.inf], np.r_[np.inf, seg]), _MAX_X)
-    return a, b, c, xbound
+    return c, xbound
+
+
+@njit(cache=True, nogil=True)
+def _peak_usage(rows_s, a, b, bound, s, sd, sdd, usage, which):
+    """PathLimits.peak_usage into usage, which (n,): rows lerped at s, columns to LIMIT_NAMES."""
+    n = len(rows_s)
+    for i in range(len(s)):
+        x = min(max(s[i], rows_s[0]), rows_s[-1])
+        k = min(max(np.searchsorted(rows_s, x, side='right') - 1, 0), max(n - 2, 0))
+        k1 = min(k + 1, n - 1)
+        span = rows_s[k1] - rows_s[k]
+        w = (x - rows_s[k]) / span if span > 0.0 else 0.0
+        best = -np.inf
+        arg = 0
+        x2 = sd[i] * sd[i]
+        for j in range(a.shape[1]):
+            if w == 0.0:    # at a row's own s (the fine points): the row itself
+                lim = bound[k, j]
+                value = a[k, j] * sdd[i] + b[k, j] * x2
+            else:
+                lim = (1.0 - w) * bound[k, j] + w * bound[k1, j]
+                value = ((1.0 - w) * a[k, j] + w * a[k1, j]) * sdd[i] \
+                    + ((1.0 - w) * b[k, j] + w * b[k1, j]) * x2
+            share = value / lim if lim > 0.0 else np.inf
+            if j >= _LP_ROWS:
+                share = np.sqrt(max(share, 0.0))
+            if share > best:
+                best = share
+                arg = j
+        usage[i] = best
+        # acceleration rows +-L'' come in two sets of six; speeds follow them in LIMIT_NAMES
+        if arg >= N_TENSION_ROWS + N_CABLES:
+            arg -= N_CABLES
+        which[i] = arg

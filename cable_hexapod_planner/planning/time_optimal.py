@@ -5,8 +5,9 @@ Geometric path: :class:`~.pose_spline.PoseSpline`, the C2 cubic spline through t
 verified samples, parameter s (its deviation from the verified lambda-linear path must stay
 inside the corridor).  With u = s'' and x = s'^2 every limit is linear in (u, x): the 12
 tension margins in motion (Eqs. 8-9 with the inertial wrench, :mod:`..model.dynamics`), the 12
-winch accelerations and the 6 winch speeds (:mod:`.path_limits`).  They go to
-``toppra.algorithm.TOPPRA`` (seidel solver) as linear constraints in blocks of BLOCK columns;
+winch accelerations and the 6 winch speeds (:mod:`.path_limits`).  Each stage's binding rows
+(:mod:`.stage_rows`: the others are implied) go to ``toppra.algorithm.TOPPRA`` (seidel solver)
+as linear constraints in blocks of BLOCK columns;
 gridpoints: the spline's knots; the limits hold at SUBDIVISION points of every sample interval.
 Every limit is planned with a ``safety`` share in reserve (a tension: that share of its static
 margin, so a path feasible at rest stays so).
@@ -32,8 +33,10 @@ from typing import Any
 import numpy as np
 
 from .cable_path import CablePath
-from .path_limits import canonical_rows, N_TENSION_ROWS, PathLimits, SUBDIVISION
+from .path_limits import (canonical_coefficients, canonical_limits, N_TENSION_ROWS,
+                          PathLimits, SUBDIVISION)
 from .pose_spline import cable_jet, PoseSpline
+from .stage_rows import binding_rows
 from .status import TimingStatus
 from .time_profile import knot_times, passing_times, PathProfile
 from .trajectory import TimedTrajectory, TrajectoryLimits
@@ -87,7 +90,7 @@ def toppra_classes() -> dict:
             return (jet.lengths, jet.dl, jet.ddl)[order]
 
     class RowBlock(LinearConstraint):
-        """Some columns of :func:`canonical_rows` as a toppra constraint (F = I, g = 0)."""
+        """Some columns of the canonical rows as a toppra constraint (F = I, g = 0)."""
 
         def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                      xbound: np.ndarray | None) -> None:
@@ -149,9 +152,11 @@ def failure(status: TimingStatus, message: str, stats: dict | None = None, name:
     return TimingResult(status, message, None, name, s, stats or {})
 
 
-def _solve(tp: dict, lpath: Any, rows: PathLimits, reserve: np.ndarray) -> np.ndarray | None:
+def _solve(tp: dict, lpath: Any, rows: PathLimits, coefficients: tuple[np.ndarray, np.ndarray],
+           reserve: np.ndarray) -> np.ndarray | None:
     """Return TOPP-RA's s' at the spline's knots (rest to rest), None if not controllable."""
-    a, b, c, xbound = canonical_rows(rows, reserve)
+    c, xbound = canonical_limits(rows, reserve)
+    a, b, c = binding_rows(*coefficients, c, xbound)
     blocks = [tp['block'](a[:, k:k + BLOCK], b[:, k:k + BLOCK], c[:, k:k + BLOCK],
                           xbound if k == 0 else None) for k in range(0, a.shape[1], BLOCK)]
     algo = tp['algorithm'].TOPPRA(blocks, lpath, gridpoints=rows.s[::SUBDIVISION],
@@ -201,10 +206,11 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
     lpath = tp['path'](robot, spline)
     grid = fine[::SUBDIVISION]
     reserve = np.full(len(grid), limits.safety)
+    coefficients = canonical_coefficients(rows)
     solves = []
     for attempt in range(ITERATIONS):
         t0 = time.perf_counter()
-        sd = _solve(tp, lpath, rows, reserve)
+        sd = _solve(tp, lpath, rows, coefficients, reserve)
         solves.append(time.perf_counter() - t0)
         stats.update(toppra_seconds=solves, iterations=attempt + 1)
         if sd is None:
@@ -265,10 +271,8 @@ def _smoothed_usage(rows: PathLimits, profile: PathProfile,
     t = np.r_[t_fine, t_even[1:-1]]
     s, sd, sdd = profile.smoothed(t, window)
     sd[[0, len(t_fine) - 1]] = sdd[[0, len(t_fine) - 1]] = 0.0
-    n = len(t_fine)
-    usage = np.r_[rows.usage(sd[:n], sdd[:n]).max(axis=1),
-                  rows.at(s[n:]).usage(sd[n:], sdd[n:]).max(axis=1)]
-    return t, usage
+    s[:len(t_fine)] = rows.s    # at the fine points, their own rows: the s_w(t) pass them
+    return t, rows.peak_usage(s, sd, sdd)[0]
 
 
 def _knots(robot: HexapodRobot, spline: PoseSpline, profile: PathProfile,

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.jit import njit
+
 
 @dataclass(frozen=True)
 class PathProfile:
@@ -52,46 +54,11 @@ class PathProfile:
         s_w'' = (s(c + h) - 2 s(c) + s(c - h)) / h^2.  Each segment's quadratic is expanded
         about c and integrated in x exactly.
         """
-        h = 0.5 * window
-        c = np.asarray(t, float) - h
-        # segments: before the start, the N profile segments, after the end
-        start = np.r_[-np.inf, self.t]
-        end = np.r_[self.t, np.inf]
-        ref = np.r_[self.t[0], self.t]
-        s0 = np.r_[self.s[0], self.s]
-        sd0 = np.r_[0.0, self.sd[:-1], 0.0]
-        u = np.r_[0.0, self.sdd, 0.0]
-        # every (time, segment) pair the window [c - h, c + h] overlaps
-        first = np.searchsorted(start, c - h, side='right') - 1
-        count = np.searchsorted(start, c + h, side='right') - first
-        which = np.repeat(np.arange(len(c)), count)
-        k = np.repeat(first - np.cumsum(count) + count, count) + np.arange(len(which))
-        x_c = c[which]
-        d = x_c - ref[k]
-        alpha = s0[k] + sd0[k] * d + 0.5 * u[k] * d * d     # segment k's s about c, in x
-        beta = sd0[k] + u[k] * d
-        gamma = u[k]
-        value = np.zeros(len(which))
-        rate = np.zeros(len(which))
-        for side, lo_, hi_ in ((-1.0, -h, 0.0), (1.0, 0.0, h)):  # kernel h + x, then h - x
-            x0 = np.clip(start[k] - x_c, lo_, hi_)
-            x1 = np.clip(end[k] - x_c, lo_, hi_)
-            y0, y1 = x0 * x0, x1 * x1      # products: numpy's x ** 3 is 60 times slower
-            p1, p2, p3, p4 = x1 - x0, y1 - y0, y1 * x1 - y0 * x0, y1 * y1 - y0 * y0
-            q0 = alpha * p1 + beta * p2 / 2 + gamma * p3 / 6     # int s dx over the piece
-            value += h * q0 - side * (alpha * p2 / 2 + beta * p3 / 3 + gamma * p4 / 8)
-            rate += side * q0      # d/dc: int_0^h s - int_-h^0 s (by parts, K' = -sign x)
-        value = np.bincount(which, value, len(c)) / h ** 2
-        rate = np.bincount(which, rate, len(c)) / h ** 2
-        ends = [self._position(c + x) for x in (-h, 0.0, h)]
-        sdd = (ends[2] - 2.0 * ends[1] + ends[0]) / h ** 2
-        return np.clip(value, self.s[0], self.s[-1]), np.maximum(rate, 0.0), sdd
-
-    def _position(self, t: np.ndarray) -> np.ndarray:
-        """Return s at times t (at rest outside the motion)."""
-        k = np.clip(np.searchsorted(self.t, t, side='right') - 1, 0, len(self.sdd) - 1)
-        d = np.clip(t, 0.0, self.duration) - self.t[k]
-        return self.s[k] + self.sd[k] * d + 0.5 * self.sdd[k] * d * d
+        t = np.asarray(t, float)
+        out = np.empty((3, t.size))
+        _smoothed(self.t, self.s, self.sd, self.sdd, np.ascontiguousarray(t.ravel()),
+                  0.5 * window, out)
+        return tuple(o.reshape(t.shape) for o in out)
 
 
 def passing_times(profile: PathProfile, targets: np.ndarray, window: float,
@@ -106,9 +73,9 @@ def passing_times(profile: PathProfile, targets: np.ndarray, window: float,
     table = np.linspace(0.0, total, 4 * (n - 1) + 1)
     targets = np.asarray(targets, float)
     t = np.interp(targets, profile.smoothed(table, window)[0], table)
-    for _ in range(2):   # from 2.5 ms apart, two steps reach rounding (s_w'' is bounded)
-        s, sd, _ = profile.smoothed(t, window)
-        t = np.clip(t - (s - targets) / np.maximum(sd, 1e-12), 0.0, total)
+    # from 2.5 ms apart, two steps reach rounding (s_w'' is bounded)
+    _newton(profile.t, profile.s, profile.sd, profile.sdd, t, np.ascontiguousarray(targets),
+            0.5 * window, total, 2)
     return t
 
 
@@ -130,3 +97,72 @@ def knot_times(profile: PathProfile, path_knots: np.ndarray, window: float,
     seg = np.repeat(np.arange(len(gaps)), per)
     step = np.arange(len(seg)) - np.repeat(np.cumsum(per) - per, per)
     return np.r_[base[seg] + gaps[seg] * step / per[seg], base[-1]]
+
+
+@njit(cache=True, nogil=True)
+def _position(t, s, sd, sdd, x):
+    """Return s at time x of the profile (at rest outside the motion)."""
+    k = min(max(np.searchsorted(t, x, side='right') - 1, 0), len(sdd) - 1)
+    d = min(max(x, 0.0), t[-1]) - t[k]
+    return s[k] + sd[k] * d + 0.5 * sdd[k] * d * d
+
+
+@njit(cache=True, nogil=True)
+def _smoothed_at(t, s, sd, sdd, time, h):
+    """
+    Return s_w and s_w' at one time (:meth:`PathProfile.smoothed`).
+
+    Segments k: 0 at rest before the start, 1 ... G - 1 the profile's (from t[k - 1], s'' =
+    sdd[k - 1]), G at rest after the end; each is expanded about the window's centre c.
+    """
+    g = len(t)
+    c = time - h
+    value = 0.0
+    rate = 0.0
+    first = np.searchsorted(t, c - h, side='right')
+    last = np.searchsorted(t, c + h, side='right')
+    for k in range(first, last + 1):
+        lo_t = -np.inf if k == 0 else t[k - 1]
+        hi_t = np.inf if k == g else t[k]
+        j = min(max(k - 1, 0), g - 1)
+        moving = 0 < k < g
+        d = c - t[j]
+        u = sdd[k - 1] if moving else 0.0
+        v0 = sd[k - 1] if moving else 0.0
+        alpha = s[j] + v0 * d + 0.5 * u * d * d     # segment k's s about c, in x
+        beta = v0 + u * d
+        pair_value = 0.0
+        pair_rate = 0.0
+        for side in (-1.0, 1.0):     # kernel h + x on [-h, 0], then h - x on [0, h]
+            lo, hi = (-h, 0.0) if side < 0.0 else (0.0, h)
+            x0 = min(max(lo_t - c, lo), hi)
+            x1 = min(max(hi_t - c, lo), hi)
+            y0, y1 = x0 * x0, x1 * x1
+            p1, p2, p3, p4 = x1 - x0, y1 - y0, y1 * x1 - y0 * x0, y1 * y1 - y0 * y0
+            q0 = alpha * p1 + beta * p2 / 2 + u * p3 / 6     # int s dx over the piece
+            pair_value += h * q0 - side * (alpha * p2 / 2 + beta * p3 / 3 + u * p4 / 8)
+            pair_rate += side * q0      # d/dc: int_0^h s - int_-h^0 s (K' = -sign x)
+        value += pair_value
+        rate += pair_rate
+    return min(max(value / h ** 2, s[0]), s[-1]), max(rate / h ** 2, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _smoothed(t, s, sd, sdd, times, h, out):
+    """Write s_w, s_w', s_w'' at ``times`` into out (3, n) (:meth:`PathProfile.smoothed`)."""
+    for i in range(len(times)):
+        c = times[i] - h
+        out[0, i], out[1, i] = _smoothed_at(t, s, sd, sdd, times[i], h)
+        out[2, i] = (_position(t, s, sd, sdd, c + h) - 2.0 * _position(t, s, sd, sdd, c)
+                     + _position(t, s, sd, sdd, c - h)) / h ** 2
+
+
+@njit(cache=True, nogil=True)
+def _newton(t, s, sd, sdd, times, targets, h, total, steps):
+    """Refine in place the times at which s_w passes ``targets`` by ``steps`` Newton steps."""
+    for i in range(len(times)):
+        x = times[i]
+        for _ in range(steps):
+            value, rate = _smoothed_at(t, s, sd, sdd, x, h)
+            x = min(max(x - (value - targets[i]) / max(rate, 1e-12), 0.0), total)
+        times[i] = x

@@ -1,0 +1,178 @@
+"""
+Compiled (numba) dynamic tensions along a path: what TOPP-RA's rows are built from.
+
+At each point of a pose jet (p, R, p', p'', w, w' along s, :class:`..planning.pose_spline.
+PoseJet`) one kernel call gives the cable lengths L and their s-derivatives L', L'' (Eqs. 1-2
+differentiated), f0 = J^-1 w0 (Eq. 4), v_ii = |(J^-1 L_O)_i| (Eqs. 5-7), and the tensions of
+the inertial wrench, J^-1 A and J^-1 B with w_in = A s'' + B s'^2 (:mod:`.dynamics`):
+A = w_in(omega = 0, p'' = p', alpha = w) and B = w_in(omega = w, p'' = p'', alpha = w').
+One 6 x 6 LU factorisation serves the nine right-hand sides.
+
+Profiled on a 500-sample Robot 1 path (4,000 fine points), the same arithmetic in numpy took
+19 ms per timing, mostly in temporaries of (4000, 6, 3) arrays.  The independent numpy model
+(:func:`.dynamics.evaluate_dynamic`, :func:`.dynamics.inertial_wrench`) is what the timed
+trajectory is checked against, and what these kernels are tested against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics import PlatformDynamics
+from .jit import njit
+from .kernels import JIT, lu_factor, lu_solve, RobotArrays
+from .robot import HexapodRobot, ModelError, N_CABLES
+
+
+@dataclass(frozen=True)
+class PathTensions:
+    """
+    Along a pose jet (..., 6 each): L, L', L''; f0, v; fa = J^-1 A and fb = J^-1 B.
+
+    The dynamic tensions are f = f0 + fa s'' + fb s'^2.
+    """
+
+    lengths: np.ndarray
+    dl: np.ndarray
+    ddl: np.ndarray
+    f0: np.ndarray
+    v: np.ndarray
+    fa: np.ndarray
+    fb: np.ndarray
+
+
+@njit(**JIT)
+def _cross(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(**JIT)
+def _matvec(m, x, out):
+    for a in range(3):
+        out[a] = m[a, 0] * x[0] + m[a, 1] * x[1] + m[a, 2] * x[2]
+
+
+@njit(**JIT)
+def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
+    """w_in of dynamics.inertial_wrench at one pose (rc = R c, inertia = R I_c R^T) into out."""
+    t1, t2, a_c, i_alpha, i_omega, arm = (scratch[0], scratch[1], scratch[2], scratch[3],
+                                          scratch[4], scratch[5])
+    _cross(alpha, rc, t1)
+    _cross(omega, rc, t2)
+    _cross(omega, t2, a_c)
+    _matvec(inertia, alpha, i_alpha)
+    _matvec(inertia, omega, i_omega)
+    _cross(omega, i_omega, t2)
+    for a in range(3):
+        a_c[a] = -mass * (a_c[a] + acc[a] + t1[a])   # the force -m a_c
+        arm[a] = p[a] + rc[a]
+    _cross(arm, a_c, t1)
+    for a in range(3):
+        out[a] = a_c[a]
+        out[3 + a] = -(i_alpha[a] + t2[a]) + t1[a]
+
+
+@njit(**JIT)
+def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, dp, ddp, w,
+                   dw, out):
+    """Write L, L', L'', f0, v, fa, fb into out (7, n, 6); return the first singular k, or -1."""
+    zero = np.zeros(3)
+    rb = np.empty(3)
+    u = np.empty(3)
+    r = np.empty(3)
+    rc = np.empty(3)
+    inertia = np.empty((3, 3))
+    ri = np.empty((3, 3))
+    d1 = np.empty(3)
+    d2 = np.empty(3)
+    tmp = np.empty(3)
+    wrb = np.empty(3)
+    jac = np.empty((6, 6))
+    rhs = np.empty((6, 9))
+    piv = np.empty(6, dtype=np.int64)
+    w_a = np.empty(6)
+    w_b = np.empty(6)
+    scratch = np.empty((6, 3))
+    for k in range(p.shape[0]):
+        r_k = rot[k]
+        for i in range(6):
+            _matvec(r_k, plat[i], rb)
+            for a in range(3):
+                u[a] = p[k, a] + rb[a] - base[i, a]
+            length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
+            for a in range(3):
+                u[a] /= length
+            _cross(w[k], rb, wrb)
+            _cross(dw[k], rb, tmp)
+            _cross(w[k], wrb, d2)
+            dl = 0.0
+            ddl = 0.0
+            n1 = 0.0
+            for a in range(3):
+                d1[a] = dp[k, a] + wrb[a]
+                d2[a] += ddp[k, a] + tmp[a]
+                dl += u[a] * d1[a]
+                ddl += u[a] * d2[a]
+                n1 += d1[a] * d1[a]
+            out[0, k, i], out[1, k, i], out[2, k, i] = length, dl, ddl + (n1 - dl * dl) / length
+            jac[0, i], jac[1, i], jac[2, i] = u[0], u[1], u[2]
+            jac[3, i] = base[i, 1] * u[2] - base[i, 2] * u[1]
+            jac[4, i] = base[i, 2] * u[0] - base[i, 0] * u[2]
+            jac[5, i] = base[i, 0] * u[1] - base[i, 1] * u[0]
+        det = lu_factor(jac, piv)
+        if not (np.isfinite(det) and det != 0.0):
+            return k
+        # [w0_O, L_O] = T [w0, L3] with r = p + R p_m (WrenchEllipsoid.in_base_frame)
+        _matvec(r_k, load, r)
+        for a in range(3):
+            r[a] += p[k, a]
+        for j in range(7):
+            for a in range(6):
+                rhs[a, j] = center[a] if j == 0 else factor[a, j - 1]
+            fx, fy, fz = rhs[0, j], rhs[1, j], rhs[2, j]
+            rhs[3, j] += r[1] * fz - r[2] * fy
+            rhs[4, j] += r[2] * fx - r[0] * fz
+            rhs[5, j] += r[0] * fy - r[1] * fx
+        _matvec(r_k, com, rc)
+        for a in range(3):      # R I_c, then (R I_c) R^T
+            for b in range(3):
+                ri[a, b] = r_k[a, 0] * inertia_c[0, b] + r_k[a, 1] * inertia_c[1, b] \
+                    + r_k[a, 2] * inertia_c[2, b]
+        for a in range(3):
+            for b in range(3):
+                inertia[a, b] = ri[a, 0] * r_k[b, 0] + ri[a, 1] * r_k[b, 1] + ri[a, 2] * r_k[b, 2]
+        _inertial(mass, rc, inertia, p[k], zero, dp[k], w[k], scratch, w_a)
+        _inertial(mass, rc, inertia, p[k], w[k], ddp[k], dw[k], scratch, w_b)
+        for a in range(6):
+            rhs[a, 7], rhs[a, 8] = w_a[a], w_b[a]
+        lu_solve(jac, piv, rhs)
+        for i in range(6):
+            s = 0.0
+            for j in range(1, 7):
+                s += rhs[i, j] ** 2
+            out[3, k, i], out[4, k, i] = rhs[i, 0], np.sqrt(s)
+            out[5, k, i], out[6, k, i] = rhs[i, 7], rhs[i, 8]
+    return -1
+
+
+def path_tensions(robot: HexapodRobot, body: PlatformDynamics, p: np.ndarray, rot: np.ndarray,
+                  dp: np.ndarray, ddp: np.ndarray, w: np.ndarray,
+                  dw: np.ndarray) -> PathTensions:
+    """
+    Return :class:`PathTensions` at points (n, 3) / (n, 3, 3) of a pose jet (module docstring).
+
+    ModelError where J cannot be factored (singular, or a pose not finite).
+    """
+    args = [np.ascontiguousarray(a, dtype=np.float64) for a in (p, rot, dp, ddp, w, dw)]
+    arrays = RobotArrays(robot).args
+    out = np.empty((7, len(args[0]), N_CABLES))
+    body_args = (float(body.mass), np.ascontiguousarray(body.center_of_mass, dtype=np.float64),
+                 np.ascontiguousarray(body.inertia, dtype=np.float64))
+    singular = _path_tensions(arrays[0], arrays[1], *arrays[6:], *body_args, *args, out)
+    if singular >= 0:
+        raise ModelError('the force Jacobian is singular (or not finite) on the path')
+    return PathTensions(*out)

@@ -97,8 +97,8 @@ class WrenchFeasibility:
         return (m @ np.swapaxes(m, -1, -2)) / self.v[..., :, None]
 
 
-def _cables(robot: HexapodRobot, p: np.ndarray,
-            rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def cables(robot: HexapodRobot, p: np.ndarray,
+           rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eqs. 1-2: d_i (..., 6, 3), lengths (..., 6), unit vectors u_i (..., 6, 3)."""
     d = p[..., None, :] + robot.platform_anchors @ np.swapaxes(rot, -1, -2) - robot.base_anchors
     length = np.linalg.norm(d, axis=-1)
@@ -130,7 +130,7 @@ def evaluate(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> WrenchFeasi
     """Wrench feasibility of poses p (..., 3), R (..., 3, 3); never raises on singular J."""
     p = np.asarray(p, dtype=float)
     rot = np.asarray(rot, dtype=float)
-    d, length, u = _cables(robot, p, rot)
+    d, length, u = cables(robot, p, rot)
     jac = force_jacobian(robot, u)
     det = np.linalg.det(jac)
     ok = _is_nonsingular(jac, det)
@@ -180,7 +180,7 @@ def margins_with_jacobian_many(robot: HexapodRobot, p: np.ndarray,
     rot = tilt_torsion_to_matrix(tau)
     d_rot = tilt_torsion_derivatives(tau, rot)
     ell = robot.ellipsoid
-    d, length, u = _cables(robot, p, rot)
+    d, length, u = cables(robot, p, rot)
     jac = force_jacobian(robot, u)
     ok = _is_nonsingular(jac, np.linalg.det(jac))
     jac = np.where(ok[:, None, None], jac, np.eye(N_CABLES))

@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation, RotationSpline
 
 from .trajectory import hermite, TimedTrajectory, TrajectoryLimits
 from ..model.dynamics import DynamicFeasibility, evaluate_dynamic, PlatformDynamics
-from ..model.feasibility import evaluate, MARGIN_NAMES, margin_widths
+from ..model.feasibility import cables, force_jacobian, MARGIN_NAMES, margin_widths
 from ..model.robot import cross, HexapodRobot, N_CABLES
 
 #: the smallest replay rate [Hz]
@@ -157,13 +157,13 @@ def forward_kinematics(robot: HexapodRobot, lengths: np.ndarray, p: np.ndarray,
     lengths = np.asarray(lengths, float)
     res = np.full(len(p), np.inf)
     for _ in range(max_iterations):
-        ev = evaluate(robot, p, rot)
-        r = ev.lengths - lengths
+        _, length, u = cables(robot, p, rot)
+        r = length - lengths
         res = np.abs(r).max(axis=1)
         todo = res > FK_TOLERANCE
         if not np.any(todo):
             break
-        jt = np.swapaxes(ev.J[todo], -1, -2)
+        jt = np.swapaxes(force_jacobian(robot, u[todo]), -1, -2)
         xi = np.linalg.solve(jt, -r[todo][..., None])[..., 0]
         v_o, omega = xi[:, :3], xi[:, 3:]
         p[todo] = p[todo] + v_o + cross(omega, p[todo])
@@ -182,9 +182,9 @@ def platform_motion(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray, speeds:
     L_i'' = u_i . (p'' + alpha x r_i + omega x (omega x r_i)) + (|d_i'|^2 - L_i'^2) / L_i is
     linear in (p'', alpha) with the rows [u_i, r_i x u_i].
     """
-    ev = evaluate(robot, p, rot)
-    u, length = ev.unit_vectors, ev.lengths
-    twist = np.linalg.solve(np.swapaxes(ev.J, -1, -2), speeds[..., None])[..., 0]
+    _, length, u = cables(robot, p, rot)
+    twist = np.linalg.solve(np.swapaxes(force_jacobian(robot, u), -1, -2),
+                            speeds[..., None])[..., 0]
     omega = twist[..., 3:]
     p_dot = twist[..., :3] + cross(omega, p)
     r = robot.platform_anchors @ np.swapaxes(rot, -1, -2)
@@ -223,7 +223,7 @@ def knot_problem(robot: HexapodRobot, traj: TimedTrajectory) -> str:
         ends += [traj.accelerations[0], traj.accelerations[-1]]
     if any(np.any(e != 0.0) for e in ends):
         return 'the first and last knots are not at rest (velocity and acceleration 0)'
-    knot_ik = np.abs(evaluate(robot, traj.positions, traj.rotations).lengths - traj.lengths)
+    knot_ik = np.abs(cables(robot, traj.positions, traj.rotations)[1] - traj.lengths)
     if knot_ik.max() > KNOT_IK_TOLERANCE:
         k, i = np.unravel_index(int(np.argmax(knot_ik)), knot_ik.shape)
         return (f'knot {k} (t = {t[k]:.4f} s): cable {i + 1} length differs from the inverse '
@@ -243,7 +243,7 @@ def replay(robot: HexapodRobot, body: PlatformDynamics, traj: TimedTrajectory,
         ref_rot = RotationSpline(t, Rotation.from_matrix(traj.rotations))(ts).as_matrix()
     else:
         ref_p, ref_rot = traj.positions[[0] * len(ts)], traj.rotations[[0] * len(ts)]
-    ik_error = np.abs(evaluate(robot, ref_p, ref_rot).lengths - lengths)
+    ik_error = np.abs(cables(robot, ref_p, ref_rot)[1] - lengths)
     fk_p, fk_rot, fk_res = forward_kinematics(robot, lengths, ref_p, ref_rot)
     omega, p_ddot, alpha = platform_motion(robot, fk_p, fk_rot, speeds, accelerations)
     dyn = evaluate_dynamic(robot, body, fk_p, fk_rot, omega, p_ddot, alpha)

@@ -21,8 +21,8 @@ checked at every 0.001 of the space's extent, and the time is that of its first 
 no proof of non-existence and no continuity between its checks.  Two peers, in the same run:
 ``rrtc`` checks the margins with the compiled kernel the atlas itself uses (the strongest peer
 this model allows), ``rrtc_numpy`` with the numpy model (feasibility.evaluate), as the issue's
-measurements did.  The collision model has no compiled form: both peers query it as the
-planner's verification does.
+measurements did.  Both peers query the collision model as the planner's verification does
+(its cable-cable and cable-platform distances compiled, model/collision_kernels.py).
 
 Kept rows: ``cover`` charts the component of a query (not timed), then each of the config's
 queries in that component is planned once from it, in turn (start and goal in charts already

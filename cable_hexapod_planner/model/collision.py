@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from . import collision_geometry as geo
+from . import collision_kernels as kernels
 from .orientation import check_unit_quaternion, quaternion_to_matrix, so3_distance
 from .robot import HexapodRobot, ModelError, N_CABLES
 from .. import settings
@@ -637,18 +638,12 @@ class CollisionModel:
     def pose_state(self, positions: np.ndarray, rotations: np.ndarray) -> PoseState:
         """Return what :meth:`motion_bound` needs to know of poses (B, 3), (B, 3, 3)."""
         p = np.asarray(positions, float)
-        rot = np.asarray(rotations, float)
-        vec = p[..., None, :] + np.einsum('...ij,kj->...ki', rot, self.anchors) - self.base
-        length = np.linalg.norm(vec, axis=-1)
-        u = vec / length[..., None]
-        i, j = self.pair_i, self.pair_j
-        turn = u[..., i, :] - u[..., j, :]
-        # the trimmed ends of each pair: l u from the shared base anchors, -l u from the tips
-        gap = np.where(self.shared_base[:, None], self._base_gaps,
-                       np.einsum('...ij,kj->...ki', rot, self._platform_gaps))
-        near = np.linalg.norm(gap + self._ray_sign * turn, axis=-1)
-        sine = 0.5 * np.linalg.norm(turn, axis=-1)          # |u_i - u_j| = 2 sin(gamma / 2)
-        reach = np.max(np.linalg.norm(self.base - p[..., None, :], axis=-1), axis=-1)
+        lead = p.shape[:-1]
+        length, sine, near, reach = kernels.pose_state(
+            p, rotations, self.anchors, self.base, self.pair_i, self.pair_j, self.shared_base,
+            self._base_gaps, self._platform_gaps, self._ray_sign)
+        length, sine, near = (a.reshape(lead + a.shape[1:]) for a in (length, sine, near))
+        reach = reach.reshape(lead)
         return PoseState(length, sine, near, reach)
 
     def motion_bound(self, p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray,
@@ -664,9 +659,10 @@ class CollisionModel:
         along.  A platform point x moves at most T = dp + theta |x|, a cable point no more than
         its tip, a cable direction u turns by at most T / L (L a lower bound of its length).
         Kinds: full cables move by their tips' T; the cables of a shared anchor by the bound of
-        :meth:`_rays_bound`; the checked point of a cable beside its platform anchor moves by
+        their rays; the checked point of a cable beside its platform anchor moves by
         l (|du| + theta) in the body frame (l = anchor_exclusion); the body by
-        dp + theta rho_body.  ``states``: :meth:`pose_state` of both ends, when known.
+        dp + theta rho_body (computed by :func:`.collision_kernels.motion_bound`).  ``states``:
+        :meth:`pose_state` of both ends, when known.
         """
         if path is None:
             path = (np.linalg.norm(np.asarray(p1, float) - p0, axis=-1), so3_distance(r0, r1))
@@ -674,43 +670,17 @@ class CollisionModel:
             states = (self.pose_state(p0, r0), self.pose_state(p1, r1))
         dp, theta = path
         s0, s1 = states
-        tip_move = dp[..., None] + theta[..., None] * self._anchor_radius          # (B, 6)
-        shortest = np.minimum(s0.length, s1.length) - 0.5 * tip_move
-        turn = np.where(shortest > 0.0, tip_move / np.where(shortest > 0.0, shortest, 1.0),
-                        np.inf)                                                    # |du|
-        ell = self.anchor_exclusion
-        out = np.empty(np.shape(dp) + (len(KINDS),))
-        both = tip_move[..., self.pair_i] + tip_move[..., self.pair_j]
-        out[..., 0] = np.max(np.where(self._shared, 0.0, both), axis=-1)
-        shared = np.minimum(self._rays_bound(s0, s1, turn, theta),
-                            both + ell * (turn[..., self.pair_i] + turn[..., self.pair_j]))
-        out[..., 1] = np.max(np.where(self._shared, shared, 0.0), axis=-1)
-        beside = ell * (turn + theta[..., None])
-        loose = np.maximum(dp + theta * (s0.reach + dp), np.max(beside, axis=-1))
-        on = self._anchor_in_body
-        out[..., 2] = np.where(np.all(on), np.max(np.where(on, beside, 0.0), axis=-1), loose)
-        out[..., 3] = np.max(np.maximum(tip_move, ell * turn), axis=-1)
-        out[..., 4] = dp + theta * self._body_radius
-        return out
-
-    def _rays_bound(self, s0: PoseState, s1: PoseState, turn: np.ndarray,
-                    theta: np.ndarray) -> np.ndarray:
-        """
-        Bound the change of each shared-anchor pair's distance (..., 15) between two poses.
-
-        The cables leave their anchors, g apart, at an angle gamma: points s1, s2 along them are
-        at least (s1 + s2) sin(gamma / 2) - g apart, and move by at most s |du|.  So points with
-        s1 + s2 > K = (d + g) / sin(gamma / 2) (d the distance of the trimmed ends) stay farther
-        apart than the pair is, and the distance drops by at most K max |du| (+ theta g when the
-        anchors ride on the platform).  +inf where the cables are too close to parallel.
-        """
-        sine = np.minimum(s0.sine, s1.sine)
-        eps = np.maximum(turn[..., self.pair_i], turn[..., self.pair_j])
-        gap = self._shared_gap
-        reach = np.maximum(2.0 * self.anchor_exclusion,
-                           (np.maximum(s0.near, s1.near) + gap) / np.where(sine > 0.0, sine, 1.0))
-        bound = reach * eps + np.where(self.shared_base, 0.0, theta[..., None] * gap)
-        return np.where(sine > eps, bound, np.inf)
+        shape = np.shape(dp)
+        flat = [np.ascontiguousarray(np.reshape(x, (-1,) + np.shape(x)[len(shape):]),
+                                     dtype=np.float64)
+                for x in (dp, theta, s0.length, s1.length, s0.sine, s1.sine, s0.near, s1.near,
+                          s0.reach)]
+        out = np.empty((len(flat[0]), len(KINDS)))
+        kernels.motion_bound(*flat, self._anchor_radius, self.pair_i, self.pair_j, self._shared,
+                             self.shared_base, self._shared_gap, self._anchor_in_body,
+                             bool(np.all(self._anchor_in_body)), self.anchor_exclusion,
+                             self._body_radius, out)
+        return out.reshape(shape + (len(KINDS),))
 
     def _trimmed(self, vec: np.ndarray, length: np.ndarray, idx: np.ndarray, base: np.ndarray,
                  plat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -724,12 +694,8 @@ class CollisionModel:
 
     def _cable_cable(self, vec: np.ndarray, length: np.ndarray) -> np.ndarray:
         """Axis distance of every pair (B, 15), trimmed at shared anchors."""
-        cut = self.anchor_exclusion * vec / length[..., None]          # (B, 6, 3)
-        tip = self.base + vec
-        sb, sp = self.shared_base[:, None], self.shared_platform[:, None]
-        ends = [(self.base[k] + np.where(sb, cut[:, k], 0.0),
-                 tip[:, k] - np.where(sp, cut[:, k], 0.0)) for k in (self.pair_i, self.pair_j)]
-        return geo.segment_segment(*ends[0], *ends[1])[0]
+        return kernels.cable_cable(self.base, vec, length, self.pair_i, self.pair_j,
+                                   self.shared_base, self.shared_platform, self.anchor_exclusion)
 
     def _to_body(self, p: np.ndarray, rot: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Base-frame points (B, ..., 3) in the body frame of each pose."""
@@ -748,7 +714,12 @@ class CollisionModel:
         s = anchor_exclusion (exact when clear; <= 0 when the cable enters the body).
         """
         on = self._anchor_in_body
-        if np.all(on):      # b + l w in the body frame, w the cable's direction away from b
+        if np.all(on) and self.platform.shape_type != 'cylinder':
+            # b + l w in the body frame, w the cable's direction away from b
+            return kernels.beside_anchors(rot, vec, length, self._anchors_in_body,
+                                          self.platform.rotation, self.anchor_exclusion,
+                                          self.platform.prism)
+        if np.all(on):
             away = np.einsum('bji,bkj->bki', rot, vec / length[..., None]) @ self.platform.rotation
             return self.platform.point_distance(self._anchors_in_body
                                                 - self.anchor_exclusion * away)

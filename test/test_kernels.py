@@ -6,7 +6,7 @@ from cable_hexapod_planner.manifold.manifold import Manifold
 from cable_hexapod_planner.model import kernels
 from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
 from cable_hexapod_planner.model.feasibility import evaluate, margins_with_jacobian_many
-from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
 from cable_hexapod_planner.model.robot import ModelError
 import numpy as np
 import pytest
@@ -201,3 +201,21 @@ def test_compiled_edge_check_equals_the_numpy_model(cfg):
     np.testing.assert_array_equal(got, want)
     assert 0 < got.sum() < len(got)  # both verdicts occur
     assert m.connects(xa[0], xb[0]) == got[0]
+
+
+def test_tilt_torsion_distance_is_the_so3_distance_of_the_angles_matrices():
+    """Random pairs, pairs a hair apart and nearly half a turn apart, and broadcasting."""
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-np.pi, np.pi, (400, 3))
+    b = np.concatenate([rng.uniform(-np.pi, np.pi, (200, 3)),
+                        a[200:300] + rng.normal(0.0, 1e-7, (100, 3)),
+                        a[300:] + [0.0, 0.0, np.pi - 1e-6]])    # R_b = R_a Rz(pi - 1e-6)
+    expected = so3_distance(tilt_torsion_to_matrix(a), tilt_torsion_to_matrix(b))
+    got = kernels.tilt_torsion_distance(a, b)
+    np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-10)
+    assert got[200:300].max() < 1e-5
+    np.testing.assert_allclose(got[300:], np.pi - 1e-6, atol=1e-9)
+    np.testing.assert_allclose(kernels.tilt_torsion_distance(a[0], b),
+                               so3_distance(tilt_torsion_to_matrix(a[0]),
+                                            tilt_torsion_to_matrix(b)), rtol=0.0, atol=1e-10)
+    assert np.shape(kernels.tilt_torsion_distance(a[0], b[0])) == ()

@@ -132,6 +132,44 @@ def _rotation(tau, rot, d_rot, with_derivatives):
 
 
 @njit(**JIT)
+def _tilt_torsion_distance(tau_a, tau_b, out):
+    rot_a = np.empty((3, 3))
+    rot_b = np.empty((3, 3))
+    unused = np.empty((3, 3, 3))
+    for i in range(len(out)):
+        _rotation(tau_a[i], rot_a, unused, False)
+        _rotation(tau_b[i], rot_b, unused, False)
+        trace = 0.0
+        for k in range(3):
+            for m in range(3):
+                trace += rot_a[k, m] * rot_b[k, m]
+        # rel = R_a^T R_b: rel[m, n] = sum_k R_a[k, m] R_b[k, n]; its axis rel - rel^T
+        axis2 = 0.0
+        for m, n in ((2, 1), (0, 2), (1, 0)):
+            value = 0.0
+            for k in range(3):
+                value += rot_a[k, m] * rot_b[k, n] - rot_a[k, n] * rot_b[k, m]
+            axis2 += value * value
+        out[i] = np.arctan2(0.5 * np.sqrt(axis2), 0.5 * (trace - 1.0))
+
+
+def tilt_torsion_distance(tau_a: np.ndarray, tau_b: np.ndarray) -> np.ndarray:
+    """
+    Return the rotation angle ||log(R_a^T R_b)|| between tilt-and-torsion angles (..., 3).
+
+    What orientation.so3_distance gives for the matrices of the angles, compiled (one call for
+    the batch, broadcast over the leading dimensions).
+    """
+    a, b = np.broadcast_arrays(np.asarray(tau_a, dtype=np.float64),
+                               np.asarray(tau_b, dtype=np.float64))
+    shape = a.shape[:-1]
+    out = np.empty(int(np.prod(shape, dtype=int)))
+    _tilt_torsion_distance(np.ascontiguousarray(a.reshape(-1, 3)),
+                           np.ascontiguousarray(b.reshape(-1, 3)), out)
+    return out.reshape(shape)
+
+
+@njit(**JIT)
 def lu_factor(a, piv):
     """In-place LU with partial pivoting of a square matrix; returns det(a) (0: singular)."""
     n = a.shape[0]

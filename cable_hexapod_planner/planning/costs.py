@@ -1,7 +1,7 @@
 """
 Transition costs c(x_j, x_k) and heuristics h(x) for the atlas search (Secs. IV and V).
 
-Every cost reads what it needs from an ambient point through a small accessor (a rotation, a
+Every cost reads what it needs from an ambient point through a small accessor (the angles, a
 position, a coordinate vector), so the search itself never knows what x means.  Accessors and
 costs work on rows of points too (leading dimensions), so the cost of a densely sampled curve,
 :meth:`Cost.along`, is one vectorised call.
@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..model.orientation import so3_distance
+from ..model.kernels import tilt_torsion_distance
 
 Vector = np.ndarray
 
@@ -103,15 +103,20 @@ class SquaredEuclideanCost(EuclideanCost):
 
 
 class SO3GeodesicCost(RowCost):
-    """c = ||log(R_j^T R_k)||, the rotation angle between two orientations (Sec. V-A)."""
+    """
+    c = ||log(R_j^T R_k)||, the rotation angle between two orientations (Sec. V-A).
+
+    ``angles`` gives the tilt-and-torsion angles of points (..., 3); the angle between their
+    rotations is one compiled call per batch (:func:`..model.kernels.tilt_torsion_distance`).
+    """
 
     name = 'so3_geodesic'
 
-    def __init__(self, rotation: Callable[[Vector], np.ndarray]) -> None:
-        self.rotation = rotation
+    def __init__(self, angles: Callable[[Vector], np.ndarray]) -> None:
+        self.angles = angles
 
     def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
-        return so3_distance(self.rotation(xa), self.rotation(xb))
+        return tilt_torsion_distance(self.angles(xa), self.angles(xb))
 
 
 class GreatCircleCost(RowCost):

@@ -256,7 +256,7 @@ class Planner:
         m = self.manifold
         name = self.settings.cost or _default_cost(self.constraint, strategy)
         if name == 'so3':
-            cost: Cost = SO3GeodesicCost(lambda x: tilt_torsion_to_matrix(m.pose(x)[1]))
+            cost: Cost = SO3GeodesicCost(lambda x: m.pose(x)[1])
         elif name == 'great_circle':
             if not isinstance(self.constraint, SphereConstraint):
                 raise ValueError('the great_circle cost needs the sphere constraint')

@@ -219,3 +219,21 @@ def test_tilt_torsion_distance_is_the_so3_distance_of_the_angles_matrices():
                                so3_distance(tilt_torsion_to_matrix(a[0]),
                                             tilt_torsion_to_matrix(b)), rtol=0.0, atol=1e-10)
     assert np.shape(kernels.tilt_torsion_distance(a[0], b[0])) == ()
+
+
+def test_great_circle_distance_is_the_arc_between_the_points_directions():
+    rng = np.random.default_rng(12)
+    center, radius = np.array([0.1, -0.2, 0.3]), 0.25
+    pa, pb = center + rng.normal(size=(300, 3)), center + rng.normal(size=(300, 3))
+    pb[:50] = center + 2.0 * (pa[:50] - center)           # the same direction: 0
+    pb[50:100] = center - 0.5 * (pa[50:100] - center)     # opposite directions: half a turn
+    na, nb = pa - center, pb - center
+    angle = np.arccos(np.clip(np.sum(na * nb, -1) / np.linalg.norm(na, axis=-1)
+                              / np.linalg.norm(nb, axis=-1), -1.0, 1.0))
+    got = kernels.great_circle_distance(pa, pb, center, radius)
+    np.testing.assert_allclose(got, radius * angle, rtol=0.0, atol=1e-7)
+    np.testing.assert_allclose(got[:50], 0.0, atol=1e-12)
+    np.testing.assert_allclose(got[50:100], radius * np.pi, rtol=1e-12)
+    np.testing.assert_allclose(kernels.great_circle_distance(pa[0], pb, center, radius),
+                               kernels.great_circle_distance(np.repeat(pa[:1], 300, 0), pb,
+                                                             center, radius), rtol=1e-15)

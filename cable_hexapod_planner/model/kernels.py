@@ -137,8 +137,8 @@ def _tilt_torsion_distance(tau_a, tau_b, out):
     rot_b = np.empty((3, 3))
     unused = np.empty((3, 3, 3))
     for i in range(len(out)):
-        _rotation(tau_a[i], rot_a, unused, False)
-        _rotation(tau_b[i], rot_b, unused, False)
+        _rotation(tau_a[i if len(tau_a) > 1 else 0], rot_a, unused, False)
+        _rotation(tau_b[i if len(tau_b) > 1 else 0], rot_b, unused, False)
         trace = 0.0
         for k in range(3):
             for m in range(3):
@@ -160,13 +160,46 @@ def tilt_torsion_distance(tau_a: np.ndarray, tau_b: np.ndarray) -> np.ndarray:
     What orientation.so3_distance gives for the matrices of the angles, compiled (one call for
     the batch, broadcast over the leading dimensions).
     """
-    a, b = np.broadcast_arrays(np.asarray(tau_a, dtype=np.float64),
-                               np.asarray(tau_b, dtype=np.float64))
-    shape = a.shape[:-1]
-    out = np.empty(int(np.prod(shape, dtype=int)))
-    _tilt_torsion_distance(np.ascontiguousarray(a.reshape(-1, 3)),
-                           np.ascontiguousarray(b.reshape(-1, 3)), out)
-    return out.reshape(shape)
+    a, b, out = _rows(tau_a, tau_b)
+    _tilt_torsion_distance(a, b, out.reshape(-1))
+    return out
+
+
+@njit(**JIT)
+def _great_circle(pa, pb, center, radius, out):
+    for i in range(len(out)):
+        ia, ib = (i if len(pa) > 1 else 0), (i if len(pb) > 1 else 0)
+        a0, a1, a2 = pa[ia, 0] - center[0], pa[ia, 1] - center[1], pa[ia, 2] - center[2]
+        b0, b1, b2 = pb[ib, 0] - center[0], pb[ib, 1] - center[1], pb[ib, 2] - center[2]
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        out[i] = radius * np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2),
+                                     a0 * b0 + a1 * b1 + a2 * b2)
+
+
+def great_circle_distance(pa: np.ndarray, pb: np.ndarray, center: np.ndarray,
+                          radius: float) -> np.ndarray:
+    """
+    Return r atan2(|n_a x n_b|, n_a . n_b), n = p - c: the distance on the sphere (Eq. 17).
+
+    Points (..., 3), broadcast over the leading dimensions; one compiled call for the batch.
+    """
+    a, b, out = _rows(pa, pb)
+    _great_circle(a, b, np.ascontiguousarray(center, dtype=np.float64), float(radius),
+                  out.reshape(-1))
+    return out
+
+
+def _rows(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return a, b as rows (N, 3) or one row each, and the result (leading shape) to fill."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    rows = []
+    for v in (a, b):
+        if v.shape[:-1] != shape and v.size != 3:
+            v = np.broadcast_to(v, shape + (3,))
+        rows.append(np.ascontiguousarray(v.reshape(-1, 3)))
+    return rows[0], rows[1], np.empty(shape)
 
 
 @njit(**JIT)

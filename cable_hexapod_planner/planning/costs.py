@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..model.kernels import tilt_torsion_distance
+from ..model.kernels import great_circle_distance, tilt_torsion_distance
 
 Vector = np.ndarray
 
@@ -131,10 +131,8 @@ class GreatCircleCost(RowCost):
         self.radius = float(radius)
 
     def steps(self, xa: Vector, xb: Vector) -> np.ndarray:
-        na = self.position(xa) - self.center
-        nb = self.position(xb) - self.center
-        cross = np.linalg.norm(np.cross(na, nb), axis=-1)
-        return self.radius * np.arctan2(cross, np.einsum('...i,...i->...', na, nb))
+        return great_circle_distance(self.position(xa), self.position(xb), self.center,
+                                     self.radius)
 
 
 class CheckedCost(Cost):

@@ -35,7 +35,8 @@ from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
-from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.kernels import tilt_torsion_distance
+from ..model.orientation import tilt_torsion_to_matrix
 from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
                                      waypoint_params)
 from ..model.robot import HexapodRobot, LIMIT_NAMES, ModelError
@@ -548,8 +549,8 @@ class Planner:
         A ratio <= 1 is fine.
         """
         m = self.manifold
-        rot = tilt_torsion_to_matrix(xs[:, m.blocks['angles']])
-        d_rot = so3_distance(rot[:-1], rot[1:])
+        angles = xs[:, m.blocks['angles']]
+        d_rot = tilt_torsion_distance(angles[:-1], angles[1:])
         d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
         return np.maximum(d_rot / self.settings.max_rotation_step,
                           d_pos / self.settings.max_translation_step)

@@ -80,17 +80,13 @@ def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
 def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, dp, ddp, w,
                    dw, out):
     """Write L, L', L'', f0, v, fa, fb into out (7, n, 6); return the first singular k, or -1."""
-    zero = np.zeros(3)
-    rb = np.empty(3)
-    u = np.empty(3)
-    r = np.empty(3)
-    rc = np.empty(3)
+    vectors = np.empty((8, 3))
+    vectors[0] = 0.0
+    zero, rb, u, r, rc, d1, d2, tmp = (vectors[0], vectors[1], vectors[2], vectors[3],
+                                       vectors[4], vectors[5], vectors[6], vectors[7])
+    wrb = np.empty(3)
     inertia = np.empty((3, 3))
     ri = np.empty((3, 3))
-    d1 = np.empty(3)
-    d2 = np.empty(3)
-    tmp = np.empty(3)
-    wrb = np.empty(3)
     jac = np.empty((6, 6))
     rhs = np.empty((6, 9))
     piv = np.empty(6, dtype=np.int64)

@@ -234,7 +234,8 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
         stats.update(optimal_duration=profile.duration, worst_usage=worst)
         over = usage > 1.0 - 0.5 * limits.safety
         if not np.any(over):
-            traj = _knots(robot, spline, profile, limits)
+            # the fine grid's passing times (first in t_use) at the spline's knots
+            traj = _knots(robot, spline, profile, limits, t_use[:len(fine):SUBDIVISION])
             stats['seconds'] = time.perf_counter() - t_start
             return TimingResult(TimingStatus.TIMED, f'timed in {traj.duration:.3f} s', traj,
                                 stats=stats, spline=spline, profile=profile, limits=limits)
@@ -276,9 +277,9 @@ def _smoothed_usage(rows: PathLimits, profile: PathProfile,
 
 
 def _knots(robot: HexapodRobot, spline: PoseSpline, profile: PathProfile,
-           limits: TrajectoryLimits) -> TimedTrajectory:
-    """Return the published knots at :func:`knot_times`, at rest at both ends."""
-    t = knot_times(profile, spline.knots, limits.smoothing_window, limits.knot_interval)
+           limits: TrajectoryLimits, passing: np.ndarray) -> TimedTrajectory:
+    """Return the published knots at :func:`knot_times` of ``passing``, at rest at both ends."""
+    t = knot_times(passing, limits.knot_interval)
     s, sd, sdd = profile.smoothed(t, limits.smoothing_window)
     s[[0, -1]] = profile.s[[0, -1]]
     sd[[0, -1]] = sdd[[0, -1]] = 0.0

@@ -79,16 +79,16 @@ def passing_times(profile: PathProfile, targets: np.ndarray, window: float,
     return t
 
 
-def knot_times(profile: PathProfile, path_knots: np.ndarray, window: float,
-               interval: float) -> np.ndarray:
+def knot_times(passing: np.ndarray, interval: float) -> np.ndarray:
     """
     Return the times of the published knots, from 0 to the end (duration + window) exactly.
 
-    When s_w(t) passes each knot of the pose spline (where the path's third derivative jumps,
-    so that no quintic segment straddles one), and in between every ``interval`` at most.
+    ``passing``: the times s_w(t) passes each knot of the pose spline, the first (0) and the
+    last (the end) included (where the path's third derivative jumps, so that no quintic
+    segment straddles one); knots there and in between every ``interval`` at most.
     """
-    total = profile.duration + window
-    inner = passing_times(profile, np.asarray(path_knots, float)[1:-1], window, interval)
+    total = float(passing[-1])
+    inner = np.asarray(passing, float)[1:-1]
     base = np.unique(np.r_[0.0, inner, total])
     base = base[np.r_[True, np.diff(base) > 1e-9]]
     base[-1] = total

@@ -163,7 +163,7 @@ def test_batched_motions_agree_with_single_checks_and_brute_force():
         assert ok == one
     again, _ = motions_collision_free(model, motions, ends)   # the ends' margins known
     assert again == verdicts
-    np.testing.assert_allclose(ends[0][0][0], model.query(*[a[0] for a in motions[0]]).margins)
+    np.testing.assert_allclose(ends[0][0], model.query(*[a[0] for a in motions[0]]).margins)
 
 
 def test_the_guard_certifies_an_edge_once_for_both_directions():
@@ -183,9 +183,14 @@ def test_the_guard_certifies_an_edge_once_for_both_directions():
         return out
 
     neighbours = {0: [1, 2], 1: [0], 2: [0, 3], 3: [2]}
+    queried = []
+    query = model.query
+    model.query = lambda p, r: queried.append(np.array(p)) or query(p, r)
     guard = CollisionGuard(model, poses, lambda x: [points[j] for j in neighbours[int(x[0])]])
     verdict = guard(points[0], points[1])
     assert len(guard) == 3 and calls == [3]    # 0-1 with 0-2, and 2-3: 2 is new to the guard
+    # the three edges have six ends but four points (0 and 2 end two each): evaluated once each
+    assert len(queried[0]) == 4
     assert guard(points[1], points[0]) is verdict and guard(points[3], points[2]) in (True, False)
     assert calls == [3]
     guard.forget()

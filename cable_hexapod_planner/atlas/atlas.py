@@ -112,12 +112,12 @@ class Atlas:
         chart = Chart(len(self.charts), center, basis, self.params.radius,
                       Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
         others = self.nearby(chart.center, 2.0 * self.params.radius)
-        for other, linked in zip(others, self._linkable(chart, others, parent)):
+        linked, mine, theirs = self._linkable(chart, others, parent)
+        for k in np.flatnonzero(linked):
             if should_stop():
                 self.consistent = False
                 raise AtlasInterrupted('stopped while adding a chart')
-            if linked:
-                self._clip_pair(chart, other)
+            self._clip_pair(chart, others[k], mine[k], theirs[k])
         self._clip_box(chart)
         self.insert(chart)
         return chart
@@ -161,25 +161,30 @@ class Atlas:
                     best, best_d = chart, d
         return best
 
-    def _linkable(self, chart: Chart, others: list[Chart], parent: Chart | None) -> np.ndarray:
+    def _linkable(self, chart: Chart, others: list[Chart], parent: Chart | None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
         Tell for each nearby chart whether it becomes a neighbour of ``chart`` (all at once).
 
         The parent always does; any other must map the same sheet of M (Henderson's neighbour
         test: tangent spaces within max_tangent_angle, each centre within epsilon of the other's
-        tangent plane), and the manifold must connect its centre to the new one.
+        tangent plane), and the manifold must connect its centre to the new one.  Returns that
+        mask and, per nearby chart, phi of its centre in ``chart`` and phi of the new centre in
+        it (the cuts of :meth:`_clip_pair`).
         """
+        k = chart.basis.shape[1]
         if not others:
-            return np.zeros(0, dtype=bool)
+            return np.zeros(0, dtype=bool), np.zeros((0, k)), np.zeros((0, k))
         m, eps = self.manifold, self.params.epsilon
         centers = np.array([o.center for o in others])
         bases = np.array([o.basis for o in others])
         cosines = np.linalg.svd(chart.basis.T @ bases, compute_uv=False).min(axis=-1)
         to_others = m.difference(centers, chart.center)
-        off_mine = to_others - (to_others @ chart.basis) @ chart.basis.T
+        mine = to_others @ chart.basis
         to_mine = m.difference(chart.center[None], centers)
-        off_theirs = to_mine - np.einsum('ek,enk->en', np.einsum('en,enk->ek', to_mine, bases),
-                                         bases)
+        theirs = np.einsum('en,enk->ek', to_mine, bases)
+        off_mine = to_others - mine @ chart.basis.T
+        off_theirs = to_mine - np.einsum('ek,enk->en', theirs, bases)
         is_parent = np.array([o is parent for o in others])
         linked = (~is_parent & (cosines >= self._cos_max)
                   & (np.linalg.norm(off_mine, axis=1) <= eps)
@@ -187,7 +192,7 @@ class Atlas:
         if linked.any():
             linked[linked] = m.connects_many(centers[linked],
                                              np.broadcast_to(chart.center, centers[linked].shape))
-        return linked | is_parent
+        return linked | is_parent, mine, theirs
 
     def _clip_box(self, chart: Chart) -> None:
         """
@@ -204,10 +209,14 @@ class Atlas:
                 if chart.domain.clip(sign * chart.basis[j], max(slack[j], 0.0)):
                     chart.border = True
 
-    def _clip_pair(self, a: Chart, b: Chart) -> None:
-        """Cut both domains by the plane where the two balls meet, and link the charts."""
-        for p, q in ((a, b), (b, a)):
-            t = p.phi(self.manifold, q.center)
+    @staticmethod
+    def _clip_pair(a: Chart, b: Chart, t_ab: np.ndarray, t_ba: np.ndarray) -> None:
+        """
+        Cut both domains by the plane where the two balls meet, and link the charts.
+
+        ``t_ab`` is phi of b's centre in a, ``t_ba`` phi of a's centre in b.
+        """
+        for p, q, t in ((a, b, t_ab), (b, a, t_ba)):
             p.domain.clip(t, 0.5 * (t @ t + p.radius ** 2 - q.radius ** 2))
         a.neighbours.add(b.index)
         b.neighbours.add(a.index)

@@ -245,6 +245,11 @@ class ConditionedNavigationManifold(Manifold):
 
         Sampled every ``edge_step`` (in the scaled lambda), ends included: one array per edge.
         """
+        lams, counts = self.edge_samples(xa, xb)
+        return np.split(lams, np.cumsum(counts)[:-1])
+
+    def edge_samples(self, xa: np.ndarray, xb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the samples of :meth:`edge_params` end to end, and their count per edge."""
         lam = self.blocks['lam']
         scaled = wrap_angles(xb[:, lam] - xa[:, lam], self.periodic[lam])
         counts = np.ceil(np.linalg.norm(scaled, axis=1) / self.edge_step).astype(int) + 2
@@ -252,7 +257,7 @@ class ConditionedNavigationManifold(Manifold):
         ts = (np.arange(counts.sum()) - first) / np.repeat(counts - 1, counts)
         lams = (np.repeat(xa[:, lam], counts, axis=0) + ts[:, None]
                 * np.repeat(scaled, counts, axis=0)) / self.lam_scale
-        return np.split(lams, np.cumsum(counts)[:-1])
+        return lams, counts
 
     def _segment(self, xa: np.ndarray, xb: np.ndarray,
                  ts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,

@@ -30,9 +30,13 @@ class Projection:
 
 def wrap_angles(delta: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """Wrap the periodic components of a difference vector into [-pi, pi)."""
-    out = np.array(delta, dtype=float, copy=True)
+    return _wrapped(np.array(delta, dtype=float, copy=True), periodic)
+
+
+def _wrapped(out: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """Wrap the periodic components of ``out`` in place; returns it."""
     if periodic.any():
-        out[..., periodic] = (out[..., periodic] + np.pi) % TWO_PI - np.pi
+        out[..., periodic] = np.remainder(out[..., periodic] + np.pi, TWO_PI) - np.pi
     return out
 
 
@@ -112,7 +116,7 @@ class Manifold(ABC):
 
     def difference(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Return x - y with periodic coordinates wrapped into [-pi, pi)."""
-        return wrap_angles(np.asarray(x, float) - np.asarray(y, float), self.periodic)
+        return _wrapped(np.subtract(x, y, dtype=float), self.periodic)
 
     def normalize(self, x: np.ndarray) -> np.ndarray:
         """Return the representative of x with periodic coordinates in [-pi, pi)."""

@@ -421,11 +421,23 @@ class PoseState:
         return PoseState(self.length[index], self.sine[index], self.near[index],
                          self.reach[index])
 
+    def copy(self) -> PoseState:
+        """Return the states in new arrays."""
+        return PoseState(*(np.array(getattr(self, f)) for f in _STATE_FIELDS))
+
+    def put(self, index: Any, other: PoseState) -> None:
+        """Write the states of ``other`` into the poses ``index`` (numpy indexing)."""
+        for f in _STATE_FIELDS:
+            getattr(self, f)[index] = getattr(other, f)
+
     @staticmethod
     def concatenate(states: Sequence[PoseState]) -> PoseState:
         """Return the states of several batches, one after the other."""
         return PoseState(*(np.concatenate([getattr(s, f) for s in states])
-                           for f in ('length', 'sine', 'near', 'reach')))
+                           for f in _STATE_FIELDS))
+
+
+_STATE_FIELDS = ('length', 'sine', 'near', 'reach')
 
 
 # --------------------------------------------------------------------------- the model
@@ -634,6 +646,7 @@ class CollisionModel:
             np.linalg.norm(self.anchors[self.pair_i] - self.anchors[self.pair_j], axis=1))
         body = self.platform.vertices()
         self._body_radius = float(np.max(np.linalg.norm(body, axis=1))) if len(body) else 0.0
+        self._all_in_body = bool(np.all(self._anchor_in_body))
 
     def pose_state(self, positions: np.ndarray, rotations: np.ndarray) -> PoseState:
         """Return what :meth:`motion_bound` needs to know of poses (B, 3), (B, 3, 3)."""
@@ -671,14 +684,15 @@ class CollisionModel:
         dp, theta = path
         s0, s1 = states
         shape = np.shape(dp)
-        flat = [np.ascontiguousarray(np.reshape(x, (-1,) + np.shape(x)[len(shape):]),
+        flat = [np.ascontiguousarray(x if len(shape) == 1 else
+                                     np.reshape(x, (-1,) + np.shape(x)[len(shape):]),
                                      dtype=np.float64)
                 for x in (dp, theta, s0.length, s1.length, s0.sine, s1.sine, s0.near, s1.near,
                           s0.reach)]
         out = np.empty((len(flat[0]), len(KINDS)))
         kernels.motion_bound(*flat, self._anchor_radius, self.pair_i, self.pair_j, self._shared,
                              self.shared_base, self._shared_gap, self._anchor_in_body,
-                             bool(np.all(self._anchor_in_body)), self.anchor_exclusion,
+                             self._all_in_body, self.anchor_exclusion,
                              self._body_radius, out)
         return out.reshape(shape + (len(KINDS),))
 

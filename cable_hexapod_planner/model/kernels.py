@@ -132,6 +132,23 @@ def _rotation(tau, rot, d_rot, with_derivatives):
 
 
 @njit(**JIT)
+def _angle(rot_a, rot_b):
+    """||log(R_a^T R_b)||, as orientation.so3_distance computes it."""
+    trace = 0.0
+    for k in range(3):
+        for m in range(3):
+            trace += rot_a[k, m] * rot_b[k, m]
+    # rel = R_a^T R_b: rel[m, n] = sum_k R_a[k, m] R_b[k, n]; its axis rel - rel^T
+    axis2 = 0.0
+    for m, n in ((2, 1), (0, 2), (1, 0)):
+        value = 0.0
+        for k in range(3):
+            value += rot_a[k, m] * rot_b[k, n] - rot_a[k, n] * rot_b[k, m]
+        axis2 += value * value
+    return np.arctan2(0.5 * np.sqrt(axis2), 0.5 * (trace - 1.0))
+
+
+@njit(**JIT)
 def _tilt_torsion_distance(tau_a, tau_b, out):
     rot_a = np.empty((3, 3))
     rot_b = np.empty((3, 3))
@@ -139,18 +156,37 @@ def _tilt_torsion_distance(tau_a, tau_b, out):
     for i in range(len(out)):
         _rotation(tau_a[i if len(tau_a) > 1 else 0], rot_a, unused, False)
         _rotation(tau_b[i if len(tau_b) > 1 else 0], rot_b, unused, False)
-        trace = 0.0
-        for k in range(3):
-            for m in range(3):
-                trace += rot_a[k, m] * rot_b[k, m]
-        # rel = R_a^T R_b: rel[m, n] = sum_k R_a[k, m] R_b[k, n]; its axis rel - rel^T
-        axis2 = 0.0
-        for m, n in ((2, 1), (0, 2), (1, 0)):
-            value = 0.0
-            for k in range(3):
-                value += rot_a[k, m] * rot_b[k, n] - rot_a[k, n] * rot_b[k, m]
-            axis2 += value * value
-        out[i] = np.arctan2(0.5 * np.sqrt(axis2), 0.5 * (trace - 1.0))
+        out[i] = _angle(rot_a, rot_b)
+
+
+@njit(**JIT)
+def _step_angles(rot, out):
+    for i in range(len(out)):
+        out[i] = _angle(rot[i], rot[i + 1])
+
+
+def step_angles(rotations: np.ndarray) -> np.ndarray:
+    """Return the rotation angle of each step between consecutive rotations (N, 3, 3): (N - 1,)."""
+    rot = np.ascontiguousarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
+    out = np.empty(max(len(rot) - 1, 0))
+    _step_angles(rot, out)
+    return out
+
+
+@njit(**JIT)
+def _matrices(tau, out):
+    unused = np.empty((3, 3, 3))
+    for i in range(len(tau)):
+        _rotation(tau[i], out[i], unused, False)
+
+
+def tilt_torsion_matrices(tau: np.ndarray) -> np.ndarray:
+    """Return R(tau) of tilt-and-torsion angles (..., 3): orientation.tilt_torsion_to_matrix."""
+    tau = np.asarray(tau, dtype=np.float64)
+    flat = np.ascontiguousarray(tau.reshape(-1, 3))
+    out = np.empty((len(flat), 3, 3))
+    _matrices(flat, out)
+    return out.reshape(tau.shape[:-1] + (3, 3))
 
 
 def tilt_torsion_distance(tau_a: np.ndarray, tau_b: np.ndarray) -> np.ndarray:

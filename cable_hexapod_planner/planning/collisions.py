@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.collision import CollisionModel, CollisionReport, describe_pair, KINDS, PoseState
-from ..model.orientation import geodesic_midpoint, so3_distance
+from ..model.kernels import step_angles
+from ..model.orientation import geodesic_midpoint
 
 #: halvings of one step between samples before its clearance counts as too small to certify
 MAX_SPLITS = 6
@@ -100,28 +101,47 @@ def _certified(margin_a: np.ndarray, margin_b: np.ndarray, bound: np.ndarray) ->
     return np.all((margin_a + margin_b > bound) | np.isposinf(margin_a), axis=-1)
 
 
+def _steps(p: np.ndarray, rot: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the translation and the rotation angle of each step k -> k + 1 (N,).
+
+    The samples are those of motions of ``sizes`` samples, end to end: the step is zero at each
+    motion's last sample (no step between two motions).
+    """
+    moved = np.zeros(len(p))
+    turned = np.zeros(len(p))
+    if len(p) > 1:
+        moved[:-1] = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        turned[:-1] = step_angles(rot)
+        last = np.cumsum(sizes) - 1
+        moved[last], turned[last] = 0.0, 0.0
+    return moved, turned
+
+
 class _Motions:
     """
     Several motions certified together, their samples end to end (one query per round).
 
-    ``motion`` (N,) tells which motion each sample belongs to; an interval between two samples
-    of different motions is never formed.  ``reasons`` (M,): why each motion failed ('' if not).
-    Margins and pose states are known at the samples evaluated so far.
+    p (N, 3), rot (N, 3, 3): the samples of motions of ``sizes`` (M,) samples, one after the
+    other; ``steps``: what :func:`_steps` gives of them, when known.  ``motion`` (N,) tells
+    which motion each sample belongs to; an interval between two samples of different motions is
+    never formed.  ``reasons`` (M,): why each motion failed ('' if not).  Margins and pose states
+    are known at the samples evaluated so far.
     """
 
-    def __init__(self, least: _Least, motions: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    def __init__(self, least: _Least, p: np.ndarray, rot: np.ndarray, sizes: np.ndarray,
+                 steps: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.least = least
-        sizes = [len(p) for p, _ in motions]
-        self.first = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        self.p = np.concatenate([np.asarray(p, float).reshape(-1, 3) for p, _ in motions])
-        self.rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
-        self.motion = np.repeat(np.arange(len(motions)), sizes)
+        self.p, self.rot = p, rot
+        self.first = np.cumsum(sizes) - sizes
+        self.motion = np.repeat(np.arange(len(sizes)), sizes)
+        self.steps = steps or _steps(p, rot, sizes)
         n, pairs = len(self.p), len(least.model.pair_i)
         self.margins = np.full((n, len(KINDS)), np.nan)
         self.states = PoseState(np.full((n, 6), np.nan), np.full((n, pairs), np.nan),
                                 np.full((n, pairs), np.nan), np.full(n, np.nan))
-        self.reasons = [''] * len(motions)
-        self.failed = np.zeros(len(motions), bool)
+        self.reasons = [''] * len(sizes)
+        self.failed = np.zeros(len(sizes), bool)
 
     def alive(self, samples: np.ndarray) -> np.ndarray:
         """Tell per sample whether its motion has not failed yet."""
@@ -136,8 +156,7 @@ class _Motions:
     def know(self, samples: np.ndarray, margins: np.ndarray, states: PoseState) -> None:
         """Set the margins and pose states of samples."""
         self.margins[samples] = margins
-        for name in ('length', 'sine', 'near', 'reach'):
-            getattr(self.states, name)[samples] = getattr(states, name)
+        self.states.put(samples, states)
 
     def evaluate(self, samples: np.ndarray) -> None:
         """Evaluate samples; a sample in collision fails its motion."""
@@ -168,8 +187,7 @@ class _Motions:
         if len(self.p) < 2:
             return self.reasons
         model = self.least.model
-        moved = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.p, axis=0), axis=1))])
-        turned = np.concatenate([[0.0], np.cumsum(so3_distance(self.rot[:-1], self.rot[1:]))])
+        moved, turned = (np.concatenate([[0.0], np.cumsum(step[:-1])]) for step in self.steps)
         while True:
             i, j = known[:-1], known[1:]
             pending = np.flatnonzero((self.motion[i] == self.motion[j]) & self.alive(i))
@@ -227,8 +245,10 @@ def check_motion(model: CollisionModel, positions: np.ndarray, rotations: np.nda
     least = _Least(model)
     if len(positions) == 0:
         return least.result('no poses to check')
-    motions = _Motions(least, [(positions, rotations)])
-    n = len(motions.p)
+    p = np.asarray(positions, float).reshape(-1, 3)
+    motions = _Motions(least, p, np.asarray(rotations, float).reshape(-1, 3, 3),
+                       np.array([len(p)]))
+    n = len(p)
     known = np.arange(n) if dense else np.unique([0, n - 1])
     motions.evaluate(known)
     return least.result(motions.certify(known, max_splits)[0])
@@ -236,52 +256,81 @@ def check_motion(model: CollisionModel, positions: np.ndarray, rotations: np.nda
 
 def motions_collision_free(model: CollisionModel,
                            motions: list[tuple[np.ndarray, np.ndarray]],
-                           ends: list[tuple[tuple[np.ndarray, PoseState] | None, ...]]
-                           | None = None,
+                           ends: tuple[np.ndarray, PoseState] | None = None,
                            max_splits: int = MAX_SPLITS
-                           ) -> tuple[list[bool], list[tuple[tuple[np.ndarray, PoseState], ...]]]:
+                           ) -> tuple[list[bool], tuple[np.ndarray, PoseState]]:
     """
     Tell for each motion (poses (N_k, 3), (N_k, 3, 3)) whether it is collision-free all along.
 
-    Samples are evaluated only where the bounds need them, all motions in one query per round:
-    first each motion's ends (those not given), whose margins certify most motions at once;
-    the others go on with :class:`_Motions`.  ``ends``: per motion, what is known of its first
-    and last sample, (margins (5,), :class:`~..model.collision.PoseState`) or None.  Returns the
-    verdicts and what is then known of every motion's first and last sample.
+    First each motion's ends are evaluated (one query for all): their margins certify most
+    motions at once.  The others have every sample evaluated (one query), and their steps that
+    the bounds still do not certify are halved (:class:`_Motions`).  ``ends``: what is known of
+    the first and the last sample of every motion, in that order (2M rows): margins (2M, 5) and
+    their :class:`~..model.collision.PoseState`; rows whose margins are NaN are evaluated here,
+    as are all when ``ends`` is None.  Returns the verdicts and the ends, all known.
     """
     sizes = np.array([len(p) for p, _ in motions])
     first = np.cumsum(sizes) - sizes
     last = first + sizes - 1
     p = np.concatenate([np.asarray(q, float).reshape(-1, 3) for q, _ in motions])
     rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
-    ends = ends or [(None, None)] * len(motions)
-    known = [value for pair in ends for value in pair]
     tips = np.ravel(np.column_stack([first, last]))
-    todo = [k for k, value in enumerate(known) if value is None]
-    if todo:
-        report = model.query(p[tips[todo]], rot[tips[todo]])
-        state = model.pose_state(p[tips[todo]], rot[tips[todo]])
-        for row, k in enumerate(todo):
-            known[k] = (report.margins[row], state[row])
-    margins = np.array([m for m, _ in known])
-    states = PoseState.concatenate([s[np.newaxis] for _, s in known])
-    moved = np.append(np.linalg.norm(np.diff(p, axis=0), axis=1), 0.0)
-    turned = np.append(so3_distance(rot[:-1], rot[1:]), 0.0)
-    moved[last], turned[last] = 0.0, 0.0                        # no step between two motions
+    if ends is None:
+        margins = model.query(p[tips], rot[tips]).margins
+        states = model.pose_state(p[tips], rot[tips])
+    else:
+        margins, states = ends[0].copy(), ends[1].copy()
+        unknown = np.isnan(margins).any(axis=1)
+        if unknown.any():
+            todo = tips[unknown]
+            margins[unknown] = model.query(p[todo], rot[todo]).margins
+            states.put(unknown, model.pose_state(p[todo], rot[todo]))
+    steps = _steps(p, rot, sizes)
     bound = model.motion_bound(p[first], rot[first], p[last], rot[last],
-                               (np.add.reduceat(moved, first), np.add.reduceat(turned, first)),
+                               tuple(np.add.reduceat(step, first) for step in steps),
                                (states[0::2], states[1::2]))
     clear = np.all(margins > 0.0, axis=1).reshape(-1, 2).all(axis=1)
     verdicts = clear & _certified(margins[0::2], margins[1::2], bound)
     rest = np.flatnonzero(clear & ~verdicts)
     if rest.size:
-        batch = _Motions(_Least(model), [motions[m] for m in rest])
+        rows = np.isin(np.repeat(np.arange(len(motions)), sizes), rest)
+        batch = _Motions(_Least(model), p[rows], rot[rows], sizes[rest],
+                         tuple(step[rows] for step in steps))
         ends_rest = np.ravel(np.column_stack([batch.first, batch.first + sizes[rest] - 1]))
         pick = np.ravel(np.column_stack([2 * rest, 2 * rest + 1]))
         batch.know(ends_rest, margins[pick], states[pick])
-        verdicts[rest] = [not reason for reason in batch.certify(np.unique(ends_rest),
+        inner = np.ones(len(batch.p), bool)
+        inner[ends_rest] = False
+        batch.evaluate(np.flatnonzero(inner))
+        verdicts[rest] = [not reason for reason in batch.certify(np.arange(len(batch.p)),
                                                                  max_splits)]
-    return verdicts.tolist(), [(known[2 * m], known[2 * m + 1]) for m in range(len(motions))]
+    return verdicts.tolist(), (margins, states)
+
+
+class _Points:
+    """Margins (5,) and pose states of points of M, one row per point, found by its bytes."""
+
+    def __init__(self, pairs: int) -> None:
+        self.rows: dict[bytes, int] = {}
+        self.margins = np.full((0, len(KINDS)), np.nan)
+        self.states = PoseState(np.zeros((0, 6)), np.zeros((0, pairs)), np.zeros((0, pairs)),
+                                np.zeros(0))
+
+    def __contains__(self, key: bytes) -> bool:
+        return key in self.rows
+
+    def row(self, key: bytes) -> int:
+        """Return the row of a point, a new one (margins NaN) if it has none yet."""
+        if key not in self.rows:
+            self.rows[key] = len(self.rows)
+            if len(self.rows) > len(self.margins):
+                grow = max(64, len(self.margins))
+                self.margins = np.vstack([self.margins, np.full((grow, len(KINDS)), np.nan)])
+                self.states = PoseState.concatenate([self.states, PoseState(
+                    *(np.zeros((grow,) + a.shape[1:]) for a in (
+                        self.states.length, self.states.sine, self.states.near,
+                        self.states.reach)))])
+        return self.rows[key]
 
 
 class CollisionGuard:
@@ -294,7 +343,7 @@ class CollisionGuard:
     of its start and of the points new to the guard among its start's neighbours (charts just
     created, whose edges the search relaxes next), in one batch.  Verdicts are kept per pair
     of points (both ways), margins and pose states per point: an edge is certified once however
-    often the search relaxes it.
+    often the search relaxes it, a point evaluated once.
     """
 
     def __init__(self, model: CollisionModel,
@@ -305,7 +354,7 @@ class CollisionGuard:
         self.poses = poses
         self.siblings = siblings
         self._verdicts: dict[tuple[bytes, bytes], bool] = {}
-        self._ends: dict[bytes, tuple[np.ndarray, PoseState]] = {}
+        self._points = _Points(len(model.pair_i))
 
     @staticmethod
     def _key(xa: np.ndarray, xb: np.ndarray) -> tuple[bytes, bytes]:
@@ -318,7 +367,7 @@ class CollisionGuard:
         if key not in self._verdicts:
             edges = {key: (xa, xb)}
             around = self.siblings(xa)
-            for x in [xa] + [y for y in around + [xb] if y.tobytes() not in self._ends]:
+            for x in [xa] + [y for y in around + [xb] if y.tobytes() not in self._points]:
                 for y in (around if x is xa else self.siblings(x)):
                     k = self._key(x, y)
                     if k not in self._verdicts and k not in edges:
@@ -335,18 +384,32 @@ class CollisionGuard:
             self._certify(unknown[first:first + batch])
 
     def _certify(self, edges: list[tuple[np.ndarray, np.ndarray]]) -> None:
-        """Certify edges (pairs of points) in one batch."""
-        known = [(self._ends.get(xa.tobytes()), self._ends.get(xb.tobytes())) for xa, xb in edges]
-        verdicts, ends = motions_collision_free(self.model, self.poses(edges), known)
-        for (xa, xb), verdict, (start, stop) in zip(edges, verdicts, ends):
+        """
+        Certify edges (pairs of points) in one batch.
+
+        A point new to the guard is evaluated once, at the first sample of its first edge that
+        starts there (or the last of one that ends there).
+        """
+        motions = self.poses(edges)
+        points = self._points
+        rows = np.array([points.row(x.tobytes()) for edge in edges for x in edge])
+        new, at = np.unique(rows, return_index=True)
+        fresh = np.isnan(points.margins[new]).any(axis=1)
+        if fresh.any():
+            new, at = new[fresh], at[fresh]
+            p = np.array([motions[k // 2][0][0 if k % 2 == 0 else -1] for k in at])
+            rot = np.array([motions[k // 2][1][0 if k % 2 == 0 else -1] for k in at])
+            points.margins[new] = self.model.query(p, rot).margins
+            points.states.put(new, self.model.pose_state(p, rot))
+        verdicts, _ = motions_collision_free(self.model, motions,
+                                             (points.margins[rows], points.states[rows]))
+        for (xa, xb), verdict in zip(edges, verdicts):
             self._verdicts[self._key(xa, xb)] = verdict
-            self._ends[xa.tobytes()] = start
-            self._ends[xb.tobytes()] = stop
 
     def forget(self) -> None:
         """Drop every verdict and margin (after the scene changed, or with the atlas)."""
         self._verdicts.clear()
-        self._ends.clear()
+        self._points = _Points(len(self.model.pair_i))
 
     def __len__(self) -> int:
         return len(self._verdicts)

@@ -35,7 +35,7 @@ from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
-from ..model.kernels import tilt_torsion_distance
+from ..model.kernels import tilt_torsion_distance, tilt_torsion_matrices
 from ..model.orientation import tilt_torsion_to_matrix
 from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
                                      waypoint_params)
@@ -108,11 +108,11 @@ class Planner:
     def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]
                     ) -> list[tuple[np.ndarray, np.ndarray]]:
         """Return the poses of edges (pairs of points of M), sampled as their feasibility is."""
-        lams = self.manifold.edge_params(np.array([xa for xa, _ in edges]),
-                                         np.array([xb for _, xb in edges]))
-        p, tau = self.constraint.pose(np.concatenate(lams))
-        cut = np.cumsum([len(lam) for lam in lams])[:-1]
-        return list(zip(np.split(p, cut), np.split(tilt_torsion_to_matrix(tau), cut)))
+        lams, counts = self.manifold.edge_samples(np.array([xa for xa, _ in edges]),
+                                                  np.array([xb for _, xb in edges]))
+        p, tau = self.constraint.pose(lams)
+        cut = np.cumsum(counts)[:-1]
+        return list(zip(np.split(p, cut), np.split(tilt_torsion_matrices(tau), cut)))
 
     def _neighbour_centres(self, x: np.ndarray) -> list[np.ndarray]:
         """Return the centres of the neighbours of the chart centred at x (none: no such chart)."""

@@ -245,11 +245,28 @@ def test_many_compiled_clips_in_six_dimensions_keep_every_vertex_on_its_k_faces(
     rng = np.random.default_rng(11)
     k, r = 6, 0.25
     p = Polytope(k, r)
+    compactions = []
+    compact = p._compact
+    p._compact = lambda: compactions.append(p._n) or compact()
     for _ in range(120):
         n = rng.normal(size=k)
         p.clip(n / np.linalg.norm(n), rng.uniform(0.08, 0.22))
+    assert len(compactions) >= 3
     v = p.vertices
     assert len(v) > 500
+    # the edge table, renumbered at each compaction: each edge of a vertex (its faces but one)
+    # holds it and one other live vertex on those k - 1 faces
+    edges, live = p._edges, np.flatnonzero(p._alive[:p._n])
+    for row in live[::25]:
+        faces = p._faces[row]
+        for i in range(k):
+            key = 0
+            for face in np.delete(faces, i):
+                key = key * 4096 + int(face)
+            holders = set(edges.slots[np.flatnonzero(edges.keys == key)[0]]) - {-1}
+            assert row in holders and len(holders) == 2
+            other = (holders - {row}).pop()
+            assert p._alive[other] and set(np.delete(faces, i)) <= set(p._faces[other])
     a = np.vstack([np.eye(k), -np.eye(k), p.normals])
     b = np.concatenate([np.full(2 * k, p.half_width), p.offsets])
     slack = b[None, :] - v @ a.T

@@ -144,9 +144,10 @@ class Polytope:
             if n >= 0:
                 break
             # too little room for what cutting ``removed`` vertices may create
-            if self._n + removed * self.dim > len(self._coords):
-                self._grow()
-            self._link_all(removed * self.dim ** 2)
+            if n == -1:
+                self._grow(self._n + removed * self.dim)
+            else:
+                self._link_all(removed * self.dim ** 2)
         if removed == 0:
             return False
         self._live += n - self._n - removed
@@ -157,9 +158,9 @@ class Polytope:
             self._compact()
         return True
 
-    def _grow(self) -> None:
-        """Twice the rows."""
-        rows = 2 * len(self._coords)
+    def _grow(self, need: int) -> None:
+        """Twice the rows, or more: room for ``need`` rows."""
+        rows = max(2 * len(self._coords), need)
         for name in ('_coords', '_faces', '_alive'):
             old = getattr(self, name)
             new = np.zeros((rows,) + old.shape[1:], dtype=old.dtype)
@@ -179,11 +180,14 @@ class Polytope:
 
     def _compact(self) -> None:
         """
-        Drop dead vertices from the arrays and renumber the edges.
+        Drop dead vertices from the arrays and renumber them in the edge table.
 
         The spare rows beyond twice the live ones go too.
         """
         keep = np.flatnonzero(self._alive[:self._n])
+        renumbered = np.full(self._n, -1, dtype=np.int32)
+        renumbered[keep] = np.arange(len(keep), dtype=np.int32)
+        kernels.renumber(self._edges.keys, self._edges.slots, renumbered)
         self._n = len(keep)
         rows = max(2 * self._n, 16)
         self._coords = np.concatenate([self._coords[keep], np.zeros((rows - self._n, self.dim))])
@@ -191,4 +195,3 @@ class Polytope:
                                       np.zeros((rows - self._n, self.dim), dtype=np.int64)])
         self._alive = np.zeros(rows, dtype=bool)
         self._alive[:self._n] = True
-        self._link_all()

@@ -35,7 +35,8 @@ class EdgeTable:
     Hash table edge key -> vertices.
 
     ``keys`` (C,), ``slots`` (C, SLOTS), ``used`` [1] (keys ever entered since the last
-    rebuild, deleted ones included); C a power of two.
+    rebuild, deleted ones included); C a power of two.  The slots of a key are reset when it is
+    entered, so they start uninitialised.
     """
 
     def __init__(self, capacity: int) -> None:
@@ -43,7 +44,7 @@ class EdgeTable:
         while size < 2 * capacity:
             size *= 2
         self.keys = np.full(size, _EMPTY, dtype=np.int64)
-        self.slots = np.full((size, SLOTS), -1, dtype=np.int32)
+        self.slots = np.empty((size, SLOTS), dtype=np.int32)
         self.used = np.zeros(1, dtype=np.int64)
 
     def room(self) -> int:
@@ -129,13 +130,24 @@ def link_all(keys, slots, used, faces, alive, n):
 
 
 @njit(**_JIT)
+def renumber(keys, slots, new_index):
+    """Give every vertex of the table its new row, new_index[old row] (the rows of live ones)."""
+    for at in range(keys.shape[0]):
+        if keys[at] >= 0:
+            for s in range(SLOTS):
+                v = slots[at, s]
+                if v >= 0:
+                    slots[at, s] = new_index[v]
+
+
+@njit(**_JIT)
 def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
     """
     Cut the polytope (first n rows) by {u : normal . u <= offset}; the new face is ``face``.
 
-    Returns the new row count and the number of vertices cut off; -1 and that number, with
-    nothing changed, when the arrays have too few rows, or the edge table too little room,
-    for what the cut could create.
+    Returns the new row count and the number of vertices cut off; with nothing changed, -1
+    when the arrays have too few rows and -2 when the edge table has too little room for what
+    the cut could create.
     """
     k = coords.shape[1]
     side = np.empty(n)
@@ -152,8 +164,10 @@ def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
             side[v] = -np.inf
     if n_out == 0:
         return n, 0
-    if n + n_out * k > coords.shape[0] or used[0] + n_out * k * k > keys.shape[0] // 2:
+    if n + n_out * k > coords.shape[0]:
         return -1, n_out
+    if used[0] + n_out * k * k > keys.shape[0] // 2:
+        return -2, n_out
     first = n
     for b in range(first):
         if not side[b] > 0.0:

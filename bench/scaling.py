@@ -11,7 +11,8 @@ runs in its own process (after a warm-up that loads the compiled kernels), and r
 seconds per chart, the peak resident memory it added per chart, polytope vertices and
 neighbours per chart, and the mean time of a neighbour lookup (Atlas.nearby at two chart
 radii, the query add_chart makes) on the finished atlas: a hashed grid, so it should not
-grow with the atlas.
+grow with the atlas.  The atlas's own cost: without the collision model (whose checks add a
+constant per edge, bench/peer.py), so the component is that of the wrench-feasible C-space.
 """
 
 from __future__ import annotations
@@ -50,14 +51,19 @@ def measure(kind: str, value: float) -> dict:
         settings = {'strategy': 'bfs', 'max_charts': 400, 'timeout': 3600.0}
         start, goal, variant = config.queries['q2'], config.queries['q3'], DIMENSION_ROWS[value]
     warm, s, g = planner_for(config, variant, {**settings, 'max_charts': 5}, start, goal)
+    warm.set_collision(None)
     warm.plan(ConstraintParams(s), ConstraintParams(g))
     planner, s, g = planner_for(config, variant, settings, start, goal)
+    planner.set_collision(None)
     rss0 = _rss_mb()
     t0 = time.perf_counter()
     result = planner.plan(ConstraintParams(s), ConstraintParams(g))
     seconds = time.perf_counter() - t0
     atlas = planner.atlas
     charts = len(atlas)
+    if charts == 0:
+        raise SystemExit(f'{kind} {value}: no chart built ({result.status.value}: '
+                         f'{result.message})')
     rng = np.random.default_rng(0)
     probes = atlas.centers[rng.integers(charts, size=2000)]
     reach = 2.0 * atlas.params.radius

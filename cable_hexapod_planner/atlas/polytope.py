@@ -182,12 +182,15 @@ class Polytope:
         """
         Drop dead vertices from the arrays and renumber them in the edge table.
 
-        The spare rows beyond twice the live ones go too.
+        The spare rows beyond twice the live ones go too, and so does a table more than twice
+        the size the live vertices need (it is rebuilt).
         """
         keep = np.flatnonzero(self._alive[:self._n])
         renumbered = np.full(self._n, -1, dtype=np.int32)
         renumbered[keep] = np.arange(len(keep), dtype=np.int32)
-        kernels.renumber(self._edges.keys, self._edges.slots, renumbered)
+        oversized = len(self._edges.keys) > 2 * kernels.EdgeTable.size_for(len(keep) * self.dim)
+        if not oversized:
+            kernels.renumber(self._edges.keys, self._edges.slots, renumbered)
         self._n = len(keep)
         rows = max(2 * self._n, 16)
         self._coords = np.concatenate([self._coords[keep], np.zeros((rows - self._n, self.dim))])
@@ -195,3 +198,5 @@ class Polytope:
                                       np.zeros((rows - self._n, self.dim), dtype=np.int64)])
         self._alive = np.zeros(rows, dtype=bool)
         self._alive[:self._n] = True
+        if oversized:
+            self._link_all()

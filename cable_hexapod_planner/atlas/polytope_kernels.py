@@ -40,12 +40,18 @@ class EdgeTable:
     """
 
     def __init__(self, capacity: int) -> None:
-        size = 64
-        while size < 2 * capacity:
-            size *= 2
+        size = self.size_for(capacity)
         self.keys = np.full(size, _EMPTY, dtype=np.int64)
         self.slots = np.empty((size, SLOTS), dtype=np.int32)
         self.used = np.zeros(1, dtype=np.int64)
+
+    @staticmethod
+    def size_for(capacity: int) -> int:
+        """Return the table size for ``capacity`` keys: a power of two, at least twice it."""
+        size = 64
+        while size < 2 * capacity:
+            size *= 2
+        return size
 
     def room(self) -> int:
         """Keys that can still be entered before the table is half full."""

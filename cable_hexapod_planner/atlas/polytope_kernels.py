@@ -53,10 +53,6 @@ class EdgeTable:
             size *= 2
         return size
 
-    def room(self) -> int:
-        """Keys that can still be entered before the table is half full."""
-        return len(self.keys) // 2 - int(self.used[0])
-
 
 @njit(**_JIT)
 def _home(key, mask):

@@ -421,6 +421,12 @@ class PoseState:
         return PoseState(self.length[index], self.sine[index], self.near[index],
                          self.reach[index])
 
+    @staticmethod
+    def filled(poses: int, pairs: int, value: float) -> PoseState:
+        """Return the states of ``poses`` poses and ``pairs`` pairs of cables, all ``value``."""
+        return PoseState(np.full((poses, N_CABLES), value), np.full((poses, pairs), value),
+                         np.full((poses, pairs), value), np.full(poses, value))
+
     def copy(self) -> PoseState:
         """Return the states in new arrays."""
         return PoseState(*(np.array(getattr(self, f)) for f in _STATE_FIELDS))

@@ -138,8 +138,7 @@ class _Motions:
         self.steps = steps or _steps(p, rot, sizes)
         n, pairs = len(self.p), len(least.model.pair_i)
         self.margins = np.full((n, len(KINDS)), np.nan)
-        self.states = PoseState(np.full((n, 6), np.nan), np.full((n, pairs), np.nan),
-                                np.full((n, pairs), np.nan), np.full(n, np.nan))
+        self.states = PoseState.filled(n, pairs, np.nan)
         self.reasons = [''] * len(sizes)
         self.failed = np.zeros(len(sizes), bool)
 
@@ -279,9 +278,10 @@ def motions_collision_free(model: CollisionModel,
         margins = model.query(p[tips], rot[tips]).margins
         states = model.pose_state(p[tips], rot[tips])
     else:
-        margins, states = ends[0].copy(), ends[1].copy()
+        margins, states = ends
         unknown = np.isnan(margins).any(axis=1)
-        if unknown.any():
+        if unknown.any():                     # filled in copies: the caller's ends stay as given
+            margins, states = margins.copy(), states.copy()
             todo = tips[unknown]
             margins[unknown] = model.query(p[todo], rot[todo]).margins
             states.put(unknown, model.pose_state(p[todo], rot[todo]))
@@ -311,10 +311,10 @@ class _Points:
     """Margins (5,) and pose states of points of M, one row per point, found by its bytes."""
 
     def __init__(self, pairs: int) -> None:
+        self.pairs = pairs
         self.rows: dict[bytes, int] = {}
         self.margins = np.full((0, len(KINDS)), np.nan)
-        self.states = PoseState(np.zeros((0, 6)), np.zeros((0, pairs)), np.zeros((0, pairs)),
-                                np.zeros(0))
+        self.states = PoseState.filled(0, pairs, np.nan)
 
     def __contains__(self, key: bytes) -> bool:
         return key in self.rows
@@ -326,10 +326,8 @@ class _Points:
             if len(self.rows) > len(self.margins):
                 grow = max(64, len(self.margins))
                 self.margins = np.vstack([self.margins, np.full((grow, len(KINDS)), np.nan)])
-                self.states = PoseState.concatenate([self.states, PoseState(
-                    *(np.zeros((grow,) + a.shape[1:]) for a in (
-                        self.states.length, self.states.sine, self.states.near,
-                        self.states.reach)))])
+                self.states = PoseState.concatenate(
+                    [self.states, PoseState.filled(grow, self.pairs, np.nan)])
         return self.rows[key]
 
 

@@ -136,9 +136,10 @@ def test_a_covered_component_answers_every_query_in_it_from_the_atlas(config, qu
     Answer random queries of the component from the covered atlas, and prove the others.
 
     Queries between random poses of the component of an independent grid (at twice the margin
-    floor, so that no sample sits on the floor itself) are found with no new chart and no new
-    collision check of an edge (cover certified them all); a query to another component is
-    proved to have no path, also without a chart.
+    floor, so that no sample sits on the floor itself) are found with no new chart, no new
+    collision check of an edge and no transition check between charts (cover certified and
+    priced them all); a query to another component is proved to have no path, also without a
+    chart.
     """
     p = Planner(config.robot, config.constraint, PlannerSettings.from_mapping(config.planner),
                 collision=config.collision)
@@ -154,6 +155,13 @@ def test_a_covered_component_answers_every_query_in_it_from_the_atlas(config, qu
                        and a.tobytes() != b.tobytes() for a, b in edges)
         certify(guard, edges)
     monkeypatch.setattr(collisions.CollisionGuard, '_certify', only_new_legs)
+    allowed = p._allowed
+
+    def only_new_transitions(xa, xb):  # cover memoised every edge's cost and verdict
+        assert not (xa.tobytes() in centres and xb.tobytes() in centres
+                    and xa.tobytes() != xb.tobytes())
+        return allowed(xa, xb)
+    monkeypatch.setattr(p, '_allowed', only_new_transitions)
     charts = len(p.atlas)
     points = _grid_component(config, query, 2.0 * p.settings.margin_floor)
     rng = np.random.default_rng(5)
@@ -167,6 +175,56 @@ def test_a_covered_component_answers_every_query_in_it_from_the_atlas(config, qu
         none = p.plan(ConstraintParams(config.queries[query]), ConstraintParams(ISLAND))
         assert none.status is PlanStatus.NO_PATH and 'exhausted' in none.message
         assert none.stats['charts_created'] == 0
+
+
+def test_a_new_collision_model_is_planned_round_on_the_kept_atlas():
+    """
+    The kept atlas's memoised transitions follow the collision model the planner has now.
+
+    Round the probe with it, straight without it (the transitions it forbade are allowed
+    again), and round it again once it is back: always from the covered atlas.
+    """
+    config = load_config(shipped_config_path('robot2_obstacles'))
+    p = Planner(config.robot, config.constraint, PlannerSettings.from_mapping(config.planner),
+                collision=config.collision)
+    assert p.cover(ConstraintParams(config.queries['q2'])).status is PlanStatus.COVERED
+    q2, q3 = (ConstraintParams(config.queries[q]) for q in ('q2', 'q3'))
+    costs = []
+    for model in (config.collision, None, config.collision):
+        p.set_collision(model)
+        answer = p.plan(q2, q3)
+        assert answer.status is PlanStatus.FOUND and answer.stats['kept_atlas'], answer.message
+        costs.append(answer.cost)
+    assert costs[1] < costs[0] - 0.01 and costs[2] == pytest.approx(costs[0], rel=1e-12)
+
+
+def test_a_leg_that_cannot_be_drawn_is_searched_round_on_the_kept_atlas(monkeypatch):
+    """
+    A transition the planner could not draw is never searched again, also once memoised.
+
+    After cover every edge of the atlas is priced; a leg that then fails to be drawn (here:
+    every leg through a small ball about the middle of the first answer) must be written
+    off, or the search would find the same chain again and again.
+    """
+    q1, q3 = (ConstraintParams(ROBOT2.queries[q]) for q in ('q1', 'q3'))
+    first, p = None, None
+    for smoothing in (False, True):  # the same cover twice: the second has drawn no leg yet
+        p = planner(ROBOT2, smoothing=smoothing)
+        assert p.cover(ConstraintParams(ROBOT2.queries['q2'])).status is PlanStatus.COVERED
+        first = first or p.plan(q1, q3)     # its middle is on a leg between chart centres
+    assert first.status is PlanStatus.FOUND and first.stats['transitions_not_drawn'] == 0
+    middle = first.path.params[len(first.path.params) // 2]
+    m, draws = p.manifold, []
+
+    def above_floor_away_from_the_middle(samples):
+        draws.append(1)
+        assert len(draws) < 50, 'the same undrawable chain was searched again and again'
+        near = np.linalg.norm(m.params(samples) - middle, axis=1).min() < 0.03
+        return not near and p.settings.margin_floor <= m.clearance(samples).min()
+    monkeypatch.setattr(p, '_above_floor', above_floor_away_from_the_middle)
+    again = p.plan(q1, q3)
+    assert again.status is PlanStatus.FOUND and again.stats['kept_atlas'], again.message
+    assert again.stats['transitions_not_drawn'] >= 1 and again.stats['charts_created'] == 0
 
 
 def test_the_planner_starts_every_new_atlas_from_its_file(covered):

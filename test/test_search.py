@@ -18,7 +18,8 @@ from analytic_manifolds import (AngleCircle, atlas_parameters, great_circle_angl
                                 Sphere, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas
 from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
-from cable_hexapod_planner.planning.path import atlas_path, chart_curve, densify, flatten, shortcut
+from cable_hexapod_planner.planning.path import (atlas_path, chart_curve, densify, flatten,
+                                                 segments, shortcut)
 from cable_hexapod_planner.planning.search import (best_first_search, reaches_goal, SearchLimits,
                                                    SearchStatus, Strategy)
 import numpy as np
@@ -109,6 +110,16 @@ def polyline_arc_length(points):
     return sum(great_circle_angle(a, b) for a, b in zip(pts[:-1], pts[1:]))
 
 
+def one_by_one(connect):
+    """Turn a connect that joins a to a single b (or gives None) into the shortcut's."""
+    def connect_all(a, ends, skipped, budgets):
+        for k, (b, legs, budget) in enumerate(zip(ends, skipped, budgets)):
+            samples = connect(a, b, legs, budget)
+            if samples is not None:
+                yield k, samples
+    return connect_all
+
+
 def verified_sphere_connect(atlas, spacing):
     """
     Shortcut connection for the sphere: the manifold's interpolation, densified.
@@ -118,8 +129,9 @@ def verified_sphere_connect(atlas, spacing):
     """
     m = atlas.manifold
 
+    @one_by_one
     def connect(a, b, skipped, budget):
-        samples = densify(lambda ts: m.interpolate_many(a, b, ts), spacing)
+        samples = densify(segments(m, a[None], b[None]), 1, spacing)[0]
         if samples is None:
             return None
         if np.linalg.norm(samples[0] - a) > 1e-8 or np.linalg.norm(samples[-1] - b) > 1e-8:
@@ -486,7 +498,7 @@ def test_reaches_goal_needs_a_goal_on_the_manifold_over_the_ball():
 # -- path.py ------------------------------------------------------------------------------------
 
 def _arc(a, b):
-    """Great-circle arc a -> b at constant speed (for densify's tests)."""
+    """Great-circle arc a -> b at constant speed (a point at every t)."""
     theta = great_circle_angle(a, b)
 
     def curve(ts):
@@ -495,12 +507,23 @@ def _arc(a, b):
     return curve
 
 
+def _curves(*arcs):
+    """Curves for densify: arcs[k] at the rows of curve k, every point on side 1."""
+    def curves(which, ts):
+        out = np.full((len(ts), 3), np.nan)
+        for k, arc in enumerate(arcs):
+            rows = which == k
+            out[rows] = arc(ts[rows])
+        return out, np.ones(len(ts), dtype=int)
+    return curves
+
+
 @pytest.mark.parametrize('delta', [0.3, 0.05, 0.011])
 def test_densify_keeps_every_consecutive_pair_within_the_spacing(delta):
     a, b = NORTH, on_sphere(2.0)
     # a curve with very uneven speed: t -> arc(t^4)
     for curve in (_arc(a, b), lambda ts, c=_arc(a, b): c(np.asarray(ts) ** 4)):
-        pts = densify(curve, sphere_spacing(delta))
+        [pts] = densify(_curves(curve), 1, sphere_spacing(delta))
         assert pts is not None
         assert np.allclose(pts[0], a) and np.allclose(pts[-1], b)
         steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -510,15 +533,40 @@ def test_densify_keeps_every_consecutive_pair_within_the_spacing(delta):
         assert np.all(np.diff(ang) >= -1e-12)
 
 
-def test_densify_reports_a_curve_that_fails():
-    assert densify(lambda ts: None, sphere_spacing(0.1)) is None
-    base = _arc(NORTH, on_sphere(2.0))
+def test_densify_draws_many_curves_in_one_call_each_as_if_alone():
+    arcs = [_arc(NORTH, on_sphere(2.0)), _arc(on_sphere(0.5, 1.0), on_sphere(2.5, -1.0)),
+            lambda ts, c=_arc(NORTH, on_sphere(1.0, 2.0)): c(np.asarray(ts) ** 3)]
+    calls = []
+
+    def counted(which, ts):
+        calls.append(len(ts))
+        return _curves(*arcs)(which, ts)
+    together = densify(counted, len(arcs), sphere_spacing(0.02))
+    assert len(calls) <= 3 + 18      # the ends, the grids, then one call per round
+    for arc, pts in zip(arcs, together):
+        [alone] = densify(_curves(arc), 1, sphere_spacing(0.02))
+        assert np.array_equal(pts, alone)
+
+
+def test_densify_refuses_a_curve_without_a_point_or_that_changes_side():
+    arcs = _curves(lambda ts, c=_arc(NORTH, on_sphere(2.0)): c(np.asarray(ts) ** 4),
+                   _arc(NORTH, on_sphere(1.0, 1.0)))
+    assert densify(lambda which, ts: (np.full((len(ts), 3), np.nan), np.zeros(len(ts), int)),
+                   1, sphere_spacing(0.1)) == [None]
     calls = {'n': 0}
 
-    def fails_later(ts):
+    def fails_later(which, ts):      # curve 0 has no point at the first inserted midpoints
         calls['n'] += 1
-        return None if calls['n'] > 1 else base(ts)
-    assert densify(fails_later, sphere_spacing(0.1)) is None
+        points, side = arcs(which, ts)
+        return points, np.where((which == 0) & (calls['n'] > 2), 0, side)
+    first, second = densify(fails_later, 2, sphere_spacing(0.1))
+    assert first is None and second is not None
+
+    def flips(which, ts):            # curve 1 crosses to the other side after t = 0.5
+        points, side = arcs(which, ts)
+        return points, np.where((which == 1) & (ts > 0.5), -1, side)
+    first, second = densify(flips, 2, sphere_spacing(0.1))
+    assert first is not None and second is None
 
 
 def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
@@ -527,15 +575,17 @@ def test_chart_curve_maps_the_tangent_segment_onto_the_manifold():
     chart = atlas.add_chart(NORTH)
     a, b = on_sphere(0.2, 0.0), on_sphere(0.25, 2.0)
     curve = chart_curve(atlas, chart, a, b)
-    pts = curve(np.linspace(0, 1, 11))
+    ts = np.linspace(0, 1, 11)
+    pts, side = curve(np.zeros(11, int), ts)
+    assert np.all(side == 1)
     assert np.array_equal(pts[0], a) and np.array_equal(pts[-1], b)
     assert np.allclose(np.einsum('ij,ij->i', pts, pts), 1.0, atol=1e-9)
     us = np.array([chart.phi(m, p) for p in pts])
     assert np.allclose(us, np.linspace(chart.phi(m, a), chart.phi(m, b), 11), atol=1e-9)
-    # a segment whose middle has no point of M over it (|u| > 1): None, not garbage
+    # a segment whose middle has no point of M over it (|u| > 1): not a point, not garbage
     beyond = chart_curve(atlas, chart, a, np.array([2.5, 0.0, 1.0]))
-    assert beyond(np.array([0.0, 0.5, 1.0])) is None
-    assert densify(beyond, sphere_spacing(0.05)) is None
+    assert beyond(np.zeros(3, int), np.array([0.0, 0.5, 1.0]))[1].tolist() == [1, 0, 1]
+    assert densify(beyond, 1, sphere_spacing(0.05)) == [None]
 
 
 def test_atlas_path_legs_start_and_end_at_the_right_points_and_chain(astar_runs):
@@ -590,6 +640,7 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     rng = np.random.default_rng(0)
     tried = []
 
+    @one_by_one
     def connect(a, b, skipped, budget):
         tried.append((a, b))
         assert np.allclose(skipped[0][0], a) and np.allclose(skipped[-1][-1], b)
@@ -600,7 +651,7 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
             return None
         if accept == 'short_only' and great_circle_angle(a, b) > 0.6:
             return None
-        return good(a, b, skipped, budget)
+        return next((samples for _, samples in good(a, [b], [skipped], [budget])), None)
 
     smooth = shortcut(legs, connect, GREAT_CIRCLE)
     _assert_chained(smooth, NORTH, goal)

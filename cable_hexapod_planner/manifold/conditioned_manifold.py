@@ -230,6 +230,8 @@ class ConditionedNavigationManifold(Manifold):
         """
         Return lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
 
+        xa and xb are points, or rows of points, one per t.
+
         Without ``ts``: every ``edge_step`` (in the scaled lambda), the samples ``connects``
         checks (:meth:`edge_params`).
         """
@@ -259,36 +261,23 @@ class ConditionedNavigationManifold(Manifold):
                 * np.repeat(scaled, counts, axis=0)) / self.lam_scale
         return lams, counts
 
-    def _segment(self, xa: np.ndarray, xb: np.ndarray,
-                 ts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                 np.ndarray]:
+    def interpolate_rows(self, xa: np.ndarray, xb: np.ndarray,
+                         ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Evaluate the segment's lambdas (:meth:`segment_params`) at every t.
+        Return the points of M over lam_a + t (lam_b - lam_a), row by row, vectorised.
 
-        Returns the lambdas, the poses, the margins relative to their intervals and det J (0
-        where J is singular).
+        The side of a point in the search box (every margin at least the floor) is the sign
+        of det J, which no path on M changes; outside it the side is 0 and the row NaN.
         """
         lams = self.segment_params(xa, xb, ts)
         p, tau = self.constraint.pose(lams)
         margins, det = margins_many(self._model, p, tau)
-        return lams, p, tau, margins / self.ranges, det
-
-    def _in_search_box(self, y: np.ndarray, det: np.ndarray) -> bool:
-        """Every sample regular, det J of one sign, every margin at least the floor."""
-        return bool(np.all(det != 0.0) and (np.all(det > 0.0) or np.all(det < 0.0))
-                    and np.all(y >= self.margin_floor))
-
-    def interpolate_many(self, xa: np.ndarray, xb: np.ndarray,
-                         ts: np.ndarray) -> np.ndarray | None:
-        """
-        Return the points of M over lam_a + t (lam_b - lam_a) for every t, vectorised.
-
-        None if any is off C or below the margin floor (outside the search box).
-        """
-        lams, p, tau, y, det = self._segment(xa, xb, ts)
-        if not self._in_search_box(y, det):
-            return None
-        return self._assemble(lams, p, tau, y)
+        y = margins / self.ranges
+        side = np.where(np.all(y >= self.margin_floor, axis=1), np.sign(det), 0.0).astype(int)
+        out = np.full((len(lams), self.ambient_dim), np.nan)
+        inside = side != 0
+        out[inside] = self._assemble(lams[inside], p[inside], tau[inside], y[inside])
+        return out, side
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         """

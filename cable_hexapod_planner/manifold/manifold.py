@@ -199,10 +199,30 @@ class Manifold(ABC):
         proj = end if t == 1.0 else self.project(xa, basis, t * u)
         return proj.x if proj.converged else None
 
+    def interpolate_rows(self, xa: np.ndarray, xb: np.ndarray,
+                         ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return interpolate(xa[i], xb[i], ts[i]) for every row i, and the side of each.
+
+        The side is non-zero where there is a point (subclasses tell apart the sides of a
+        singular set that no path crosses), 0 where there is none (that row is NaN).
+        """
+        out = np.full(np.shape(xa), np.nan)
+        side = np.zeros(len(ts), dtype=int)
+        for i, (a, b, t) in enumerate(zip(xa, xb, ts)):
+            point = self.interpolate(a, b, float(t))
+            if point is not None:
+                out[i], side[i] = point, 1
+        return out, side
+
     def interpolate_many(self, xa: np.ndarray, xb: np.ndarray,
                          ts: np.ndarray) -> np.ndarray | None:
-        """interpolate() at every t of ``ts`` as rows of one array; None if any point fails."""
-        points = [self.interpolate(xa, xb, float(t)) for t in ts]
-        if any(p is None for p in points):
-            return None
-        return np.array(points)
+        """
+        Return the points from xa to xb at every t of ``ts`` (rows), by interpolate_rows.
+
+        None if any point fails or they do not all lie on one side.
+        """
+        ts = np.asarray(ts, float)
+        points, side = self.interpolate_rows(np.broadcast_to(xa, (len(ts), len(xa))),
+                                             np.broadcast_to(xb, (len(ts), len(xb))), ts)
+        return None if len(ts) and (side[0] == 0 or np.any(side != side[0])) else points

@@ -52,6 +52,10 @@ class Cost:
         """Return c(x, y) for every row y of ys."""
         return np.array([self(x, y) for y in ys], dtype=float)
 
+    def between(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Return c(x, y) for corresponding rows x of xs and y of ys."""
+        return np.array([self(x, y) for x, y in zip(xs, ys)], dtype=float)
+
     def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
         """Return h(x) for every row x of xs."""
         return np.array([self.heuristic(x, goal) for x in xs], dtype=float)
@@ -73,6 +77,9 @@ class RowCost(Cost):
 
     def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
         return np.asarray(self.steps(np.asarray(x, float)[None], np.asarray(ys, float)), float)
+
+    def between(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        return np.asarray(self.steps(np.asarray(xs, float), np.asarray(ys, float)), float)
 
     def heuristic_many(self, xs: np.ndarray, goal: Vector) -> np.ndarray:
         return self.many(goal, xs)

@@ -10,70 +10,97 @@ test, so the step delta is guaranteed, not hoped for.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
 from .costs import Cost
 from ..atlas.atlas import Atlas
 from ..atlas.chart import Chart
+from ..manifold.manifold import Manifold
 
 Point = np.ndarray
-#: a curve evaluated at an array of t in [0, 1]: rows of points, or None where it is undefined
-Curve = Callable[[np.ndarray], 'np.ndarray | None']
+#: many curves at once: rows (which curve k, t in [0, 1]) -> the points (rows) and their sides,
+#: non-zero where the point exists and 0 where it does not (its row is then not a point); the
+#: points of one curve must all lie on one side (e.g. of a singular set) for it to be drawn
+Curves = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 #: step ratios of consecutive rows of an array of points: <= 1 when they are close enough
 Spacing = Callable[[np.ndarray], np.ndarray]
+#: connect(a, ends, skipped, budgets): the legs it can join from a to ends[k], in the order of
+#: the candidates, as (k, samples); skipped[k] the legs each would replace, budgets[k] their cost
+Connect = Callable[[Point, list[Point], list[Sequence[list[Point]]], list[float]],
+                   Iterable[tuple[int, list[Point]]]]
 
 
-def densify(curve: Curve, spacing: Spacing, max_rounds: int = 18) -> np.ndarray | None:
+def densify(curves: Curves, count: int, spacing: Spacing,
+            max_rounds: int = 18) -> list[np.ndarray | None]:
     """
-    Return samples (N, n) of a curve, t in [0, 1], so dense that consecutive rows pass ``spacing``.
+    Return samples (N, n) of each of ``count`` curves, so dense that consecutive rows pass.
 
-    Starts from a uniform grid sized by the end points' spacing, then inserts midpoints in every
-    interval that still fails ``spacing`` (ratios (N - 1,) of consecutive rows, <= 1 is fine).
+    ``spacing`` gives the step ratios (N - 1,) of consecutive rows, <= 1 is fine; t runs over
+    [0, 1]; a curve that has no point somewhere or changes side is None.  Each curve starts
+    from a uniform grid sized by its end points' spacing; then midpoints are inserted in every
+    interval that still fails ``spacing``.  Every round evaluates all the curves in one call.
     """
-    ends = curve(np.array([0.0, 1.0]))
-    if ends is None:
-        return None
-    first = float(spacing(ends)[0])
-    ts = np.linspace(0.0, 1.0, int(min(np.ceil(first * 1.25), 100_000)) + 2)
-    points = curve(ts)
-    for _ in range(max_rounds):
-        if points is None:
-            return None
-        bad = spacing(points) > 1.0
-        if not bad.any():
-            return points
+    if count == 0:
+        return []
+    which = np.repeat(np.arange(count), 2)
+    ends, side = curves(which, np.tile([0.0, 1.0], count))
+    ratio = spacing(ends)[::2]
+    sizes = np.where(side[::2] * side[1::2] > 0,
+                     np.minimum(np.ceil(np.nan_to_num(ratio) * 1.25), 100_000), 0).astype(int) + 2
+    which = np.repeat(np.arange(count), sizes)
+    ts = np.arange(len(which)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    ts = ts / np.repeat(sizes - 1, sizes)
+    points, side = curves(which, ts)
+    for _ in range(max_rounds + 1):
+        first = np.cumsum(sizes) - sizes
+        drawn = ((np.minimum.reduceat(side, first) == np.maximum.reduceat(side, first))
+                 & (side[first] != 0))
+        bad = (spacing(points) > 1.0) & (which[:-1] == which[1:]) & drawn[which[:-1]]
+        if not bad.any() or _ == max_rounds:
+            break
         mids = 0.5 * (ts[:-1][bad] + ts[1:][bad])
-        new = curve(mids)
-        if new is None:
-            return None
-        order = np.argsort(np.concatenate([ts, mids]), kind='stable')
-        ts = np.concatenate([ts, mids])[order]
+        new, new_side = curves(which[:-1][bad], mids)
+        which = np.concatenate([which, which[:-1][bad]])
+        ts = np.concatenate([ts, mids])
+        order = np.lexsort((ts, which))
+        which, ts = which[order], ts[order]
         points = np.concatenate([points, new])[order]
-    return None
+        side = np.concatenate([side, new_side])[order]
+        sizes = np.bincount(which, minlength=count)
+    drawn &= ~np.isin(np.arange(count), which[:-1][bad])
+    cut = np.cumsum(sizes)[:-1]
+    return [rows if ok else None for rows, ok in zip(np.split(points, cut), drawn)]
 
 
-def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curve:
+def segments(manifold: Manifold, xa: np.ndarray, xb: np.ndarray) -> Curves:
+    """Return the manifold's own interpolation from each row of xa to the same row of xb."""
+    return lambda which, ts: manifold.interpolate_rows(xa[which], xb[which], ts)
+
+
+def chart_curve(atlas: Atlas, chart: Chart, start: Point, end: Point) -> Curves:
     """
-    Map ts -> psi(phi(start) + t (phi(end) - phi(start))) in one chart.
+    Map ts -> psi(phi(start) + t (phi(end) - phi(start))) in one chart (one curve).
 
-    None where Newton fails.
+    A point where Newton fails is not one (side 0).
     """
     m, p = atlas.manifold, atlas.params
     u0, u1 = chart.phi(m, start), chart.phi(m, end)
 
-    def curve(ts: np.ndarray) -> np.ndarray | None:
-        out = []
-        for t in ts:
+    def curve(which: np.ndarray, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out = np.full((len(ts), len(start)), np.nan)
+        side = np.ones(len(ts), dtype=int)
+        for k, t in enumerate(ts):
             if t in (0.0, 1.0):
-                out.append(start if t == 0.0 else end)
+                out[k] = start if t == 0.0 else end
                 continue
             proj = chart.psi(m, u0 + t * (u1 - u0), p.newton_tolerance, p.newton_max_iterations)
-            if not proj.converged:
-                return None
-            out.append(m.normalize(proj.x))
-        return np.array(out)
+            if proj.converged:
+                out[k] = m.normalize(proj.x)
+            else:
+                side[k] = 0
+        return out, side
 
     return curve
 
@@ -87,35 +114,33 @@ def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, sp
 
     Returns the legs (each starts where the previous one ended) and -1; or None and the index
     of the first leg that cannot be drawn (0: start to the first centre, len(chain): the last
-    centre to the goal).  Each leg is first drawn by the manifold's own interpolation
-    (vectorised); where that leaves M, by the chart map psi_a(t phi_a(x_b)) of the chart the
-    leg starts from.  A leg whose samples ``accept`` rejects (e.g. below the clearance the
-    search promised) is not drawn.  ``memo`` keeps the legs between chart centres (the same
-    for every query of one atlas, spacing and ``accept``), by their pair of charts.
+    centre to the goal).  The legs are first drawn by the manifold's own interpolation, all in
+    one vectorised densification; a leg that leaves M there, by the chart map
+    psi_a(t phi_a(x_b)) of the chart it starts from.  A leg whose samples ``accept`` rejects
+    (e.g. below the clearance the search promised) is not drawn.  ``memo`` keeps the legs
+    between chart centres (the same for every query of one atlas, spacing and ``accept``), by
+    their pair of charts.
     """
-    m = atlas.manifold
     charts = [atlas.charts[i] for i in chain]
     ends = [(charts[0], start, charts[0].center)]
     ends += [(a, a.center, b.center) for a, b in zip(charts[:-1], charts[1:])]
     ends.append((charts[-1], charts[-1].center, goal))
-    legs: list[list[Point]] = []
+    keys = [(chain[k - 1], chain[k]) if 0 < k < len(chain) else None for k in range(len(ends))]
     memo = {} if memo is None else memo
-    for k, (chart, a, b) in enumerate(ends):
-        key = (chain[k - 1], chain[k]) if 0 < k < len(chain) else None
-        if key in memo:
-            samples = memo[key]
-        else:
-            samples = densify(lambda ts, a=a, b=b: m.interpolate_many(a, b, ts), spacing)
-            if samples is None:
-                samples = densify(chart_curve(atlas, chart, a, b), spacing)
-            if samples is not None and not accept(samples):
-                samples = None
-            if key is not None:
-                memo[key] = samples
+    legs = [memo.get(key) for key in keys]
+    todo = [k for k, key in enumerate(keys) if key not in memo]
+    drawn = densify(segments(atlas.manifold, np.array([ends[k][1] for k in todo]),
+                             np.array([ends[k][2] for k in todo])), len(todo), spacing)
+    for k, samples in zip(todo, drawn):
         if samples is None:
-            return None, k
-        legs.append(list(samples))
-    return legs, -1
+            samples = densify(chart_curve(atlas, *ends[k]), 1, spacing)[0]
+        if samples is not None and not accept(samples):
+            samples = None
+        if keys[k] is not None:
+            memo[keys[k]] = samples
+        legs[k] = samples
+    bad = next((k for k, samples in enumerate(legs) if samples is None), -1)
+    return (None, bad) if bad >= 0 else ([list(samples) for samples in legs], -1)
 
 
 def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
@@ -126,21 +151,18 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
     return out
 
 
-def shortcut(legs: Sequence[list[Point]],
-             connect: Callable[[Point, Point, Sequence[list[Point]], float],
-                               'list[Point] | None'],
-             cost: Cost) -> list[list[Point]]:
+def shortcut(legs: Sequence[list[Point]], connect: Connect, cost: Cost) -> list[list[Point]]:
     """
     Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
-    From each kept waypoint i, try the last waypoint, then halve the jump until ``connect``
-    joins i to some j by a verified leg whose cost *along its samples* is lower than that of
-    the legs it skips; without one, keep the original leg.  The cost between the end points is
+    From each kept waypoint i, try the last waypoint, then halve the jump, and join i to the
+    first such j whose verified leg from ``connect`` costs *along its samples* less than the
+    legs it skips; without one, keep the original leg.  The cost between the end points is
     only a first filter: a straight segment in the constraint's parameters can cost far more
-    than the distance between its ends (near a pole of the angles, say).  ``connect(a, b,
-    skipped_legs, budget)`` sees the legs it would replace (e.g. to keep their clearance) and
-    the cost along them, which the new leg must beat (it may give up early when it cannot).
-    O(log n) attempts per kept waypoint.
+    than the distance between its ends (near a pole of the angles, say).  ``connect`` is given
+    the candidates of one waypoint at once, with the legs each would replace (e.g. to keep
+    their clearance) and the cost along them, which its leg must beat (it may give up early
+    on a candidate that cannot).  O(log n) candidates per kept waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
     prefix = np.concatenate([[0.0], np.cumsum([cost.along(np.array(leg)) for leg in legs])])
@@ -148,15 +170,19 @@ def shortcut(legs: Sequence[list[Point]],
     i, n = 0, len(waypoints)
     while i < n - 1:
         nxt, leg = i + 1, legs[i]
-        j = n - 1
+        js, j = [], n - 1
         while j > i + 1:
-            skipped = prefix[j] - prefix[i]
-            if cost(waypoints[i], waypoints[j]) < skipped:
-                samples = connect(waypoints[i], waypoints[j], legs[i:j], skipped)
-                if samples is not None and cost.along(np.array(samples)) < skipped:
-                    nxt, leg = j, samples
-                    break
+            js.append(j)
             j = i + (j - i) // 2
+        budgets = prefix[js] - prefix[i]
+        if js:
+            keep = cost.many(waypoints[i], np.array([waypoints[j] for j in js])) < budgets
+            js, budgets = [j for j, ok in zip(js, keep) if ok], budgets[keep]
+        for k, samples in connect(waypoints[i], [waypoints[j] for j in js],
+                                  [legs[i:j] for j in js], budgets.tolist()):
+            if cost.along(np.array(samples)) < budgets[k]:
+                nxt, leg = js[k], samples
+                break
         out.append(leg)
         i = nxt
     return out

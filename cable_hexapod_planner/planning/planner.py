@@ -9,7 +9,7 @@ cancelled, ...) are :class:`PlanStatus` values, decided here and nowhere else.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 import functools
 import math
@@ -22,7 +22,7 @@ from .cable_path import CablePath
 from .collisions import check_motion, CollisionGuard
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
-from .path import atlas_path, densify, flatten, shortcut
+from .path import atlas_path, densify, flatten, segments, shortcut
 from .planner_settings import PlannerSettings
 from .search import best_first_search, SearchLimits, SearchStatus, Strategy
 from .status import PlanStatus
@@ -101,6 +101,7 @@ class Planner:
         search next relaxes them.
         """
         self.collision = collision
+        self._memos.clear()     # the edge costs memoised hold the verdicts of the old model
         self._centres: tuple[Atlas | None, dict[bytes, int]] = (None, {})
         self._guard = (None if collision is None
                        else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
@@ -193,15 +194,25 @@ class Planner:
 
     def _certify_atlas_edges(self) -> None:
         """
-        Give every edge of the kept atlas its collision verdict now, not at its first query.
+        Give every edge of the kept atlas its collision verdict and its costs now.
 
-        After a cover, and when an atlas is read from a file: its queries then only look the
-        verdicts up.
+        After a cover, and when an atlas is read from a file: its queries then only look them
+        up.  The costs are those of every strategy, infinite for a transition not allowed.
         """
+        charts = self.atlas.charts
+        edges = [(c.index, j) for c in charts for j in c.neighbours]
         if self._guard is not None:
-            charts = self.atlas.charts
-            self._guard.certify_all([(c.center, charts[j].center) for c in charts
-                                     for j in c.neighbours if j > c.index])
+            self._guard.certify_all([(charts[i].center, charts[j].center)
+                                     for i, j in edges if j > i])
+        if not edges:
+            return
+        allowed = np.array([self._allowed(charts[i].center, charts[j].center)
+                            for i, j in edges])
+        ends = np.array(edges).T
+        for cost in {c.name: c for c in map(self.cost_function, Strategy)}.values():
+            steps = cost.unchecked.between(self.atlas.centers[ends[0]],
+                                           self.atlas.centers[ends[1]])
+            self._edge_costs(cost).update(zip(edges, np.where(allowed, steps, np.inf).tolist()))
 
     def reset_atlas(self) -> None:
         """Forget every chart (and the collision verdicts of their edges)."""
@@ -251,6 +262,7 @@ class Planner:
         """
         self.atlas = load_atlas(path, self.manifold, self.settings.atlas_parameters(),
                                 self.atlas_stamp())
+        self._certify_atlas_edges()
 
     def cost_function(self, strategy: Strategy) -> Cost:
         """Return c and h of Sec. V for this constraint (or the configured one)."""
@@ -336,13 +348,13 @@ class Planner:
             if kept:
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, Strategy.ASTAR,
                                             limits, grow=False,
-                                            edge_costs=self._memo('cost ' + cost.name))
+                                            edge_costs=self._edge_costs(cost))
                 kept = outcome.status is SearchStatus.FOUND
             if not kept:
                 if start_chart is None:
                     start_chart = self.atlas.add_chart(xs)
                 outcome = best_first_search(self.atlas, start_chart, xg, cost, strat, limits,
-                                            edge_costs=self._memo('cost ' + cost.name))
+                                            edge_costs=self._edge_costs(cost))
             if outcome.status is not SearchStatus.FOUND or not self.atlas.consistent:
                 break
             chain = outcome.charts
@@ -358,6 +370,9 @@ class Planner:
                 ends = self.atlas.charts[chain[bad - 1]].center, (
                     self.atlas.charts[chain[bad]].center if bad < len(chain) else end)
                 undrawable[tuple(x.tobytes() for x in ends)] = True
+                if bad < len(chain):
+                    for memo in self._memo('edge costs').values():
+                        memo[chain[bad - 1], chain[bad]] = np.inf
         stats = self._stats(t0, len(self.atlas) - charts_before, outcome.charts_expanded,
                             self.atlas.newton_iterations - newton_before)
         interrupted = self._interrupted('planning', stats)
@@ -486,12 +501,16 @@ class Planner:
         """
         Return a memo of something the kept atlas's edges always give.
 
-        The metric between chart centres, a drawn leg, the transitions that could not be
-        drawn: the memos are new with every new atlas.
+        The costs between chart centres, a drawn leg, the transitions that could not be
+        drawn: the memos are new with every new atlas and every new collision model.
         """
         if self._memo_atlas is not self.atlas:
             self._memo_atlas, self._memos = self.atlas, {}
         return self._memos.setdefault(name, {})
+
+    def _edge_costs(self, cost: Cost) -> dict[tuple[int, int], float]:
+        """Return the memo of ``cost`` between neighbouring chart centres (the search's)."""
+        return self._memo('edge costs').setdefault(cost.name, {})
 
     def _above_floor(self, samples: np.ndarray) -> bool:
         """Tell whether every sample (a point of M) keeps each margin at the margin floor."""
@@ -516,31 +535,41 @@ class Planner:
                             margin_floor=self.settings.margin_floor, collision=self.collision)
         return path, check
 
-    def _connect(self, xa: np.ndarray, xb: np.ndarray, skipped: list[list[np.ndarray]],
-                 budget: float, cost: Cost) -> list[np.ndarray] | None:
+    def _connect(self, xa: np.ndarray, ends: list[np.ndarray],
+                 skipped: list[list[list[np.ndarray]]], budgets: list[float],
+                 cost: Cost) -> Iterator[tuple[int, list[np.ndarray]]]:
         """
-        Return a straight connection in lambda for shortcutting, on M above the floor, or None.
+        Yield the straight connections in lambda from xa to ``ends`` that may shortcut, in order.
 
-        The shortcut must keep at least the clearance of the legs it replaces, so smoothing
-        never brings the path closer to a limit than the atlas path was.  The smoothed path is
-        verified as a whole against the direct model (_finish).  A coarse polyline along the
-        segment first: its cost is a lower bound of the dense one's (triangle inequality), so
-        a segment it already prices at ``budget`` or more is given up before densifying.
+        Each is on M above the floor and keeps at least the clearance of the legs it replaces,
+        so smoothing never brings the path closer to a limit than the atlas path was.  The
+        smoothed path is verified as a whole against the direct model (_finish).  A coarse
+        polyline along every segment first, all in one call: its cost is a lower bound of the
+        dense one's (triangle inequality), so a segment it already prices at its budget or
+        more is given up before densifying.
         """
-        m = self.manifold
-        coarse = m.interpolate_many(xa, xb, np.linspace(0.0, 1.0, 17))
-        if coarse is None or cost.along(coarse) >= budget:
-            return None
-        samples = densify(lambda ts: m.interpolate_many(xa, xb, ts), self._spacing)
-        if samples is None:
-            return None
-        required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped)
-        if float(m.clearance(samples).min()) < required:
-            return None
-        if self.collision is not None and not check_motion(
-                self.collision, *self._poses(samples), dense=False).ok:
-            return None
-        return list(samples)
+        m, coarse = self.manifold, 17
+        if not ends:
+            return
+        which = np.repeat(np.arange(len(ends)), coarse)
+        points, side = m.interpolate_rows(np.broadcast_to(xa, (len(which), len(xa))),
+                                          np.array(ends)[which],
+                                          np.tile(np.linspace(0.0, 1.0, coarse), len(ends)))
+        points, side = points.reshape(len(ends), coarse, -1), side.reshape(len(ends), coarse)
+        priced = cost.between(points[:, :-1].reshape(-1, len(xa)),
+                              points[:, 1:].reshape(-1, len(xa))).reshape(len(ends), -1)
+        for k in np.flatnonzero((side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
+                                & (priced.sum(axis=1) < budgets)):
+            samples = densify(segments(m, xa[None], ends[k][None]), 1, self._spacing)[0]
+            if samples is None:
+                continue
+            required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped[k])
+            if float(m.clearance(samples).min()) < required:
+                continue
+            if self.collision is not None and not check_motion(
+                    self.collision, *self._poses(samples), dense=False).ok:
+                continue
+            yield int(k), list(samples)
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
         """

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from enum import Enum
 import heapq
 import itertools
+import math
 import time
 
 import numpy as np
@@ -115,10 +116,11 @@ def best_first_search(
     Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``.
 
     A transition that ``cost`` does not allow (an infinite cost: it collides, or the planner
-    could not draw it) is never taken.  ``edge_costs`` memoises the metric between chart
-    centres (``cost.unchecked``) across searches of one atlas with one cost (the caller keeps
-    it as long as both); the metric of a chart's edges is computed in one vectorised call, and
-    each edge then asks ``cost.allowed``.  With
+    could not draw it) is never taken.  ``edge_costs`` memoises c(x_i, x_j) between chart
+    centres, infinite for a transition not allowed, across searches of one atlas with one cost
+    (the caller keeps it as long as both and their checks, and writes the transitions it forbids
+    later into it); the metric of a chart's new edges is computed in one vectorised call, and
+    each of them then asks ``cost.allowed``.  With
     ``goal`` None there is no goal: h is 0 and the search ends when the component of the start
     is exhausted (NO_PATH), or with its budget.
     """
@@ -153,15 +155,15 @@ def best_first_search(
         return h_cache[i]
 
     def relax_all(i: int, js: list[int]) -> None:
-        """Relax the allowed edges from chart i to charts js (the metric from the memo)."""
-        centre = atlas.charts[i].center
+        """Relax the allowed edges from chart i to charts js (their costs from the memo)."""
         todo = [j for j in js if (i, j) not in memo]
         if todo:
-            steps = cost.unchecked.many(centre, atlas.centers[todo])
-            memo.update(zip(((i, j) for j in todo), steps.tolist()))
+            centre = atlas.charts[i].center
+            steps = cost.unchecked.many(centre, atlas.centers[todo]).tolist()
+            memo.update(((i, j), step if cost.allowed(centre, atlas.charts[j].center) else np.inf)
+                        for j, step in zip(todo, steps))
         for j in js:
-            if cost.allowed(centre, atlas.charts[j].center):
-                relax(i, j, memo[(i, j)])
+            relax(i, j, memo[(i, j)])
 
     def relax(i: int, j: int, step: float) -> None:
         _relax(g, hops, parent, heap, tie, priority, i, j, step)
@@ -246,7 +248,7 @@ def best_first_search(
 
 def _relax(g, hops, parent, heap, tie, priority, i: int, j: int, step: float) -> None:
     """Edge i -> j of cost ``step`` (infinite cost means a forbidden transition)."""
-    if not np.isfinite(step):
+    if not math.isfinite(step):
         return
     candidate = g[i] + step
     if candidate < g.get(j, np.inf):

@@ -11,7 +11,8 @@ non-existence on the two 2-D maps, and queries answered from a kept atlas.  Ever
 runs every row, and within a row GBF, A* and both RRTConnect peers one after the other
 (interleaved, so the shared machine's load falls on all of them alike); times are in-process
 wall seconds of one query (a fresh Planner each time, the compiled kernels loaded once before
-any timing), and the table gives medians and the ratios to each peer's median.
+any timing; the 6-D A* in a forked child, since the gigabytes it holds by its cap would slow
+the rows after it), and the table gives medians and the ratios to each peer's median.
 
 RRTConnect (OMPL 2.0.1 from PyPI) plans on the same model: the constraint's parameters
 (periodic ones as SO(2), positions weighted 1/rho as in the planner's metric), a state is
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 from pathlib import Path
 import statistics
 import sys
@@ -102,6 +104,17 @@ def run_ours(row: tuple, strategy: str, timeout: float, collisions: bool) -> lis
                     'kept_atlas': result.stats.get('kept_atlas'),
                     'cost': result.cost if result.success else None})
     return out
+
+
+def run_apart(row: tuple, strategy: str, timeout: float, collisions: bool) -> list[dict]:
+    """
+    Return run_ours in a forked child process.
+
+    A 6-D A* holds gigabytes of polytopes by its cap; freed in this process, that memory
+    slowed the rows run after it by up to half.
+    """
+    with multiprocessing.get_context('fork').Pool(1) as pool:
+        return pool.apply(run_ours, (row, strategy, timeout, collisions))
 
 
 def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str,
@@ -200,8 +213,9 @@ def main(argv: list[str] | None = None) -> int:
                 if who in PEERS:
                     out = [run_rrtconnect(row, args.timeout, 1 + rep, who, collisions)]
                 else:
-                    cap = args.astar_6d_cap if row[3] == 'free' and who == 'astar' else None
-                    out = run_ours(row, who, cap or args.timeout, collisions)
+                    six_d_astar = row[3] == 'free' and who == 'astar'
+                    out = (run_apart(row, who, args.astar_6d_cap, collisions) if six_d_astar
+                           else run_ours(row, who, args.timeout, collisions))
                 runs[rid].setdefault(who, []).extend(out)
                 print(f'rep {rep + 1} {rid:22} {who:10} '
                       + ' '.join(f"{o['status']} {o['seconds']:.3f}s" for o in out),

@@ -273,9 +273,9 @@ class ConditionedNavigationManifold(Manifold):
         p, tau = self.constraint.pose(lams)
         margins, det = margins_many(self._model, p, tau)
         y = margins / self.ranges
-        side = np.where(np.all(y >= self.margin_floor, axis=1), np.sign(det), 0.0).astype(int)
+        inside = np.all(y >= self.margin_floor, axis=1) & np.isfinite(det) & (det != 0.0)
+        side = np.where(inside, np.sign(det), 0.0).astype(int)
         out = np.full((len(lams), self.ambient_dim), np.nan)
-        inside = side != 0
         out[inside] = self._assemble(lams[inside], p[inside], tau[inside], y[inside])
         return out, side
 

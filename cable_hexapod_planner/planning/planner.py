@@ -101,7 +101,7 @@ class Planner:
         search next relaxes them.
         """
         self.collision = collision
-        self._memos.clear()     # the edge costs memoised hold the verdicts of the old model
+        self._memos.pop('edge costs', None)     # they hold the old model's verdicts
         self._centres: tuple[Atlas | None, dict[bytes, int]] = (None, {})
         self._guard = (None if collision is None
                        else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
@@ -501,8 +501,8 @@ class Planner:
         """
         Return a memo of something the kept atlas's edges always give.
 
-        The costs between chart centres, a drawn leg, the transitions that could not be
-        drawn: the memos are new with every new atlas and every new collision model.
+        The costs between chart centres (new with every collision model too), a drawn leg,
+        the transitions that could not be drawn: the memos are new with every new atlas.
         """
         if self._memo_atlas is not self.atlas:
             self._memo_atlas, self._memos = self.atlas, {}

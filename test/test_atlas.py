@@ -736,6 +736,35 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
         assert set(np.flatnonzero(gaps < cell)) <= set(got)
 
 
+@pytest.mark.parametrize('dims, points', [(2, 400), (6, 30), (6, 900)])
+def test_spatial_index_gives_the_items_of_the_cells_in_the_ring(dims, points):
+    """
+    The candidates are the items of every cell at most one ring away, exactly.
+
+    Whether the ring is enumerated (many occupied cells) or the occupied cells are scanned (a
+    young index in 6-D, whose ring has 729 cells), and across the wrap of periodic coordinates.
+    """
+    from cable_hexapod_planner.atlas.spatial_index import SpatialIndex
+
+    periodic = np.arange(dims) % 2 == 0
+    index = SpatialIndex(np.arange(dims), periodic, 0.5)
+    rng = np.random.default_rng(dims + points)
+    pts = rng.uniform(-np.pi, np.pi, size=(points, dims)) * np.where(periodic, 1.0, 0.4)
+    keys = []
+    for i, p in enumerate(pts):
+        index.insert(i, p)
+        keys.append(index._key(p))
+    keys = np.array(keys)
+    counts = np.maximum(index.counts, 1)
+    for q in np.r_[pts[:20] + rng.normal(scale=0.3, size=(20, dims)),
+                   [np.where(periodic, np.pi - 1e-12, 0.0)]]:
+        gap = np.abs(keys - index._key(q))
+        gap = np.where(periodic, np.minimum(gap, counts - gap), gap)
+        expected = set(np.flatnonzero(np.all(gap <= 1, axis=1)).tolist())
+        got = index.candidates(q, 0.5)
+        assert len(got) == len(set(got)) and set(got) == expected
+
+
 def test_a_stop_while_clipping_a_chart_in_marks_the_atlas_inconsistent():
     from cable_hexapod_planner.atlas.atlas import AtlasInterrupted
     m = Sphere(2)

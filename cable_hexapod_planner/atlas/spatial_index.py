@@ -4,7 +4,9 @@ Hashed grid over a few ambient coordinates, to find the charts near a point with
 Every point within a distance d of a query lies in the ring of ceil(d / cell) cells around the
 query's cell (one ring, 3^n cells, for the atlas's queries of two chart radii).  Periodic
 coordinates wrap around.  Distances on the indexed coordinates never exceed the full ambient
-distance, so candidates are a superset of the answer.
+distance, so candidates are a superset of the answer.  While fewer cells are occupied than the
+ring has (a young atlas in 6-D: 729 cells a ring), the occupied cells are scanned instead, in
+one vectorised test.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ class SpatialIndex:
         self.widths = np.where(self.periodic, TWO_PI / np.maximum(self.counts, 1), cell)
         self.cells: dict[tuple[int, ...], list[int]] = {}
         self._offsets: dict[int, np.ndarray] = {}
+        self._occupied = np.empty((16, len(self.dims)), dtype=int)  # keys, in order of use
+        self._lists: list[list[int]] = []                            # their items
 
     def _key(self, x: np.ndarray) -> np.ndarray:
         c = x[self.dims]
@@ -36,7 +40,15 @@ class SpatialIndex:
 
     def insert(self, item: int, x: np.ndarray) -> None:
         """Store item at point x."""
-        self.cells.setdefault(tuple(self._key(x)), []).append(item)
+        key = self._key(x)
+        items = self.cells.get(tuple(key))
+        if items is None:
+            items = self.cells[tuple(key)] = []
+            if len(self._lists) == len(self._occupied):
+                self._occupied = np.vstack([self._occupied, np.empty_like(self._occupied)])
+            self._occupied[len(self._lists)] = key
+            self._lists.append(items)
+        items.append(item)
 
     def _ring(self, distance: float) -> np.ndarray:
         """Cell offsets that reach every point within ``distance``."""
@@ -48,7 +60,10 @@ class SpatialIndex:
 
     def candidates(self, x: np.ndarray, distance: float) -> list[int]:
         """Items in the cells around x: a superset of those within ``distance`` of it."""
-        keys = self._key(x) + self._ring(distance)
+        ring = self._ring(distance)
+        if len(self._lists) < len(ring):
+            return self._scan(self._key(x), int(ring.max()))
+        keys = self._key(x) + ring
         keys = np.where(self.periodic, keys % np.maximum(self.counts, 1), keys)
         seen: set[tuple[int, ...]] = set()
         out: list[int] = []
@@ -58,3 +73,10 @@ class SpatialIndex:
             seen.add(key)
             out.extend(self.cells.get(key, ()))
         return out
+
+    def _scan(self, key: np.ndarray, n: int) -> list[int]:
+        """Items of the occupied cells at most n cells from ``key`` in every coordinate."""
+        gap = np.abs(self._occupied[:len(self._lists)] - key)
+        gap = np.where(self.periodic, np.minimum(gap, self.counts - gap), gap)
+        return [item for k in np.flatnonzero(np.all(gap <= n, axis=1))
+                for item in self._lists[k]]

@@ -427,10 +427,6 @@ class PoseState:
         return PoseState(np.full((poses, N_CABLES), value), np.full((poses, pairs), value),
                          np.full((poses, pairs), value), np.full(poses, value))
 
-    def copy(self) -> PoseState:
-        """Return the states in new arrays."""
-        return PoseState(*(np.array(getattr(self, f)) for f in _STATE_FIELDS))
-
     def put(self, index: Any, other: PoseState) -> None:
         """Write the states of ``other`` into the poses ``index`` (numpy indexing)."""
         for f in _STATE_FIELDS:

@@ -263,10 +263,10 @@ def motions_collision_free(model: CollisionModel,
 
     First each motion's ends are evaluated (one query for all): their margins certify most
     motions at once.  The others have every sample evaluated (one query), and their steps that
-    the bounds still do not certify are halved (:class:`_Motions`).  ``ends``: what is known of
-    the first and the last sample of every motion, in that order (2M rows): margins (2M, 5) and
-    their :class:`~..model.collision.PoseState`; rows whose margins are NaN are evaluated here,
-    as are all when ``ends`` is None.  Returns the verdicts and the ends, all known.
+    the bounds still do not certify are halved (:class:`_Motions`).  ``ends``: the first and
+    the last sample of every motion, in that order (2M rows), when the caller knows them all:
+    margins (2M, 5) and their :class:`~..model.collision.PoseState`; None evaluates them here.
+    Returns the verdicts and the ends.
     """
     sizes = np.array([len(p) for p, _ in motions])
     first = np.cumsum(sizes) - sizes
@@ -275,16 +275,8 @@ def motions_collision_free(model: CollisionModel,
     rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
     tips = np.ravel(np.column_stack([first, last]))
     if ends is None:
-        margins = model.query(p[tips], rot[tips]).margins
-        states = model.pose_state(p[tips], rot[tips])
-    else:
-        margins, states = ends
-        unknown = np.isnan(margins).any(axis=1)
-        if unknown.any():                     # filled in copies: the caller's ends stay as given
-            margins, states = margins.copy(), states.copy()
-            todo = tips[unknown]
-            margins[unknown] = model.query(p[todo], rot[todo]).margins
-            states.put(unknown, model.pose_state(p[todo], rot[todo]))
+        ends = model.query(p[tips], rot[tips]).margins, model.pose_state(p[tips], rot[tips])
+    margins, states = ends
     steps = _steps(p, rot, sizes)
     bound = model.motion_bound(p[first], rot[first], p[last], rot[last],
                                tuple(np.add.reduceat(step, first) for step in steps),

@@ -551,10 +551,9 @@ class Planner:
         m, coarse = self.manifold, 17
         if not ends:
             return
-        which = np.repeat(np.arange(len(ends)), coarse)
-        points, side = m.interpolate_rows(np.broadcast_to(xa, (len(which), len(xa))),
-                                          np.array(ends)[which],
-                                          np.tile(np.linspace(0.0, 1.0, coarse), len(ends)))
+        candidates = segments(m, np.broadcast_to(xa, (len(ends), len(xa))), np.array(ends))
+        points, side = candidates(np.repeat(np.arange(len(ends)), coarse),
+                                  np.tile(np.linspace(0.0, 1.0, coarse), len(ends)))
         points, side = points.reshape(len(ends), coarse, -1), side.reshape(len(ends), coarse)
         priced = cost.between(points[:, :-1].reshape(-1, len(xa)),
                               points[:, 1:].reshape(-1, len(xa))).reshape(len(ends), -1)

@@ -11,13 +11,14 @@ from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wre
                                                   PlatformDynamics, weight_mismatch)
 from cable_hexapod_planner.model.dynamics_kernels import path_tensions
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
+from cable_hexapod_planner.model.orientation import (quaternion_to_matrix, so3_distance,
+                                                     tilt_torsion_to_matrix)
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.model.robot import ModelError
+from cable_hexapod_planner.planning.cable_path import CablePath
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.pose_spline import (angular_velocity_map,
-                                                        angular_velocity_map_rate, cable_jet,
+from cable_hexapod_planner.planning.pose_spline import (angular_rates, cable_jet,
                                                         PoseJet, PoseSpline)
 import numpy as np
 import pytest
@@ -211,18 +212,65 @@ def test_spline_passes_through_the_verified_samples_and_stays_in_the_corridor(sp
     assert 0.0 < dev_p < 5e-4 and 0.0 < dev_r < 5e-3  # half the planner's step delta
 
 
-def test_angular_velocity_map_matches_finite_differences():
+def _slice_path(lam):
+    """Return the CablePath of Robot 1's slice along constraint parameters lam (N, 2)."""
+    lam = np.asarray(lam, float)
+    p, tau = ROBOT1.constraint.pose(lam)
+    rot = tilt_torsion_to_matrix(tau)
+    return CablePath.from_feasibility(ROBOT1.robot, lam, p, rot, evaluate(ROBOT1.robot, p, rot))
+
+
+@pytest.mark.parametrize('theta_end', [0.0058, 0.0])
+def test_spline_follows_a_path_that_turns_phi_at_the_pole(theta_end):
+    """
+    Near theta = 0 a path may sweep phi at almost no rotation (an A* path of Robot 1 did).
+
+    Steps of 7.5 mrad, then three of 0.36 rad in phi with theta -> theta_end; at theta = 0 the
+    last samples are one pose.  The spline keeps to the verified path (the corridor's 5 mrad;
+    a spline of the angles over the parameters' chord swung 33 mrad away) and passes through
+    every sample.
+    """
+    approach = np.c_[1.5057 - 0.0102 * np.arange(7), 0.0664 - 0.0072 * np.arange(7)]
+    sweep = np.c_[1.4445 - 0.3611 * np.arange(1, 4), np.linspace(0.0231, theta_end, 4)[1:]]
+    lam = np.r_[approach, sweep, [[0.0, theta_end]]]
+    path = _slice_path(lam)
+    sp = PoseSpline.from_cable_path(path, ROBOT1.constraint, ROBOT1.robot.platform_radius)
+    assert sp.deviation[0] == 0.0 and sp.deviation[1] < 1e-3
+    p, rot = sp.pose(sp.knots)
+    assert so3_distance(rot, path.rotations[sp.sample_indices]).max() < 1e-12
+    assert (len(sp.knots) == len(lam)) == (theta_end > 0.0)   # one pose at the pole: one knot
+    jet = sp.jet(np.linspace(0.0, sp.length, 200))
+    assert np.all(np.isfinite(jet.w)) and np.all(np.isfinite(jet.dw))
+
+
+def test_spline_turns_through_half_a_turn_without_a_jump():
+    """A turn about z from 0 to 4 rad passes the rotation angle pi, where q meets -q."""
+    angle = np.linspace(0.0, 4.0, 41)
+    rot = tilt_torsion_to_matrix(np.c_[0 * angle, 0 * angle, angle])
+    sp = PoseSpline(angle, np.zeros((41, 3)), rot)
+    assert so3_distance(sp.pose(angle)[1], rot).max() < 1e-12
+    jet = sp.jet(np.linspace(0.0, 4.0, 400))
+    np.testing.assert_allclose(jet.w, np.tile([0.0, 0.0, 1.0], (400, 1)), atol=1e-5)
+    np.testing.assert_allclose(jet.dw, 0.0, atol=1e-4)
+
+
+def test_angular_rates_of_a_quaternion_curve_match_finite_differences():
+    """Check omega, omega' of R(q(s) / |q(s)|) for curves q(s) = q0 + s q1 + s^2 q2, not unit."""
     rng = np.random.default_rng(4)
-    tau, dtau = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
-    h = 1e-6
-    rp, rm = tilt_torsion_to_matrix(tau + h * dtau), tilt_torsion_to_matrix(tau - h * dtau)
-    omega_fd = _rotvec(rp @ np.swapaxes(rm, -1, -2)) / (2 * h)
-    omega = (angular_velocity_map(tau) @ dtau[..., None])[..., 0]
-    np.testing.assert_allclose(omega, omega_fd, rtol=1e-6, atol=1e-8)
-    rate_fd = (angular_velocity_map(tau + h * dtau)
-               - angular_velocity_map(tau - h * dtau)) / (2 * h)
-    np.testing.assert_allclose(angular_velocity_map_rate(tau, dtau), rate_fd, rtol=1e-6,
+    q0, q1, q2 = rng.normal(size=(3, 20, 4))
+
+    def curve(t):
+        return q0 + t * q1 + t * t * q2, q1 + 2 * t * q2, 2 * q2 + 0 * t
+
+    t, h = 0.3, 1e-6
+    w, dw = angular_rates(*curve(t))
+    rp, rm = quaternion_to_matrix(curve(t + h)[0]), quaternion_to_matrix(curve(t - h)[0])
+    np.testing.assert_allclose(w, _rotvec(rp @ np.swapaxes(rm, -1, -2)) / (2 * h), rtol=1e-6,
                                atol=1e-8)
+    w_fd = (angular_rates(*curve(t + h))[0] - angular_rates(*curve(t - h))[0]) / (2 * h)
+    np.testing.assert_allclose(dw, w_fd, rtol=1e-6, atol=1e-7)
+    # scaling q changes neither: R(c q) = R(q)
+    np.testing.assert_allclose(angular_rates(*(3.0 * c for c in curve(t)))[1], dw, rtol=1e-12)
 
 
 def test_pose_jet_and_cable_jet_match_finite_differences(spline):

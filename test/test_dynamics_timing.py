@@ -7,14 +7,13 @@ from cable_hexapod_planner.files.path_document import dumps, timing_fields
 from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
                                                   PlatformDynamics)
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
+from cable_hexapod_planner.model.orientation import quaternion_to_matrix, so3_distance
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.path_limits import (canonical_coefficients, canonical_limits,
                                                         LIMIT_NAMES, PathLimits)
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
-from cable_hexapod_planner.planning.pose_spline import (angular_velocity_map,
-                                                        angular_velocity_map_rate, cable_jet)
+from cable_hexapod_planner.planning.pose_spline import angular_rates, cable_jet
 from cable_hexapod_planner.planning.stage_rows import binding_rows
 from cable_hexapod_planner.planning.status import ServiceStatus, TimingStatus
 from cable_hexapod_planner.planning.time_optimal import (QUINTIC_TOLERANCE,
@@ -247,6 +246,22 @@ def test_a_path_outside_the_corridor_is_refused(paths):
     assert result.status is TimingStatus.TIMING_OUTSIDE_CORRIDOR and result.trajectory is None
 
 
+@pytest.mark.parametrize('start, goal', [('q_g', 'q_s_prime'), ('q_s_prime', 'q_g')])
+def test_an_astar_path_along_the_pole_is_timed_within_the_corridor(start, goal):
+    """
+    Robot 1's A* path to or from theta = 0 runs along the pole, sweeping phi at little rotation.
+
+    The spline keeps to it: the timing is made and passes the independent check (a spline of
+    the angles over the parameters' chord left the corridor by 14-33 mrad here).
+    """
+    limits = TrajectoryLimits.from_parameters(read_parameters(shipped_config_path('robot1_slice')))
+    timed = time_and_check(ROBOT1.robot, BODY1, _plan(ROBOT1, start, goal), ROBOT1.constraint,
+                           limits)
+    assert timed.ok, timed.message
+    dev_p, dev_r = timed.timing.stats['corridor_deviation']
+    assert dev_p == 0.0 and dev_r < limits.corridor_rotation     # the slice: one position
+
+
 def test_a_single_pose_is_a_hold(paths):
     cfg, body, path = paths['q1-q2']
     one = dataclasses.replace(path, **{f.name: getattr(path, f.name)[:1]
@@ -270,25 +285,23 @@ def test_tension_rows_equal_toppras_second_order_constraint(timed):
     spline = result.spline
     robot = ROBOT2.robot
     pose_path = toppra.SplineInterpolator(spline.knots, np.c_[spline.knot_positions,
-                                                              spline.knot_angles])
+                                                              spline.knot_quaternions])
 
     def inv_dyn(q, qd, qdd):
-        rot = tilt_torsion_to_matrix(q[3:])
-        e = angular_velocity_map(q[3:])
-        omega = e @ qd[3:]
-        alpha = e @ qdd[3:] + angular_velocity_map_rate(q[3:], qd[3:]) @ qd[3:]
-        dyn = evaluate_dynamic(robot, BODY2, q[:3], rot, omega, qdd[:3], alpha)
+        omega, alpha = angular_rates(q[3:], qd[3:], qdd[3:])
+        dyn = evaluate_dynamic(robot, BODY2, q[:3], quaternion_to_matrix(q[3:]), omega,
+                               qdd[:3], alpha)
         return dyn.tensions - dyn.f0
 
     def f_of(q):
         return np.vstack([np.eye(6), -np.eye(6)])
 
     def g_of(q):
-        ev = evaluate(robot, q[:3], tilt_torsion_to_matrix(q[3:]))
+        ev = evaluate(robot, q[:3], quaternion_to_matrix(q[3:]))
         return np.r_[robot.tension_max - ev.f0 - ev.v, ev.f0 - ev.v - robot.tension_min]
 
     grid = spline.knots[::7]
-    con = SecondOrderConstraint(inv_dyn, f_of, g_of, dof=6, discretization_scheme=0)
+    con = SecondOrderConstraint(inv_dyn, f_of, g_of, dof=7, discretization_scheme=0)
     a, b, c, _, g, _, _ = con.compute_constraint_params(pose_path, grid)
     ours = PathLimits.compute(robot, BODY2, spline, grid, SETTINGS)
     np.testing.assert_allclose(a, ours.a[:, 6:12], rtol=1e-8, atol=1e-12)

@@ -3,16 +3,18 @@ A C2 geometric path through the planner's verified samples, with analytic deriva
 
 The planner's path is a polyline in the constraint parameters lambda (Eq. 14), samples at most
 delta apart, each verified against Eqs. 1-9.  Timing needs first and second derivatives along
-the path, so the poses are interpolated by a not-a-knot cubic spline of (p, tau) = Omega(lambda)
-over the chord length s of lambda (periodic components unwrapped; the position parameters of a
-free-flying path divided by the platform radius rho, so 1 rad weighs like rho metres).  The
-spline passes through every verified sample; between samples it deviates from the lambda-linear
-path by :attr:`PoseSpline.deviation` (measured at construction and held to the corridor by the
-timing).
+the path, so the poses are interpolated by not-a-knot cubic splines of the position p and of
+the unit quaternion q (x, y, z, w; one hemisphere along the path) over the arc length s of the
+samples' poses (each step sqrt((|dp| / rho)^2 + angle^2), so 1 rad weighs like rho metres).
+Neither choice has a singular point: the tilt-and-torsion angles do at theta = 0 (and a
+sphere's parameters at its poles), where a path may turn through phi at almost no rotation
+and a spline over those parameters swings far from the samples.  The spline passes through
+every verified sample; between samples it deviates from the lambda-linear path by
+:attr:`PoseSpline.deviation` (measured at construction and held to the corridor by the timing).
 
-Angular velocity.  For R = Rz(phi) Ry(theta) Rz(sigma - phi), omega = E(tau) tau' with
-E = [e_z - n, e_phi, n], n = R e_z = (c_phi s_theta, s_phi s_theta, c_theta) and
-e_phi = (-s_phi, c_phi, 0).
+Angular velocity.  R(s) = R(q(s) / |q(s)|), so with g = |q|^2 (world frame)
+omega = 2 vec(q' q*) / g and omega' = 2 vec(q'' q*) / g - 2 (q . q') / g omega, the vector
+part of q' q'* being zero.
 """
 
 from __future__ import annotations
@@ -24,46 +26,31 @@ from scipy.interpolate import CubicSpline
 
 from .cable_path import CablePath
 from ..model.constraints import ParametricConstraint
-from ..model.orientation import so3_distance, tilt_torsion_to_matrix
+from ..model.orientation import (matrix_to_quaternion, quaternion_to_matrix, so3_distance,
+                                 tilt_torsion_to_matrix)
 from ..model.robot import cross, HexapodRobot, ModelError
 
-#: chord steps at or below this count as repeated samples and are dropped
+#: pose steps at or below this count as repeated samples and add no knot
 DUPLICATE_STEP = 1e-12
 #: the constraint parameters must reproduce the path's poses this closely [m, rad]
 PARAMS_TOLERANCE = 1e-7
 #: points per sample interval at which the deviation from the verified polyline is measured
 DEVIATION_POINTS = 7
-_LENGTH_PARAMS = ('x', 'y', 'z')
 
 
-def angular_velocity_map(tau: np.ndarray) -> np.ndarray:
-    """Return E(tau) (..., 3, 3) with omega = E tau' (F1): columns e_z - n, e_phi, n."""
-    tau = np.asarray(tau, float)
-    cf, sf = np.cos(tau[..., 0]), np.sin(tau[..., 0])
-    ct, st = np.cos(tau[..., 1]), np.sin(tau[..., 1])
-    out = np.zeros(tau.shape[:-1] + (3, 3))
-    n = np.stack([cf * st, sf * st, ct], -1)
-    out[..., :, 0] = -n
-    out[..., 2, 0] += 1.0
-    out[..., 0, 1], out[..., 1, 1] = -sf, cf
-    out[..., :, 2] = n
-    return out
+def angular_rates(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Return omega and d omega / ds (world frame, (..., 3)) of R(q(s) / |q(s)|) (docstring)."""
+    g = np.sum(q * q, axis=-1, keepdims=True)
+    w = 2.0 * _vector_part_times_conjugate(dq, q) / g
+    dw = (2.0 * _vector_part_times_conjugate(ddq, q)
+          - 2.0 * np.sum(q * dq, axis=-1, keepdims=True) * w) / g
+    return w, dw
 
 
-def angular_velocity_map_rate(tau: np.ndarray, dtau: np.ndarray) -> np.ndarray:
-    """Return dE/ds (..., 3, 3) along tau(s) with tau' = dtau."""
-    tau = np.asarray(tau, float)
-    dtau = np.asarray(dtau, float)
-    cf, sf = np.cos(tau[..., 0]), np.sin(tau[..., 0])
-    ct, st = np.cos(tau[..., 1]), np.sin(tau[..., 1])
-    dphi, dtheta = dtau[..., 0], dtau[..., 1]
-    dn = np.stack([-sf * st * dphi + cf * ct * dtheta, cf * st * dphi + sf * ct * dtheta,
-                   -st * dtheta], -1)
-    out = np.zeros(tau.shape[:-1] + (3, 3))
-    out[..., :, 0] = -dn
-    out[..., 0, 1], out[..., 1, 1] = -cf * dphi, -sf * dphi
-    out[..., :, 2] = dn
-    return out
+def _vector_part_times_conjugate(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return the vector part of a b* for quaternions (..., 4) in the order x, y, z, w."""
+    return b[..., 3:] * a[..., :3] - a[..., 3:] * b[..., :3] - np.cross(a[..., :3], b[..., :3])
 
 
 @dataclass(frozen=True)
@@ -115,25 +102,28 @@ def cable_jet(robot: HexapodRobot, jet: PoseJet) -> CableJet:
 
 
 class PoseSpline:
-    """Cubic spline s -> (p(s), tau(s)) through poses (module docstring); s in [0, length]."""
+    """Cubic splines s -> (p(s), q(s)) through poses (module docstring); s in [0, length]."""
 
-    def __init__(self, s: np.ndarray, positions: np.ndarray, angles: np.ndarray) -> None:
+    def __init__(self, s: np.ndarray, positions: np.ndarray, rotations: np.ndarray) -> None:
         s = np.asarray(s, float)
         positions = np.asarray(positions, float)
-        angles = np.asarray(angles, float)
+        rotations = np.asarray(rotations, float)
         if (s.ndim != 1 or len(s) < 2 or positions.shape != (len(s), 3)
-                or angles.shape != (len(s), 3)):
+                or rotations.shape != (len(s), 3, 3)):
             raise ModelError('a pose spline needs N >= 2 parameters, positions (N, 3) and '
-                             'tilt-and-torsion angles (N, 3)')
+                             'rotation matrices (N, 3, 3)')
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(positions))
-                and np.all(np.isfinite(angles))):
+                and np.all(np.isfinite(rotations))):
             raise ModelError('a pose spline needs finite samples')
         if np.any(np.diff(s) <= 0.0):
             raise ModelError('pose spline parameters must be strictly increasing')
+        q = matrix_to_quaternion(rotations)
+        # q and -q are one rotation: keep consecutive knots in one hemisphere
+        q[1:] *= np.cumprod(np.where(np.sum(q[1:] * q[:-1], axis=1) < 0.0, -1.0, 1.0))[:, None]
         self.knots = s
         self.knot_positions = positions
-        self.knot_angles = angles
-        self._spline = CubicSpline(s, np.concatenate([positions, angles], axis=1), axis=0)
+        self.knot_quaternions = q
+        self._spline = CubicSpline(s, np.concatenate([positions, q], axis=1), axis=0)
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         #: largest distance [m] and rotation [rad] from the verified lambda-linear path
@@ -147,7 +137,8 @@ class PoseSpline:
         """
         Return the spline through a planned path; ``rho`` is the platform radius [m].
 
-        ModelError if the path's parameters do not reproduce its poses.
+        A sample at the pose of the one before (theta = 0, any phi) adds no knot.  ModelError
+        if the path's parameters do not reproduce its poses.
         """
         params = np.asarray(path.params, float)
         if params.ndim != 2 or params.shape[1] != constraint.dim or len(params) != len(path):
@@ -156,14 +147,15 @@ class PoseSpline:
         periodic = np.asarray(constraint.param_periodic, bool)
         lam[:, periodic] = np.unwrap(lam[:, periodic], axis=0)
         p, tau = constraint.pose(lam)
+        rot = tilt_torsion_to_matrix(tau)
         err_p = float(np.abs(p - path.positions).max())
-        err_r = float(so3_distance(tilt_torsion_to_matrix(tau), path.rotations).max())
+        err_r = float(so3_distance(rot, path.rotations).max())
         if max(err_p, err_r) > PARAMS_TOLERANCE:
             raise ModelError("the path's parameters do not reproduce its poses (by "
                              f'{err_p:.3g} m, {err_r:.3g} rad)')
-        scale = np.array([1.0 / rho if n in _LENGTH_PARAMS else 1.0
-                          for n in constraint.param_names])
-        steps = np.linalg.norm(np.diff(lam, axis=0) * scale, axis=1)
+        steps = np.hypot(np.linalg.norm(np.diff(p, axis=0), axis=1) / rho,
+                         so3_distance(rot[:-1], rot[1:]))
+        s = np.r_[0.0, np.cumsum(np.where(steps > DUPLICATE_STEP, steps, 0.0))]
         keep = np.r_[True, steps > DUPLICATE_STEP]
         if len(keep) > 1 and not keep[-1]:
             keep[np.flatnonzero(keep)[-1]] = False  # end exactly on the last sample
@@ -171,21 +163,24 @@ class PoseSpline:
         idx = np.flatnonzero(keep)
         if len(idx) < 2:
             raise ModelError('the path has a single pose: nothing to time')
-        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(lam[idx], axis=0) * scale, axis=1))]
-        spline = cls(s, p[idx], tau[idx])
+        spline = cls(s[idx], p[idx], rot[idx])
         spline.sample_indices = idx
-        spline.deviation = spline._deviation_from_polyline(constraint, lam[idx])
+        spline.deviation = spline._deviation_from_polyline(constraint, lam, s)
         return spline
 
-    def _deviation_from_polyline(self, constraint: ParametricConstraint,
-                                 lam: np.ndarray) -> tuple[float, float]:
-        """Return the largest position and rotation difference to Omega(lambda-linear)."""
+    def _deviation_from_polyline(self, constraint: ParametricConstraint, lam: np.ndarray,
+                                 s: np.ndarray) -> tuple[float, float]:
+        """
+        Return the largest position and rotation difference to Omega(lambda-linear).
+
+        Over every interval of the samples (rows of lam at arc lengths s), those that add no
+        knot included.
+        """
         frac = np.arange(1, DEVIATION_POINTS + 1) / (DEVIATION_POINTS + 1)
-        s0, ds = self.knots[:-1, None], np.diff(self.knots)[:, None]
-        s = (s0 + frac * ds).ravel()
+        s_at = (s[:-1, None] + frac * np.diff(s)[:, None]).ravel()
         lam_lin = lam[:-1, None, :] + frac[None, :, None] * np.diff(lam, axis=0)[:, None, :]
         p_lin, tau_lin = constraint.pose(lam_lin.reshape(-1, lam.shape[1]))
-        p, rot = self.pose(s)
+        p, rot = self.pose(s_at)
         dp = float(np.linalg.norm(p - p_lin, axis=-1).max())
         dr = float(so3_distance(rot, tilt_torsion_to_matrix(tau_lin)).max())
         return dp, dr
@@ -201,16 +196,12 @@ class PoseSpline:
     def pose(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (p (..., 3), R (..., 3, 3)) at s (clipped to the path)."""
         y = self._spline(self._clip(s))
-        return y[..., :3], tilt_torsion_to_matrix(y[..., 3:])
+        return y[..., :3], quaternion_to_matrix(y[..., 3:])
 
     def jet(self, s: np.ndarray) -> PoseJet:
         """Return the pose, dp/ds, d2p/ds2, w and dw/ds at s (clipped to the path)."""
         s = self._clip(s)
         y, y1, y2 = self._spline(s), self._d1(s), self._d2(s)
-        tau, dtau, ddtau = y[..., 3:], y1[..., 3:], y2[..., 3:]
-        e = angular_velocity_map(tau)
-        w = (e @ dtau[..., None])[..., 0]
-        dw = ((e @ ddtau[..., None])[..., 0]
-              + (angular_velocity_map_rate(tau, dtau) @ dtau[..., None])[..., 0])
-        return PoseJet(s, y[..., :3], tilt_torsion_to_matrix(tau), y1[..., :3], y2[..., :3],
-                       w, dw)
+        w, dw = angular_rates(y[..., 3:], y1[..., 3:], y2[..., 3:])
+        return PoseJet(s, y[..., :3], quaternion_to_matrix(y[..., 3:]), y1[..., :3],
+                       y2[..., :3], w, dw)

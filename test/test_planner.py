@@ -29,6 +29,10 @@ SLICE_ISLAND = np.array([2.33, 2.323])
 STRIP_PAIRS = [(np.array([-1.8806, 1.455]), np.array([-1.9373, 1.4113]), 'astar'),
                (np.array([-1.9373, 1.4288]), np.array([-1.8893, 1.4725]), 'gbf'),
                (np.array([1.5664, 1.7565]), np.array([1.5053, 1.7827]), 'astar')]
+#: (phi, theta) of two chart centres of a cover of q_g's component of Robot 1's slice: no chart
+#: that A* builds over the goal has a leg to it above the floor (once "no path" after 868 charts)
+BEND_PAIR = (np.array([-1.2762851620564275, 0.8403362311716934]),
+             np.array([1.8146097708657072, 1.2356350846410518]))
 
 
 def planner(config, constraint=None, **settings) -> Planner:
@@ -181,6 +185,21 @@ def test_no_path_across_a_thin_infeasible_strip(slice_labels_at_the_floor, start
     # the same atlas then answers a query inside the start's component
     inner = p.manifold.params(p.atlas.charts[len(p.atlas) // 2].center)
     assert_verified(p.plan(ConstraintParams(start), ConstraintParams(inner)), p, start, inner)
+
+
+@pytest.mark.parametrize('strategy', ['astar', 'gbf', 'bfs'])
+def test_a_goal_no_covering_chart_connects_to_is_reached_by_every_strategy(
+        slice_labels_at_the_floor, strategy):
+    """
+    A goal of the start's component (an independent grid at the floor) has a path, always.
+
+    The charts over it may all lack a usable leg to it: the search then adds a chart at the goal
+    itself and searches its edges, instead of exhausting the component and calling it no path.
+    """
+    start, goal = BEND_PAIR
+    assert slice_labels_at_the_floor(start) == slice_labels_at_the_floor(goal) != 0
+    p = planner(ROBOT1, strategy=strategy)
+    assert_verified(p.plan(ConstraintParams(start), ConstraintParams(goal)), p, start, goal)
 
 
 def test_found_paths_keep_the_margin_floor_along_the_whole_path(robot1_astar):

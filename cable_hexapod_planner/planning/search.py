@@ -120,7 +120,8 @@ def best_first_search(
     centres, infinite for a transition not allowed, across searches of one atlas with one cost
     (the caller keeps it as long as both and their checks, and writes the transitions it forbids
     later into it); the metric of a chart's new edges is computed in one vectorised call, and
-    each of them then asks ``cost.allowed``.  With
+    each of them then asks ``cost.allowed``.  A chart over the goal with no usable leg to it
+    makes the search add a chart at the goal itself (once), whose edges it searches.  With
     ``goal`` None there is no goal: h is 0 and the search ends when the component of the start
     is exhausted (NO_PATH), or with its budget.
     """
@@ -133,6 +134,7 @@ def best_first_search(
     closed: set[int] = set()
     near_goal: set[int] = set()
     goal_checked: set[int] = set()
+    goal_chart: Chart | None = None
     h_cache: dict[int, float] = {}
     if not grow and goal is not None:  # the whole graph is known: every heuristic at once
         h_cache = dict(enumerate(cost.heuristic_many(atlas.centers, goal).tolist()))
@@ -206,11 +208,22 @@ def best_first_search(
         best_h = min(best_h, h(i))
         if goal is not None and i not in goal_checked:
             goal_checked.add(i)
-            if may_cover_goal(i) and reaches_goal(atlas, chart, goal):
-                relax(i, GOAL, cost(chart.center, goal))
+            step = (cost(chart.center, goal) if may_cover_goal(i)
+                    and reaches_goal(atlas, chart, goal) else np.inf)
+            if math.isfinite(step):
+                relax(i, GOAL, step)
             elif limits.goal_tolerance > 0.0 and h(i) <= limits.goal_tolerance:
                 relax(i, GOAL, 0.0)     # the path ends at this chart's centre
                 near_goal.add(i)
+            elif (grow and goal_chart is None and may_cover_goal(i)
+                  and chart.covers(atlas.manifold, goal, atlas.params.epsilon)):
+                # the goal lies over this chart, but no usable leg joins its centre to it (a
+                # bend of the boundary between them, say): a chart at the goal itself, whose
+                # edges are searched like any other; without it, exhausting the component
+                # could "prove" that a goal inside it has no path (a kept atlas may have one)
+                goal_chart = next(iter(atlas.nearby(goal, 1e-12)), None) or atlas.add_chart(goal)
+                for j in goal_chart.neighbours & closed:
+                    relax_all(j, [goal_chart.index])
         if grow and not chart.expanded:
             try:
                 if strategy is Strategy.GBF:

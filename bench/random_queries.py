@@ -1,0 +1,105 @@
+"""
+Random queries inside one component: every strategy must find a path, and its timing must pass.
+
+    .venv/bin/python bench/random_queries.py [--pairs 30] [--seed 5] [--json FILE]
+
+Per config (Robot 1's slice from q_g, Robot 2's sphere from q2): ``cover`` charts the
+wrench-feasible component, then pairs of its collision-free chart centres are drawn at random
+and each pair is planned afresh (a new planner, the config's settings and collision model)
+with A* and Greedy Best-First.  Start and goal lie in one component, so ``no_path`` is a wrong
+answer; each found path is then timed and checked as the node does
+(:func:`...planning.timing.time_and_check`, with the config's dynamics and winch limits), and
+anything but ``timed`` is a trajectory the node would not publish.  Prints the counts and
+every failure, writes them to JSON, exits 1 if anything failed.  Not a timing: the machine's
+speed does not enter.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+import json
+from pathlib import Path
+import sys
+
+from cable_hexapod_planner.cli.plan import planner_for
+from cable_hexapod_planner.files.params_file import load_config, read_parameters
+from cable_hexapod_planner.files.params_file import shipped_config_path
+from cable_hexapod_planner.model.dynamics import PlatformDynamics
+from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
+from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.timing import time_and_check
+from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
+import numpy as np
+
+#: config -> the query whose component is covered
+CONFIGS = {'robot1_slice': 'q_g', 'robot2_sphere': 'q2'}
+STRATEGIES = ('astar', 'gbf')
+
+
+def collision_free_centres(name: str) -> np.ndarray:
+    """Return the parameters of the collision-free chart centres of the config's component."""
+    config = load_config(shipped_config_path(name))
+    cover, lam = planner_for(config, None, {'max_charts': 20_000}, config.queries[CONFIGS[name]])
+    result = cover.cover(ConstraintParams(lam))
+    if result.status.value != 'covered':
+        raise RuntimeError(f'{name}: {result.message}')
+    x = cover.atlas.centers
+    p, tau = cover.manifold.pose(x)
+    free = cover.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
+    return cover.manifold.params(x)[free]
+
+
+def run(name: str, pairs: int, seed: int) -> dict:
+    """Plan and time ``pairs`` random pairs of one config with every strategy."""
+    config = load_config(shipped_config_path(name))
+    params = read_parameters(shipped_config_path(name))
+    body = PlatformDynamics.from_parameters(params)
+    limits = TrajectoryLimits.from_parameters(params)
+    centres = collision_free_centres(name)
+    rng = np.random.default_rng(seed)
+    counts: Counter = Counter()
+    failures = []
+    for k in range(pairs):
+        start, goal = centres[rng.choice(len(centres), 2, replace=False)]
+        for strategy in STRATEGIES:
+            planner, = planner_for(config, None, {'strategy': strategy, 'timeout': 120.0})
+            result = planner.plan(ConstraintParams(start), ConstraintParams(goal))
+            outcome = result.status.value
+            if result.success:
+                timed = time_and_check(config.robot, body, result.path, planner.constraint,
+                                       limits, collision=planner.collision)
+                outcome, message = f'found, {timed.status}', timed.message
+            else:
+                message = result.message
+            counts[f'{strategy}: {outcome}'] += 1
+            if outcome != 'found, timed':
+                failures.append({'pair': k, 'strategy': strategy, 'start': start.tolist(),
+                                 'goal': goal.tolist(), 'outcome': outcome, 'message': message})
+            print(f'{name} pair {k + 1}/{pairs} {strategy}: {outcome}', file=sys.stderr,
+                  flush=True)
+    return {'centres': len(centres), 'pairs': pairs, 'counts': dict(sorted(counts.items())),
+            'failures': failures}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--pairs', type=int, default=30)
+    parser.add_argument('--seed', type=int, default=5)
+    parser.add_argument('--json', type=Path, default=Path('bench/random_queries.json'))
+    args = parser.parse_args(argv)
+    out = {'seed': args.seed, 'configs': {n: run(n, args.pairs, args.seed) for n in CONFIGS}}
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(out, indent=1))
+    for name, res in out['configs'].items():
+        print(f"{name}: {res['pairs']} pairs of {res['centres']} collision-free chart centres")
+        for key, count in res['counts'].items():
+            print(f'  {key:40} {count}')
+        for f in res['failures']:
+            print(f"  pair {f['pair']} {f['strategy']}: {f['outcome']}: {f['message']}")
+    print(f'wrote {args.json}')
+    return 1 if any(res['failures'] for res in out['configs'].values()) else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -395,7 +395,8 @@ class Planner:
 
         COVERED when the component is exhausted (at the search resolution, as a proof of no
         path is): queries between its poses are then answered from the kept atlas, and queries
-        leaving it are proved to have no path without a new chart.  Otherwise BUDGET_EXCEEDED
+        leaving it are proved to have no path without a new chart (but the one a search adds at
+        a goal over a chart of the component with no leg to it).  Otherwise BUDGET_EXCEEDED
         (also when some expansion was given up), TIMEOUT or CANCELLED with what was charted
         kept, or the refusal of the start, as :meth:`plan` refuses one.  The component is the
         wrench-feasible one, collisions ignored: the atlas knows nothing of them.  Once it is

@@ -37,13 +37,12 @@ CONFIGS = {'robot1_slice': 'q_g', 'robot2_sphere': 'q2'}
 STRATEGIES = ('astar', 'gbf')
 
 
-def collision_free_centres(name: str) -> np.ndarray:
-    """Return the parameters of the collision-free chart centres of the config's component."""
-    config = load_config(shipped_config_path(name))
-    cover, lam = planner_for(config, None, {'max_charts': 20_000}, config.queries[CONFIGS[name]])
+def collision_free_centres(config, anchor: str) -> np.ndarray:
+    """Return the parameters of the collision-free chart centres of the component of anchor."""
+    cover, lam = planner_for(config, None, {'max_charts': 20_000}, config.queries[anchor])
     result = cover.cover(ConstraintParams(lam))
     if result.status.value != 'covered':
-        raise RuntimeError(f'{name}: {result.message}')
+        raise RuntimeError(f'{anchor}: {result.message}')
     x = cover.atlas.centers
     p, tau = cover.manifold.pose(x)
     free = cover.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
@@ -56,7 +55,7 @@ def run(name: str, pairs: int, seed: int) -> dict:
     params = read_parameters(shipped_config_path(name))
     body = PlatformDynamics.from_parameters(params)
     limits = TrajectoryLimits.from_parameters(params)
-    centres = collision_free_centres(name)
+    centres = collision_free_centres(config, CONFIGS[name])
     rng = np.random.default_rng(seed)
     counts: Counter = Counter()
     failures = []

@@ -243,6 +243,37 @@ def test_spline_follows_a_path_that_turns_phi_at_the_pole(theta_end):
     assert np.all(np.isfinite(jet.w)) and np.all(np.isfinite(jet.dw))
 
 
+def _sphere_path(lam):
+    """Return the CablePath of Robot 2's sphere along constraint parameters lam (N, 2)."""
+    lam = np.asarray(lam, float)
+    p, tau = ROBOT2.constraint.pose(lam)
+    rot = tilt_torsion_to_matrix(tau)
+    return CablePath.from_feasibility(ROBOT2.robot, lam, p, rot, evaluate(ROBOT2.robot, p, rot))
+
+
+def test_spline_through_a_sweep_beside_the_spheres_pole_is_the_one_at_the_pole():
+    """
+    Up a meridian to the sphere's pole, alpha1 swept there, down another: a turn of 140 deg.
+
+    A sweep 1e-10 rad beside the pole moves the platform by 1e-11 m a step: those samples add
+    no knot (as knots they make the spline ill-conditioned), so the spline is the one of the
+    sweep exactly at the pole, and still within the corridor of every sample.
+    """
+    splines = []
+    for offset in (0.0, 1e-10):
+        pole = 0.5 * np.pi - offset
+        lam = np.r_[np.c_[np.full(8, 2.9), np.linspace(1.53, pole, 8)],
+                    np.c_[np.linspace(2.9, 2.2, 6)[1:], np.full(5, pole)],
+                    np.c_[np.full(7, 2.2), np.linspace(pole, 1.53, 8)[1:]]]
+        splines.append(PoseSpline.from_cable_path(_sphere_path(lam), ROBOT2.constraint,
+                                                  ROBOT2.robot.platform_radius))
+    at_pole, beside = splines
+    assert len(beside.knots) == len(at_pole.knots) == 15
+    s = np.linspace(0.0, at_pole.length, 2000)
+    np.testing.assert_allclose(beside.jet(s).ddp, at_pole.jet(s).ddp, atol=1e-6)
+    assert beside.deviation[0] < 5e-4 and beside.deviation[1] < 5e-3
+
+
 def test_spline_turns_through_half_a_turn_without_a_jump():
     """A turn about z from 0 to 4 rad passes the rotation angle pi, where q meets -q."""
     angle = np.linspace(0.0, 4.0, 41)

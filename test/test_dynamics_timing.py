@@ -262,6 +262,25 @@ def test_an_astar_path_along_the_pole_is_timed_within_the_corridor(start, goal):
     assert dev_p == 0.0 and dev_r < limits.corridor_rotation     # the slice: one position
 
 
+@pytest.mark.parametrize('start, goal', [
+    ([2.899487228017896, 1.5516556632668062], [0.5866428746796468, 0.6313950386720187]),
+    ([-1.3523937555012349, 1.5707784091475263], [2.736094542825061, 0.9177269552238546])])
+def test_a_gbf_path_through_the_spheres_pole_is_timed(start, goal):
+    """
+    Robot 2's Greedy Best-First paths from near the sphere's pole cross it, sweeping alpha1.
+
+    Samples there lie 1e-10 apart beside a turn; as knots they made the spline's curvature
+    ask for a 2e4 s timing (or none).  Both are timed and pass the independent check.
+    """
+    settings = PlannerSettings.from_mapping({**ROBOT2.planner, 'strategy': 'gbf'})
+    result = Planner(ROBOT2.robot, ROBOT2.constraint, settings).plan(ConstraintParams(start),
+                                                                     ConstraintParams(goal))
+    assert result.success, result.message
+    timed = time_and_check(ROBOT2.robot, BODY2, result.path, ROBOT2.constraint, SETTINGS)
+    assert timed.ok, timed.message
+    assert timed.trajectory.duration < 10.0
+
+
 def test_a_single_pose_is_a_hold(paths):
     cfg, body, path = paths['q1-q2']
     one = dataclasses.replace(path, **{f.name: getattr(path, f.name)[:1]

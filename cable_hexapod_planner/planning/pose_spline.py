@@ -9,8 +9,9 @@ samples' poses (each step sqrt((|dp| / rho)^2 + angle^2), so 1 rad weighs like r
 Neither choice has a singular point: the tilt-and-torsion angles do at theta = 0 (and a
 sphere's parameters at its poles), where a path may turn through phi at almost no rotation
 and a spline over those parameters swings far from the samples.  The spline passes through
-every verified sample; between samples it deviates from the lambda-linear path by
-:attr:`PoseSpline.deviation` (measured at construction and held to the corridor by the timing).
+every verified sample but those within MIN_KNOT_STEP of the last knot; between samples it
+deviates from the lambda-linear path by :attr:`PoseSpline.deviation` (measured at
+construction and held to the corridor by the timing).
 
 Angular velocity.  R(s) = R(q(s) / |q(s)|), so with g = |q|^2 (world frame)
 omega = 2 vec(q' q*) / g and omega' = 2 vec(q'' q*) / g - 2 (q . q') / g omega, the vector
@@ -30,8 +31,10 @@ from ..model.orientation import (matrix_to_quaternion, quaternion_to_matrix, so3
                                  tilt_torsion_to_matrix)
 from ..model.robot import cross, HexapodRobot, ModelError
 
-#: pose steps at or below this count as repeated samples and add no knot
-DUPLICATE_STEP = 1e-12
+#: a sample at most this far (in s) past the last knot adds no knot: knots closer than this
+#: make the cubic spline ill-conditioned (a GBF path of Robot 2 through its sphere's pole had
+#: steps of 1e-10 beside a turn, and the spline's curvature there asked for a 2e4 s timing)
+MIN_KNOT_STEP = 1e-6
 #: the constraint parameters must reproduce the path's poses this closely [m, rad]
 PARAMS_TOLERANCE = 1e-7
 #: points per sample interval at which the deviation from the verified polyline is measured
@@ -101,6 +104,16 @@ def cable_jet(robot: HexapodRobot, jet: PoseJet) -> CableJet:
     return CableJet(length, dl, ddl, u)
 
 
+def _knot_samples(s: np.ndarray) -> np.ndarray:
+    """Return the samples at arc lengths s that are knots: each > MIN_KNOT_STEP past the last."""
+    idx = [0]
+    for k in range(1, len(s)):
+        if s[k] - s[idx[-1]] > MIN_KNOT_STEP:
+            idx.append(k)
+    idx[-1] = len(s) - 1   # end exactly on the last sample
+    return np.asarray(idx)
+
+
 class PoseSpline:
     """Cubic splines s -> (p(s), q(s)) through poses (module docstring); s in [0, length]."""
 
@@ -137,8 +150,9 @@ class PoseSpline:
         """
         Return the spline through a planned path; ``rho`` is the platform radius [m].
 
-        A sample at the pose of the one before (theta = 0, any phi) adds no knot.  ModelError
-        if the path's parameters do not reproduce its poses.
+        A sample within MIN_KNOT_STEP of the last knot (the pose of the one before at theta = 0,
+        any phi; a sweep through a sphere's pole) adds no knot; the last sample is always one.
+        ModelError if the path's parameters do not reproduce its poses.
         """
         params = np.asarray(path.params, float)
         if params.ndim != 2 or params.shape[1] != constraint.dim or len(params) != len(path):
@@ -155,12 +169,8 @@ class PoseSpline:
                              f'{err_p:.3g} m, {err_r:.3g} rad)')
         steps = np.hypot(np.linalg.norm(np.diff(p, axis=0), axis=1) / rho,
                          so3_distance(rot[:-1], rot[1:]))
-        s = np.r_[0.0, np.cumsum(np.where(steps > DUPLICATE_STEP, steps, 0.0))]
-        keep = np.r_[True, steps > DUPLICATE_STEP]
-        if len(keep) > 1 and not keep[-1]:
-            keep[np.flatnonzero(keep)[-1]] = False  # end exactly on the last sample
-            keep[-1] = True
-        idx = np.flatnonzero(keep)
+        s = np.r_[0.0, np.cumsum(steps)]
+        idx = _knot_samples(s)
         if len(idx) < 2:
             raise ModelError('the path has a single pose: nothing to time')
         spline = cls(s[idx], p[idx], rot[idx])

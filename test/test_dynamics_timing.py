@@ -7,8 +7,10 @@ from cable_hexapod_planner.files.path_document import dumps, timing_fields
 from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
                                                   PlatformDynamics)
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import quaternion_to_matrix, so3_distance
+from cable_hexapod_planner.model.orientation import (quaternion_to_matrix, so3_distance,
+                                                     tilt_torsion_to_matrix)
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.cable_path import CablePath
 from cable_hexapod_planner.planning.path_limits import (canonical_coefficients, canonical_limits,
                                                         LIMIT_NAMES, PathLimits)
 from cable_hexapod_planner.planning.planner import Planner
@@ -279,6 +281,25 @@ def test_a_gbf_path_through_the_spheres_pole_is_timed(start, goal):
     timed = time_and_check(ROBOT2.robot, BODY2, result.path, ROBOT2.constraint, SETTINGS)
     assert timed.ok, timed.message
     assert timed.trajectory.duration < 10.0
+
+
+@pytest.mark.parametrize('samples, step', [(2, 5e-3), (4, 5e-7)])
+def test_a_path_of_two_knots_is_timed(samples, step):
+    """
+    A jog with two samples, or one shorter than MIN_KNOT_STEP, makes a spline of two knots.
+
+    With those as TOPP-RA's only gridpoints, one stage starting and ending at rest could not
+    move (the timing said "the platform cannot move at s = 0"): the midpoint is added.
+    """
+    lam = np.asarray(ROBOT2.queries['q2']) + np.c_[np.linspace(0.0, step, samples),
+                                                   np.zeros(samples)]
+    p, tau = ROBOT2.constraint.pose(lam)
+    rot = tilt_torsion_to_matrix(tau)
+    path = CablePath.from_feasibility(ROBOT2.robot, lam, p, rot, evaluate(ROBOT2.robot, p, rot))
+    timed = time_and_check(ROBOT2.robot, BODY2, path, ROBOT2.constraint, SETTINGS)
+    assert timed.ok, timed.message
+    assert len(timed.timing.spline.knots) == 2 and timed.timing.stats['gridpoints'] == 3
+    assert 0.0 < timed.trajectory.duration < 1.0
 
 
 def test_a_single_pose_is_a_hold(paths):

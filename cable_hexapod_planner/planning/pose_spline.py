@@ -105,12 +105,20 @@ def cable_jet(robot: HexapodRobot, jet: PoseJet) -> CableJet:
 
 
 def _knot_samples(s: np.ndarray) -> np.ndarray:
-    """Return the samples at arc lengths s that are knots: each > MIN_KNOT_STEP past the last."""
+    """
+    Return the samples at arc lengths s that are knots: each > MIN_KNOT_STEP past the last.
+
+    The last sample is one (in place of a knot too close before it); a path shorter than
+    MIN_KNOT_STEP has its two ends, one of a single pose (s = 0 all along) only its start.
+    """
     idx = [0]
     for k in range(1, len(s)):
         if s[k] - s[idx[-1]] > MIN_KNOT_STEP:
             idx.append(k)
-    idx[-1] = len(s) - 1   # end exactly on the last sample
+    if len(idx) > 1:
+        idx[-1] = len(s) - 1
+    elif s[-1] > 0.0:
+        idx.append(len(s) - 1)
     return np.asarray(idx)
 
 

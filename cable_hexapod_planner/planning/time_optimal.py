@@ -8,7 +8,8 @@ tension margins in motion (Eqs. 8-9 with the inertial wrench, :mod:`..model.dyna
 winch accelerations and the 6 winch speeds (:mod:`.path_limits`).  Each stage's binding rows
 (:mod:`.stage_rows`: the others are implied) go to ``toppra.algorithm.TOPPRA`` (seidel solver)
 as linear constraints in blocks of BLOCK columns;
-gridpoints: the spline's knots; the limits hold at SUBDIVISION points of every sample interval.
+gridpoints: the spline's knots (and the midpoint of a spline of two); the limits hold at
+SUBDIVISION points of every interval between gridpoints.
 Every limit is planned with a ``safety`` share in reserve (a tension: that share of its static
 margin, so a path feasible at rest stays so).
 
@@ -186,13 +187,15 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
     except ModelError as exc:
         return failure(TimingStatus.TIMING_INVALID, str(exc), stats)
     dev_p, dev_r = spline.deviation
-    stats.update(corridor_deviation=[dev_p, dev_r], gridpoints=len(spline.knots))
+    # TOPP-RA's gridpoints: the knots; a spline of two gets its midpoint, since one stage that
+    # starts and ends at rest could not move
+    knots = spline.knots if len(spline.knots) > 2 else np.linspace(0.0, spline.length, 3)
+    stats.update(corridor_deviation=[dev_p, dev_r], gridpoints=len(knots))
     if dev_p > limits.corridor_translation or dev_r > limits.corridor_rotation:
         return failure(TimingStatus.TIMING_OUTSIDE_CORRIDOR,
                        f'the spline leaves the verified corridor by {dev_p:.3g} m, '
                        f'{dev_r:.3g} rad (tolerance {limits.corridor_translation:g} m, '
                        f'{limits.corridor_rotation:g} rad)', stats)
-    knots = spline.knots
     fine = np.r_[(knots[:-1, None] + np.diff(knots)[:, None]
                   * np.arange(SUBDIVISION) / SUBDIVISION).ravel(), knots[-1]]
     try:
@@ -234,7 +237,7 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
         stats.update(optimal_duration=profile.duration, worst_usage=worst)
         over = usage > 1.0 - 0.5 * limits.safety
         if not np.any(over):
-            # the fine grid's passing times (first in t_use) at the spline's knots
+            # the fine grid's passing times (first in t_use) at the gridpoints
             traj = _knots(robot, spline, profile, limits, t_use[:len(fine):SUBDIVISION])
             stats['seconds'] = time.perf_counter() - t_start
             return TimingResult(TimingStatus.TIMED, f'timed in {traj.duration:.3f} s', traj,

@@ -1,13 +1,16 @@
 """
 Random queries inside one component: every strategy must find a path, and its timing must pass.
 
-    .venv/bin/python bench/random_queries.py [--pairs 30] [--seed 5] [--json FILE]
+    .venv/bin/python bench/random_queries.py [--pairs 30] [--seed 5] [--points centres|interior]
+                                             [--json FILE]
 
 Per config (Robot 1's slice from q_g, Robot 2's sphere from q2): ``cover`` charts the
-wrench-feasible component, then pairs of its collision-free chart centres are drawn at random
-and each pair is planned afresh (a new planner, the config's settings and collision model)
-with A* and Greedy Best-First.  Start and goal lie in one component, so ``no_path`` is a wrong
-answer; each found path is then timed and checked as the node does
+wrench-feasible component, then pairs of its collision-free chart centres (``--points
+interior``: of collision-free points drawn uniformly over the centres' range of parameters and
+kept where a chart of the component covers them, so start and goal are no chart's centre) are
+drawn at random and each pair is planned afresh (a new planner, the config's settings and
+collision model) with A* and Greedy Best-First.  Start and goal lie in one component, so
+``no_path`` is a wrong answer; each found path is then timed and checked as the node does
 (:func:`...planning.timing.time_and_check`, with the config's dynamics and winch limits), and
 anything but ``timed`` is a trajectory the node would not publish.  Prints the counts and
 every failure, writes them to JSON, exits 1 if anything failed.  Not a timing: the machine's
@@ -37,30 +40,48 @@ CONFIGS = {'robot1_slice': 'q_g', 'robot2_sphere': 'q2'}
 STRATEGIES = ('astar', 'gbf')
 
 
-def collision_free_centres(config, anchor: str) -> np.ndarray:
-    """Return the parameters of the collision-free chart centres of the component of anchor."""
+def collision_free(planner, x: np.ndarray) -> np.ndarray:
+    """Tell which points of M (rows) are collision-free."""
+    p, tau = planner.manifold.pose(x)
+    return planner.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
+
+
+def waypoints(config, anchor: str, points: str, count: int, rng) -> np.ndarray:
+    """
+    Return parameters of collision-free points of the component of anchor.
+
+    ``centres``: all its chart centres; ``interior``: ``count`` points drawn uniformly over the
+    centres' range of parameters, kept where a chart of the covered component covers them.
+    """
     cover, lam = planner_for(config, None, {'max_charts': 20_000}, config.queries[anchor])
     result = cover.cover(ConstraintParams(lam))
     if result.status.value != 'covered':
         raise RuntimeError(f'{anchor}: {result.message}')
-    x = cover.atlas.centers
-    p, tau = cover.manifold.pose(x)
-    free = cover.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
-    return cover.manifold.params(x)[free]
+    m, centres = cover.manifold, cover.atlas.centers
+    if points == 'centres':
+        return m.params(centres)[collision_free(cover, centres)]
+    lo, hi = m.params(centres).min(axis=0), m.params(centres).max(axis=0)
+    found: list[np.ndarray] = []
+    while len(found) < count:
+        x, _, ok = m.lift_many_with_jacobian(lo + (hi - lo) * rng.random((4 * count, len(lo))))
+        x = x[ok][collision_free(cover, x[ok])]
+        found += [m.params(y) for y in x
+                  if m.in_bounds(y) and cover.atlas.chart_covering(y) is not None]
+    return np.array(found[:count])
 
 
-def run(name: str, pairs: int, seed: int) -> dict:
+def run(name: str, pairs: int, seed: int, points: str = 'centres') -> dict:
     """Plan and time ``pairs`` random pairs of one config with every strategy."""
     config = load_config(shipped_config_path(name))
     params = read_parameters(shipped_config_path(name))
     body = PlatformDynamics.from_parameters(params)
     limits = TrajectoryLimits.from_parameters(params)
-    centres = collision_free_centres(config, CONFIGS[name])
     rng = np.random.default_rng(seed)
+    candidates = waypoints(config, CONFIGS[name], points, 2 * pairs, rng)
     counts: Counter = Counter()
     failures = []
     for k in range(pairs):
-        start, goal = centres[rng.choice(len(centres), 2, replace=False)]
+        start, goal = candidates[rng.choice(len(candidates), 2, replace=False)]
         for strategy in STRATEGIES:
             planner, = planner_for(config, None, {'strategy': strategy, 'timeout': 120.0})
             result = planner.plan(ConstraintParams(start), ConstraintParams(goal))
@@ -77,21 +98,24 @@ def run(name: str, pairs: int, seed: int) -> dict:
                                  'goal': goal.tolist(), 'outcome': outcome, 'message': message})
             print(f'{name} pair {k + 1}/{pairs} {strategy}: {outcome}', file=sys.stderr,
                   flush=True)
-    return {'centres': len(centres), 'pairs': pairs, 'counts': dict(sorted(counts.items())),
-            'failures': failures}
+    return {'points': points, 'candidates': len(candidates), 'pairs': pairs,
+            'counts': dict(sorted(counts.items())), 'failures': failures}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--pairs', type=int, default=30)
     parser.add_argument('--seed', type=int, default=5)
+    parser.add_argument('--points', choices=('centres', 'interior'), default='centres')
     parser.add_argument('--json', type=Path, default=Path('bench/random_queries.json'))
     args = parser.parse_args(argv)
-    out = {'seed': args.seed, 'configs': {n: run(n, args.pairs, args.seed) for n in CONFIGS}}
+    out = {'seed': args.seed, 'points': args.points,
+           'configs': {n: run(n, args.pairs, args.seed, args.points) for n in CONFIGS}}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(out, indent=1))
     for name, res in out['configs'].items():
-        print(f"{name}: {res['pairs']} pairs of {res['centres']} collision-free chart centres")
+        kind = 'chart centres' if res['points'] == 'centres' else 'covered points'
+        print(f"{name}: {res['pairs']} pairs of {res['candidates']} collision-free {kind}")
         for key, count in res['counts'].items():
             print(f'  {key:40} {count}')
         for f in res['failures']:

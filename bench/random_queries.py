@@ -2,14 +2,16 @@
 Random queries inside one component: every strategy must find a path, and its timing must pass.
 
     .venv/bin/python bench/random_queries.py [--pairs 30] [--seed 5] [--points centres|interior]
-                                             [--json FILE]
+                                             [--kept] [--json FILE]
 
 Per config (Robot 1's slice from q_g, Robot 2's sphere from q2): ``cover`` charts the
 wrench-feasible component, then pairs of its collision-free chart centres (``--points
 interior``: of collision-free points drawn uniformly over the centres' range of parameters and
 kept where a chart of the component covers them, so start and goal are no chart's centre) are
 drawn at random and each pair is planned afresh (a new planner, the config's settings and
-collision model) with A* and Greedy Best-First.  Start and goal lie in one component, so
+collision model; ``--kept``: all of them from the covered atlas, as a node started from a
+``cover`` file answers them) with A* and Greedy Best-First.  Start and goal lie in one
+component, so
 ``no_path`` is a wrong answer; each found path is then timed and checked as the node does
 (:func:`...planning.timing.time_and_check`, with the config's dynamics and winch limits), and
 anything but ``timed`` is a trajectory the node would not publish.  Prints the counts and
@@ -31,6 +33,7 @@ from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.model.dynamics import PlatformDynamics
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.timing import time_and_check
 from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
 import numpy as np
@@ -46,9 +49,9 @@ def collision_free(planner, x: np.ndarray) -> np.ndarray:
     return planner.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
 
 
-def waypoints(config, anchor: str, points: str, count: int, rng) -> np.ndarray:
+def waypoints(config, anchor: str, points: str, count: int, rng) -> tuple[Planner, np.ndarray]:
     """
-    Return parameters of collision-free points of the component of anchor.
+    Return the planner that covered the component of anchor and collision-free points of it.
 
     ``centres``: all its chart centres; ``interior``: ``count`` points drawn uniformly over the
     centres' range of parameters, kept where a chart of the covered component covers them.
@@ -59,7 +62,7 @@ def waypoints(config, anchor: str, points: str, count: int, rng) -> np.ndarray:
         raise RuntimeError(f'{anchor}: {result.message}')
     m, centres = cover.manifold, cover.atlas.centers
     if points == 'centres':
-        return m.params(centres)[collision_free(cover, centres)]
+        return cover, m.params(centres)[collision_free(cover, centres)]
     lo, hi = m.params(centres).min(axis=0), m.params(centres).max(axis=0)
     found: list[np.ndarray] = []
     while len(found) < count:
@@ -67,24 +70,31 @@ def waypoints(config, anchor: str, points: str, count: int, rng) -> np.ndarray:
         x = x[ok][collision_free(cover, x[ok])]
         found += [m.params(y) for y in x
                   if m.in_bounds(y) and cover.atlas.chart_covering(y) is not None]
-    return np.array(found[:count])
+    return cover, np.array(found[:count])
 
 
-def run(name: str, pairs: int, seed: int, points: str = 'centres') -> dict:
-    """Plan and time ``pairs`` random pairs of one config with every strategy."""
+def run(name: str, pairs: int, seed: int, points: str = 'centres', kept: bool = False) -> dict:
+    """
+    Plan and time ``pairs`` random pairs of one config with every strategy.
+
+    Each afresh, or (``kept``) all from the covered atlas, kept from one query to the next.
+    """
     config = load_config(shipped_config_path(name))
     params = read_parameters(shipped_config_path(name))
     body = PlatformDynamics.from_parameters(params)
     limits = TrajectoryLimits.from_parameters(params)
     rng = np.random.default_rng(seed)
-    candidates = waypoints(config, CONFIGS[name], points, 2 * pairs, rng)
+    cover, candidates = waypoints(config, CONFIGS[name], points, 2 * pairs, rng)
     counts: Counter = Counter()
     failures = []
+    new_charts = 0
     for k in range(pairs):
         start, goal = candidates[rng.choice(len(candidates), 2, replace=False)]
         for strategy in STRATEGIES:
-            planner, = planner_for(config, None, {'strategy': strategy, 'timeout': 120.0})
-            result = planner.plan(ConstraintParams(start), ConstraintParams(goal))
+            planner = cover if kept else planner_for(config, None, {'timeout': 120.0})[0]
+            result = planner.plan(ConstraintParams(start), ConstraintParams(goal),
+                                  strategy=strategy)
+            new_charts += result.stats.get('charts_created', 0) if kept else 0
             outcome = result.status.value
             if result.success:
                 timed = time_and_check(config.robot, body, result.path, planner.constraint,
@@ -98,8 +108,9 @@ def run(name: str, pairs: int, seed: int, points: str = 'centres') -> dict:
                                  'goal': goal.tolist(), 'outcome': outcome, 'message': message})
             print(f'{name} pair {k + 1}/{pairs} {strategy}: {outcome}', file=sys.stderr,
                   flush=True)
-    return {'points': points, 'candidates': len(candidates), 'pairs': pairs,
-            'counts': dict(sorted(counts.items())), 'failures': failures}
+    return {'points': points, 'kept': kept, 'candidates': len(candidates), 'pairs': pairs,
+            'counts': dict(sorted(counts.items())), 'failures': failures,
+            **({'new_charts': new_charts} if kept else {})}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -107,15 +118,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--pairs', type=int, default=30)
     parser.add_argument('--seed', type=int, default=5)
     parser.add_argument('--points', choices=('centres', 'interior'), default='centres')
+    parser.add_argument('--kept', action='store_true')
     parser.add_argument('--json', type=Path, default=Path('bench/random_queries.json'))
     args = parser.parse_args(argv)
-    out = {'seed': args.seed, 'points': args.points,
-           'configs': {n: run(n, args.pairs, args.seed, args.points) for n in CONFIGS}}
+    out = {'seed': args.seed, 'points': args.points, 'kept': args.kept,
+           'configs': {n: run(n, args.pairs, args.seed, args.points, args.kept)
+                       for n in CONFIGS}}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(out, indent=1))
     for name, res in out['configs'].items():
         kind = 'chart centres' if res['points'] == 'centres' else 'covered points'
-        print(f"{name}: {res['pairs']} pairs of {res['candidates']} collision-free {kind}")
+        print(f"{name}: {res['pairs']} pairs of {res['candidates']} collision-free {kind}"
+              + (f", from the kept atlas (new charts: {res['new_charts']})" if args.kept else ''))
         for key, count in res['counts'].items():
             print(f'  {key:40} {count}')
         for f in res['failures']:

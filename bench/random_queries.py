@@ -11,12 +11,11 @@ kept where a chart of the component covers them, so start and goal are no chart'
 drawn at random and each pair is planned afresh (a new planner, the config's settings and
 collision model; ``--kept``: all of them from the covered atlas, as a node started from a
 ``cover`` file answers them) with A* and Greedy Best-First.  Start and goal lie in one
-component, so
-``no_path`` is a wrong answer; each found path is then timed and checked as the node does
-(:func:`...planning.timing.time_and_check`, with the config's dynamics and winch limits), and
-anything but ``timed`` is a trajectory the node would not publish.  Prints the counts and
-every failure, writes them to JSON, exits 1 if anything failed.  Not a timing: the machine's
-speed does not enter.
+component, so ``no_path`` is a wrong answer; each found path is then timed and checked as the
+node does (:func:`...planning.timing.time_and_check`, with the config's dynamics and winch
+limits), and anything but ``timed`` is a trajectory the node would not publish.  Prints the
+counts and every failure, writes them to JSON, exits 1 if anything failed.  Not a timing: the
+machine's speed does not enter.
 """
 
 from __future__ import annotations

@@ -212,12 +212,12 @@ def test_spline_passes_through_the_verified_samples_and_stays_in_the_corridor(sp
     assert 0.0 < dev_p < 5e-4 and 0.0 < dev_r < 5e-3  # half the planner's step delta
 
 
-def _slice_path(lam):
-    """Return the CablePath of Robot 1's slice along constraint parameters lam (N, 2)."""
+def _path_along(cfg, lam):
+    """Return the CablePath of a config's robot along constraint parameters lam (N, k)."""
     lam = np.asarray(lam, float)
-    p, tau = ROBOT1.constraint.pose(lam)
+    p, tau = cfg.constraint.pose(lam)
     rot = tilt_torsion_to_matrix(tau)
-    return CablePath.from_feasibility(ROBOT1.robot, lam, p, rot, evaluate(ROBOT1.robot, p, rot))
+    return CablePath.from_feasibility(cfg.robot, lam, p, rot, evaluate(cfg.robot, p, rot))
 
 
 @pytest.mark.parametrize('theta_end', [0.0058, 0.0])
@@ -233,7 +233,7 @@ def test_spline_follows_a_path_that_turns_phi_at_the_pole(theta_end):
     approach = np.c_[1.5057 - 0.0102 * np.arange(7), 0.0664 - 0.0072 * np.arange(7)]
     sweep = np.c_[1.4445 - 0.3611 * np.arange(1, 4), np.linspace(0.0231, theta_end, 4)[1:]]
     lam = np.r_[approach, sweep, [[0.0, theta_end]]]
-    path = _slice_path(lam)
+    path = _path_along(ROBOT1, lam)
     sp = PoseSpline.from_cable_path(path, ROBOT1.constraint, ROBOT1.robot.platform_radius)
     assert sp.deviation[0] == 0.0 and sp.deviation[1] < 1e-3
     p, rot = sp.pose(sp.knots)
@@ -243,20 +243,12 @@ def test_spline_follows_a_path_that_turns_phi_at_the_pole(theta_end):
     assert np.all(np.isfinite(jet.w)) and np.all(np.isfinite(jet.dw))
 
 
-def _sphere_path(lam):
-    """Return the CablePath of Robot 2's sphere along constraint parameters lam (N, 2)."""
-    lam = np.asarray(lam, float)
-    p, tau = ROBOT2.constraint.pose(lam)
-    rot = tilt_torsion_to_matrix(tau)
-    return CablePath.from_feasibility(ROBOT2.robot, lam, p, rot, evaluate(ROBOT2.robot, p, rot))
-
-
 def test_spline_through_a_sweep_beside_the_spheres_pole_is_the_one_at_the_pole():
     """
     Up a meridian to the sphere's pole, alpha1 swept there, down another: a turn of 140 deg.
 
-    A sweep 1e-10 rad beside the pole moves the platform by 1e-11 m a step: those samples add
-    no knot (as knots they make the spline ill-conditioned), so the spline is the one of the
+    A sweep 1e-10 rad beside the pole makes steps of 2.5e-11 in the spline's s: those samples
+    add no knot (as knots they make the spline ill-conditioned), so the spline is the one of the
     sweep exactly at the pole, and still within the corridor of every sample.
     """
     splines = []
@@ -265,7 +257,7 @@ def test_spline_through_a_sweep_beside_the_spheres_pole_is_the_one_at_the_pole()
         lam = np.r_[np.c_[np.full(8, 2.9), np.linspace(1.53, pole, 8)],
                     np.c_[np.linspace(2.9, 2.2, 6)[1:], np.full(5, pole)],
                     np.c_[np.full(7, 2.2), np.linspace(pole, 1.53, 8)[1:]]]
-        splines.append(PoseSpline.from_cable_path(_sphere_path(lam), ROBOT2.constraint,
+        splines.append(PoseSpline.from_cable_path(_path_along(ROBOT2, lam), ROBOT2.constraint,
                                                   ROBOT2.robot.platform_radius))
     at_pole, beside = splines
     assert len(beside.knots) == len(at_pole.knots) == 15

@@ -7,10 +7,8 @@ from cable_hexapod_planner.files.path_document import dumps, timing_fields
 from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
                                                   PlatformDynamics)
 from cable_hexapod_planner.model.feasibility import evaluate
-from cable_hexapod_planner.model.orientation import (quaternion_to_matrix, so3_distance,
-                                                     tilt_torsion_to_matrix)
+from cable_hexapod_planner.model.orientation import quaternion_to_matrix, so3_distance
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
-from cable_hexapod_planner.planning.cable_path import CablePath
 from cable_hexapod_planner.planning.path_limits import (canonical_coefficients, canonical_limits,
                                                         LIMIT_NAMES, PathLimits)
 from cable_hexapod_planner.planning.planner import Planner
@@ -283,19 +281,23 @@ def test_a_gbf_path_through_the_spheres_pole_is_timed(start, goal):
     assert timed.trajectory.duration < 10.0
 
 
-@pytest.mark.parametrize('samples, step', [(2, 5e-3), (4, 5e-7)])
-def test_a_path_of_two_knots_is_timed(samples, step):
+@pytest.mark.parametrize('step, ends_only', [(5e-3, True), (5e-7, False)])
+def test_a_path_of_two_knots_is_timed(step, ends_only):
     """
-    A jog with two samples, or one shorter than MIN_KNOT_STEP, makes a spline of two knots.
+    A planned jog shorter than MIN_KNOT_STEP, or any path of two samples, has two knots.
 
     With those as TOPP-RA's only gridpoints, one stage starting and ending at rest could not
     move (the timing said "the platform cannot move at s = 0"): the midpoint is added.
     """
-    lam = np.asarray(ROBOT2.queries['q2']) + np.c_[np.linspace(0.0, step, samples),
-                                                   np.zeros(samples)]
-    p, tau = ROBOT2.constraint.pose(lam)
-    rot = tilt_torsion_to_matrix(tau)
-    path = CablePath.from_feasibility(ROBOT2.robot, lam, p, rot, evaluate(ROBOT2.robot, p, rot))
+    q2 = np.asarray(ROBOT2.queries['q2'])
+    settings = PlannerSettings.from_mapping(ROBOT2.planner)
+    result = Planner(ROBOT2.robot, ROBOT2.constraint, settings).plan(
+        ConstraintParams(q2), ConstraintParams(q2 + [step, 0.0]))
+    assert result.success, result.message
+    path = result.path
+    if ends_only:
+        path = dataclasses.replace(path, **{f.name: getattr(path, f.name)[[0, -1]]
+                                            for f in dataclasses.fields(path)})
     timed = time_and_check(ROBOT2.robot, BODY2, path, ROBOT2.constraint, SETTINGS)
     assert timed.ok, timed.message
     assert len(timed.timing.spline.knots) == 2 and timed.timing.stats['gridpoints'] == 3

@@ -35,10 +35,12 @@ VMAX, AMAX = SETTINGS.speed_limit, SETTINGS.acceleration_limit
 SAFETY = SETTINGS.safety
 
 
-def _plan(cfg, start, goal):
-    planner = Planner(cfg.robot, cfg.constraint, PlannerSettings.from_mapping(cfg.planner))
-    result = planner.plan(ConstraintParams(cfg.queries[start]),
-                          ConstraintParams(cfg.queries[goal]))
+def _plan(cfg, start, goal, **settings):
+    """Return the path planned between queries (names or constraint parameters)."""
+    planner = Planner(cfg.robot, cfg.constraint,
+                      PlannerSettings.from_mapping({**cfg.planner, **settings}))
+    result = planner.plan(*(ConstraintParams(cfg.queries[w] if isinstance(w, str) else w)
+                            for w in (start, goal)))
     assert result.success, result.message
     return result.path
 
@@ -272,11 +274,8 @@ def test_a_gbf_path_through_the_spheres_pole_is_timed(start, goal):
     Samples there lie 1e-10 apart beside a turn; as knots they made the spline's curvature
     ask for a 2e4 s timing (or none).  Both are timed and pass the independent check.
     """
-    settings = PlannerSettings.from_mapping({**ROBOT2.planner, 'strategy': 'gbf'})
-    result = Planner(ROBOT2.robot, ROBOT2.constraint, settings).plan(ConstraintParams(start),
-                                                                     ConstraintParams(goal))
-    assert result.success, result.message
-    timed = time_and_check(ROBOT2.robot, BODY2, result.path, ROBOT2.constraint, SETTINGS)
+    timed = time_and_check(ROBOT2.robot, BODY2, _plan(ROBOT2, start, goal, strategy='gbf'),
+                           ROBOT2.constraint, SETTINGS)
     assert timed.ok, timed.message
     assert timed.trajectory.duration < 10.0
 
@@ -289,12 +288,7 @@ def test_a_path_of_two_knots_is_timed(step, ends_only):
     With those as TOPP-RA's only gridpoints, one stage starting and ending at rest could not
     move (the timing said "the platform cannot move at s = 0"): the midpoint is added.
     """
-    q2 = np.asarray(ROBOT2.queries['q2'])
-    settings = PlannerSettings.from_mapping(ROBOT2.planner)
-    result = Planner(ROBOT2.robot, ROBOT2.constraint, settings).plan(
-        ConstraintParams(q2), ConstraintParams(q2 + [step, 0.0]))
-    assert result.success, result.message
-    path = result.path
+    path = _plan(ROBOT2, 'q2', np.asarray(ROBOT2.queries['q2']) + [step, 0.0])
     if ends_only:
         path = dataclasses.replace(path, **{f.name: getattr(path, f.name)[[0, -1]]
                                             for f in dataclasses.fields(path)})

@@ -53,7 +53,7 @@ def angular_rates(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray
 
 def _vector_part_times_conjugate(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Return the vector part of a b* for quaternions (..., 4) in the order x, y, z, w."""
-    return b[..., 3:] * a[..., :3] - a[..., 3:] * b[..., :3] - np.cross(a[..., :3], b[..., :3])
+    return b[..., 3:] * a[..., :3] - a[..., 3:] * b[..., :3] - cross(a[..., :3], b[..., :3])
 
 
 @dataclass(frozen=True)

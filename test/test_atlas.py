@@ -21,7 +21,7 @@ import zlib
 from analytic_manifolds import (AngleCircle, atlas_parameters, Circle, Hyperboloid, ParallelPlanes,
                                 Plane, random_sphere_points, Sphere, Torus, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.atlas.chart import tangent_cosine
+from cable_hexapod_planner.atlas.chart import covered_by, tangent_cosine
 from cable_hexapod_planner.planning.costs import EuclideanCost
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.search import (best_first_search, SearchLimits, SearchStatus,
@@ -691,6 +691,22 @@ def test_chart_covering_is_the_nearest_covering_chart():
         best = min(np.linalg.norm(c.center - x) for c in covering)
         assert np.linalg.norm(got.center - x) == pytest.approx(best)
     assert atlas.chart_covering(np.array([0.0, 0.0, 2.0])) is None
+
+
+def test_covered_by_is_the_ball_and_the_tangent_distance_of_each_chart():
+    """All charts at once, as Chart.covers defines it: |phi(x)| <= r and near the tangent."""
+    atlas = exhausted('sphere_r0.3').atlas
+    m, charts = atlas.manifold, atlas.charts
+    rng = np.random.default_rng(9)
+    hits = 0
+    for x in random_sphere_points(2, 60, rng) * rng.uniform(0.97, 1.03, (60, 1)):
+        for eps in (atlas.params.epsilon, 0.02):
+            got = covered_by(m, charts, x, eps)
+            want = [np.linalg.norm(c.basis.T @ (x - c.center)) <= c.radius
+                    and c.distance_to_tangent(m, x) <= eps for c in charts]
+            assert got.tolist() == want
+            hits += sum(want)
+    assert hits > 60        # points off the sphere too: some charts cover them, many do not
 
 
 @pytest.mark.parametrize('factor', [3.0, 5.0])

@@ -118,8 +118,9 @@ def test_mesh_obstacle_in_the_model(tmp_path):
     lam = np.column_stack([rng.uniform(0, 2 * np.pi, 40), rng.uniform(0.3, 1.5, 40)])
     p, tau = config.constraint.pose(lam)
     rot = tilt_torsion_to_matrix(tau)
-    with_mesh = CollisionModel(config.robot, obstacles=[mesh]).query(p, rot)
-    with_box = CollisionModel(config.robot, obstacles=[solid]).query(p, rot)
+    mesh_model, box_model = (CollisionModel(config.robot, obstacles=[ob]) for ob in (mesh, solid))
+    assert mesh_model.has_meshes and not box_model.has_meshes
+    with_mesh, with_box = mesh_model.query(p, rot), box_model.query(p, rot)
     clear = with_box.kind('cable_obstacle') > 1e-4
     assert np.sum(clear) > 10 and np.sum(~clear) > 3
     np.testing.assert_allclose(with_mesh.kind('cable_obstacle')[clear],

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import heapq
 import time
+import zlib
 
 from analytic_manifolds import (AngleCircle, atlas_parameters, great_circle_angle, Hyperboloid,
                                 Sphere, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas
+from cable_hexapod_planner.planning import path as path_module
 from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
 from cable_hexapod_planner.planning.path import (atlas_path, chart_curve, densify, flatten,
                                                  segments, shortcut)
@@ -670,6 +672,40 @@ def test_shortcut_never_increases_the_cost_and_keeps_legs_chained(astar_runs, ac
     kept = [leg[0] for leg in smooth] + [smooth[-1][-1]]
     idx = [min(range(len(original)), key=lambda j: np.linalg.norm(original[j] - p)) for p in kept]
     assert idx == sorted(idx) and idx[0] == 0 and idx[-1] == len(original) - 1
+
+
+def test_shortcut_screens_its_candidates_in_blocks_and_connects_none_it_rules_out(
+        astar_runs, monkeypatch):
+    """One screen call per SCREEN_BLOCK waypoints; a candidate it rules out is never tried."""
+    monkeypatch.setattr(path_module, 'SCREEN_BLOCK', 4)
+    (atlas, _, out), goal = astar_runs[(0.15, 3.0)]
+    spacing = sphere_spacing(0.05)
+    legs, _ = atlas_path(atlas, out.charts, NORTH, goal, spacing)
+    good = verified_sphere_connect(atlas, spacing)
+    screened, ruled_out, tried = [], set(), []
+
+    def connect(a, ends, skipped, budgets):
+        tried.extend((a.tobytes(), b.tobytes()) for b in ends)
+        return good(a, ends, skipped, budgets)
+
+    def screen(starts, ends, budgets):
+        assert starts.shape == ends.shape and len(budgets) == len(starts)
+        pairs = [(a.tobytes(), b.tobytes()) for a, b in zip(starts, ends)]
+        keep = np.array([zlib.crc32(a + b) % 2 == 0 for a, b in pairs])  # one verdict a pair
+        screened.append(len(starts))
+        ruled_out.update(pair for pair, k in zip(pairs, keep) if not k)
+        return keep
+
+    smooth = shortcut(legs, connect, GREAT_CIRCLE, screen)
+    assert len(legs) > 8 and 1 < len(screened) <= -(-len(legs) // 4)
+    assert ruled_out and tried and not ruled_out & set(tried)
+    _assert_chained(smooth, NORTH, goal)
+    assert _path_cost(smooth, GREAT_CIRCLE) <= _path_cost(legs, GREAT_CIRCLE) + 1e-12
+    # a screen that rules nothing out changes nothing
+    everything = shortcut(legs, good, GREAT_CIRCLE, lambda a, b, c: np.ones(len(a), bool))
+    plain = shortcut(legs, good, GREAT_CIRCLE)
+    assert len(everything) == len(plain)
+    assert all(np.array_equal(u, v) for x, y in zip(everything, plain) for u, v in zip(x, y))
 
 
 def test_forbidden_transitions_are_never_taken_and_the_search_goes_round_them():

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chart import Chart, tangent_cosine
+from .chart import Chart, covered_by, tangent_cosine
 from .polytope import Polytope
 from .spatial_index import SpatialIndex
 from .. import settings
@@ -152,14 +152,18 @@ class Atlas:
         Connected means the manifold's ``connects``: a chart across a thin infeasible strip
         covers x without reaching it.
         """
-        best, best_d = None, np.inf
-        for chart in self.nearby(x, self.params.radius + 1e-12):
-            if (chart.covers(self.manifold, x, self.params.epsilon)
-                    and self.manifold.connects(chart.center, x)):
-                d = float(np.linalg.norm(self.manifold.difference(chart.center, x)))
-                if d < best_d:
-                    best, best_d = chart, d
-        return best
+        charts = self.nearby(x, self.params.radius + 1e-12)
+        if charts:
+            charts = [c for c, ok in zip(charts, covered_by(self.manifold, charts, x,
+                                                            self.params.epsilon)) if ok]
+        if not charts:
+            return None
+        centres = np.array([c.center for c in charts])
+        ok = self.manifold.connects_many(centres, np.repeat(x[None], len(centres), axis=0))
+        if not ok.any():
+            return None
+        gaps = np.linalg.norm(self.manifold.difference(centres[ok], x), axis=1)
+        return [c for c, k in zip(charts, ok) if k][int(np.argmin(gaps))]
 
     def _linkable(self, chart: Chart, others: list[Chart], parent: Chart | None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -6,6 +6,7 @@ Its centre on M, tangent basis, radius and polytope domain.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,9 +55,18 @@ class Chart:
 
     def covers(self, manifold: Manifold, x: np.ndarray, epsilon: float) -> bool:
         """Whether x lies over the chart's ball and close to its tangent plane."""
-        u = self.phi(manifold, x)
-        return bool(np.linalg.norm(u) <= self.radius
-                    and self.distance_to_tangent(manifold, x) <= epsilon)
+        return bool(covered_by(manifold, [self], x, epsilon)[0])
+
+
+def covered_by(manifold: Manifold, charts: Sequence[Chart], x: np.ndarray,
+               epsilon: float) -> np.ndarray:
+    """Tell for each chart whether it covers x (:meth:`Chart.covers`), in one vectorised call."""
+    delta = manifold.difference(x, np.array([c.center for c in charts]))
+    bases = np.array([c.basis for c in charts])
+    u = np.einsum('cnk,cn->ck', bases, delta)
+    off_tangent = np.linalg.norm(delta - np.einsum('cnk,ck->cn', bases, u), axis=1)
+    return ((np.linalg.norm(u, axis=1) <= np.array([c.radius for c in charts]))
+            & (off_tangent <= epsilon))
 
 
 def tangent_cosine(basis_a: np.ndarray, basis_b: np.ndarray) -> float:

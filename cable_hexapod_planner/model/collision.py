@@ -599,6 +599,11 @@ class CollisionModel:
             dist, pair = dist[0], pair[0]
         return CollisionReport(dist, pair, self.thresholds, self.obstacle_names)
 
+    @property
+    def has_meshes(self) -> bool:
+        """Tell whether the scene has a mesh (coal, one capsule at a time: ~0.5 ms a pose)."""
+        return any(ob.mesh is not None for ob in self.obstacles)
+
     def collision_free(self, positions: np.ndarray, rotations: np.ndarray) -> np.ndarray:
         """Tell, per pose, whether every checked distance exceeds its threshold."""
         return self.query(positions, rotations).collision_free

@@ -30,6 +30,11 @@ Spacing = Callable[[np.ndarray], np.ndarray]
 #: the candidates, as (k, samples); skipped[k] the legs each would replace, budgets[k] their cost
 Connect = Callable[[Point, list[Point], list[Sequence[list[Point]]], list[float]],
                    Iterable[tuple[int, list[Point]]]]
+#: screen(starts, ends, budgets): for candidate legs from rows of starts to rows of ends, False
+#: where the leg cannot beat its budget (a lower bound of its cost proves it), in one call
+Screen = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: waypoints whose candidates are screened in one call
+SCREEN_BLOCK = 16
 
 
 def densify(curves: Curves, count: int, spacing: Spacing,
@@ -151,33 +156,33 @@ def flatten(legs: Sequence[Sequence[Point]]) -> list[Point]:
     return out
 
 
-def shortcut(legs: Sequence[list[Point]], connect: Connect, cost: Cost) -> list[list[Point]]:
+def shortcut(legs: Sequence[list[Point]], connect: Connect, cost: Cost,
+             screen: Screen | None = None) -> list[list[Point]]:
     """
     Shortcut smoothing of a path given as legs between waypoints (Sec. IV, [42]).
 
     From each kept waypoint i, try the last waypoint, then halve the jump, and join i to the
     first such j whose verified leg from ``connect`` costs *along its samples* less than the
     legs it skips; without one, keep the original leg.  The cost between the end points is
-    only a first filter: a straight segment in the constraint's parameters can cost far more
-    than the distance between its ends (near a pole of the angles, say).  ``connect`` is given
-    the candidates of one waypoint at once, with the legs each would replace (e.g. to keep
-    their clearance) and the cost along them, which its leg must beat (it may give up early
-    on a candidate that cannot).  O(log n) candidates per kept waypoint.
+    only a first filter, and ``screen`` a second one: a straight segment in the constraint's
+    parameters can cost far more than the distance between its ends (near a pole of the
+    angles, say).  Both filter the candidates of SCREEN_BLOCK waypoints at a time in one call.
+    ``connect`` is given the remaining candidates of one waypoint at once, with the legs each
+    would replace (e.g. to keep their clearance) and the cost along them, which its leg must
+    beat.  O(log n) candidates per waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
     prefix = np.concatenate([[0.0], np.cumsum([cost.along(np.array(leg)) for leg in legs])])
+    kept: dict[int, list[int]] = {}
     out: list[list[Point]] = []
     i, n = 0, len(waypoints)
     while i < n - 1:
+        if i not in kept:
+            kept.update(_screened(waypoints, prefix, range(i, min(i + SCREEN_BLOCK, n - 1)),
+                                  cost, screen))
         nxt, leg = i + 1, legs[i]
-        js, j = [], n - 1
-        while j > i + 1:
-            js.append(j)
-            j = i + (j - i) // 2
+        js = kept[i]
         budgets = prefix[js] - prefix[i]
-        if js:
-            keep = cost.many(waypoints[i], np.array([waypoints[j] for j in js])) < budgets
-            js, budgets = [j for j, ok in zip(js, keep) if ok], budgets[keep]
         for k, samples in connect(waypoints[i], [waypoints[j] for j in js],
                                   [legs[i:j] for j in js], budgets.tolist()):
             if cost.along(np.array(samples)) < budgets[k]:
@@ -186,3 +191,27 @@ def shortcut(legs: Sequence[list[Point]], connect: Connect, cost: Cost) -> list[
         out.append(leg)
         i = nxt
     return out
+
+
+def _screened(waypoints: list[Point], prefix: np.ndarray, starts: range, cost: Cost,
+              screen: Screen | None) -> dict[int, list[int]]:
+    """Return the shortcut candidates j of each waypoint i of ``starts`` that pass the filters."""
+    n = len(waypoints)
+    pairs = []
+    for i in starts:
+        j = n - 1
+        while j > i + 1:
+            pairs.append((i, j))
+            j = i + (j - i) // 2
+    kept: dict[int, list[int]] = {i: [] for i in starts}
+    if not pairs:
+        return kept
+    i_s, j_s = np.array(pairs).T
+    points = np.array(waypoints)
+    budgets = prefix[j_s] - prefix[i_s]
+    ok = cost.between(points[i_s], points[j_s]) < budgets
+    if screen is not None and ok.any():
+        ok[ok] = screen(points[i_s[ok]], points[j_s[ok]], budgets[ok])
+    for i, j in zip(i_s[ok].tolist(), j_s[ok].tolist()):
+        kept[i].append(j)
+    return kept

@@ -479,7 +479,8 @@ class Planner:
         candidates = []
         if self.settings.smoothing:
             connect = functools.partial(self._connect, cost=cost)
-            candidates.append((shortcut(legs, connect, cost), True))
+            screen = functools.partial(self._screen, cost=cost)
+            candidates.append((shortcut(legs, connect, cost, screen), True))
         candidates.append((legs, False))
         failure = ''
         for option, smoothed in candidates:
@@ -536,40 +537,53 @@ class Planner:
                             margin_floor=self.settings.margin_floor, collision=self.collision)
         return path, check
 
+    def _screen(self, starts: np.ndarray, ends: np.ndarray, budgets: np.ndarray,
+                cost: Cost) -> np.ndarray:
+        """
+        Tell which straight connections in lambda from rows of starts to ends may shortcut.
+
+        A coarse polyline along every segment, all in one call: its cost is a lower bound of
+        the dense one's (triangle inequality), so a segment it already prices at its budget or
+        more is given up before densifying; so is one that leaves the search box or crosses
+        the singular set at one of its points.
+        """
+        m, coarse = self.manifold, 17
+        count, dim = starts.shape
+        candidates = segments(m, starts, ends)
+        points, side = candidates(np.repeat(np.arange(count), coarse),
+                                  np.tile(np.linspace(0.0, 1.0, coarse), count))
+        points, side = points.reshape(count, coarse, dim), side.reshape(count, coarse)
+        priced = cost.between(points[:, :-1].reshape(-1, dim),
+                              points[:, 1:].reshape(-1, dim)).reshape(count, -1)
+        return ((side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
+                & (priced.sum(axis=1) < budgets))
+
     def _connect(self, xa: np.ndarray, ends: list[np.ndarray],
                  skipped: list[list[list[np.ndarray]]], budgets: list[float],
                  cost: Cost) -> Iterator[tuple[int, list[np.ndarray]]]:
         """
-        Yield the straight connections in lambda from xa to ``ends`` that may shortcut, in order.
+        Yield the straight connections in lambda from xa to ``ends`` that shortcut, in order.
 
-        Each is on M above the floor and keeps at least the clearance of the legs it replaces,
-        so smoothing never brings the path closer to a limit than the atlas path was.  The
-        smoothed path is verified as a whole against the direct model (_finish).  A coarse
-        polyline along every segment first, all in one call: its cost is a lower bound of the
-        dense one's (triangle inequality), so a segment it already prices at its budget or
-        more is given up before densifying.
+        Each costs less than its budget along its samples, is on M above the floor and keeps at
+        least the clearance of the legs it replaces, so smoothing never brings the path closer
+        to a limit than the atlas path was.  The smoothed path is verified as a whole against
+        the direct model (_finish).
         """
-        m, coarse = self.manifold, 17
-        if not ends:
-            return
-        candidates = segments(m, np.broadcast_to(xa, (len(ends), len(xa))), np.array(ends))
-        points, side = candidates(np.repeat(np.arange(len(ends)), coarse),
-                                  np.tile(np.linspace(0.0, 1.0, coarse), len(ends)))
-        points, side = points.reshape(len(ends), coarse, -1), side.reshape(len(ends), coarse)
-        priced = cost.between(points[:, :-1].reshape(-1, len(xa)),
-                              points[:, 1:].reshape(-1, len(xa))).reshape(len(ends), -1)
-        for k in np.flatnonzero((side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
-                                & (priced.sum(axis=1) < budgets)):
-            samples = densify(segments(m, xa[None], ends[k][None]), 1, self._spacing)[0]
-            if samples is None:
+        m = self.manifold
+        for k, end in enumerate(ends):
+            samples = densify(segments(m, xa[None], end[None]), 1, self._spacing)[0]
+            if samples is None or cost.along(samples) >= budgets[k]:
                 continue
             required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped[k])
             if float(m.clearance(samples).min()) < required:
                 continue
+            # every sample in one query, like the final verification (bisecting costs more
+            # calls than it saves poses), unless a mesh makes each pose expensive
             if self.collision is not None and not check_motion(
-                    self.collision, *self._poses(samples), dense=False).ok:
+                    self.collision, *self._poses(samples),
+                    dense=not self.collision.has_meshes).ok:
                 continue
-            yield int(k), list(samples)
+            yield k, list(samples)
 
     def _spacing(self, xs: np.ndarray) -> np.ndarray:
         """

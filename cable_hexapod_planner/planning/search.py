@@ -164,11 +164,10 @@ def best_first_search(
             steps = cost.unchecked.many(centre, atlas.centers[todo]).tolist()
             memo.update(((i, j), step if cost.allowed(centre, atlas.charts[j].center) else np.inf)
                         for j, step in zip(todo, steps))
-        for j in js:
-            relax(i, j, memo[(i, j)])
+        _relax(g, hops, parent, heap, tie, priority, i, js, [memo[(i, j)] for j in js])
 
     def relax(i: int, j: int, step: float) -> None:
-        _relax(g, hops, parent, heap, tie, priority, i, j, step)
+        _relax(g, hops, parent, heap, tie, priority, i, [j], [step])
 
     def priority(i: int, g_i: float) -> float:
         if strategy is Strategy.ASTAR:
@@ -259,13 +258,14 @@ def best_first_search(
     return outcome(SearchStatus.NO_PATH, 'goal not connected within the kept atlas')
 
 
-def _relax(g, hops, parent, heap, tie, priority, i: int, j: int, step: float) -> None:
-    """Edge i -> j of cost ``step`` (infinite cost means a forbidden transition)."""
-    if not math.isfinite(step):
-        return
-    candidate = g[i] + step
-    if candidate < g.get(j, np.inf):
-        g[j] = candidate
-        hops[j] = hops[i] + 1
-        parent[j] = i
-        heapq.heappush(heap, (priority(j, candidate), next(tie), j))
+def _relax(g, hops, parent, heap, tie, priority, i: int, js: list[int],
+           steps: list[float]) -> None:
+    """Edges i -> js[k] of cost steps[k] (an infinite cost is a forbidden transition)."""
+    g_i, hop = g[i], hops[i] + 1
+    for j, step in zip(js, steps):
+        candidate = g_i + step
+        if candidate < g.get(j, math.inf):
+            g[j] = candidate
+            hops[j] = hop
+            parent[j] = i
+            heapq.heappush(heap, (priority(j, candidate), next(tie), j))

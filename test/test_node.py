@@ -503,6 +503,34 @@ def test_node_still_serves_after_the_bad_requests(shared):
     assert not shared.node._plan_lock.locked()
 
 
+@pytest.mark.parametrize('quintic', [True, False])
+def test_paths_and_trajectories_convert_to_messages_and_back_exactly(quintic):
+    """Every float64 of the arrays reaches the message unchanged (cubic: no accelerations)."""
+    from cable_hexapod_planner.planning.trajectory import TimedTrajectory
+    rng = np.random.default_rng(11)
+    n = 37
+    positions, quats = rng.normal(size=(n, 3)), rng.normal(size=(n, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    path = conv.path_to_msg(positions, quats, 'base')
+    assert len(path.poses) == n and {ps.header.frame_id for ps in path.poses} == {'base'}
+    for got, want in zip(conv.path_msg_to_arrays(path), (positions, quats)):
+        np.testing.assert_array_equal(got, want)
+    times = np.cumsum(rng.uniform(0.001, 0.01, n))
+    lengths, speeds, accels = rng.normal(size=(3, n, 6))
+    traj = TimedTrajectory(times, lengths, speeds, accels if quintic else None, positions,
+                           np.zeros((n, 3, 3)), quats)
+    arrays = conv.joint_trajectory_to_arrays(
+        conv.trajectory_to_joint_trajectory(traj, [f'winch_{i}' for i in range(6)]))
+    assert arrays['joint_names'] == [f'winch_{i}' for i in range(6)]
+    np.testing.assert_allclose(arrays['times'], times, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(arrays['positions'], lengths)
+    np.testing.assert_array_equal(arrays['velocities'], speeds)
+    if quintic:
+        np.testing.assert_array_equal(arrays['accelerations'], accels)
+    else:
+        assert np.all(np.isnan(arrays['accelerations']))
+
+
 def test_conversions_round_trip():
     p, q = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.0, np.sin(0.2), np.cos(0.2)])
     msg = conv.pose_to_pose_stamped(p, q, 'base')

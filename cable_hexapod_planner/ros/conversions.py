@@ -76,10 +76,9 @@ def pose_to_pose_stamped(position: Sequence[float], quaternion: Sequence[float],
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
-    p, q = [float(v) for v in position], [float(v) for v in quaternion]
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = p
-    (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-     msg.pose.orientation.w) = q
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = map(float, position)
+    q.x, q.y, q.z, q.w = map(float, quaternion)
     return msg
 
 
@@ -91,8 +90,9 @@ def path_to_msg(positions: np.ndarray, quaternions: np.ndarray, frame_id: str,
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
-    msg.poses = [pose_to_pose_stamped(p, q, frame_id, stamp)
-                 for p, q in zip(positions, quaternions)]
+    msg.poses = [pose_to_pose_stamped(p, q, frame_id, stamp)   # rows of Python floats (tolist)
+                 for p, q in zip(np.asarray(positions, float).tolist(),
+                                 np.asarray(quaternions, float).tolist())]
     return msg
 
 
@@ -126,15 +126,13 @@ def trajectory_to_joint_trajectory(traj: TimedTrajectory,
     msg = JointTrajectory()
     msg.header.stamp = Time(sec=0, nanosec=0)
     msg.joint_names = names
-    accelerations = (traj.accelerations if traj.accelerations is not None
-                     else [()] * len(traj))
-    msg.points = [
-        JointTrajectoryPoint(positions=[float(v) for v in pos], velocities=[float(v) for v in vel],
-                             accelerations=[float(v) for v in acc],
-                             time_from_start=duration_msg(t))
-        for t, pos, vel, acc in zip(traj.time_from_start, traj.lengths, traj.velocities,
-                                    accelerations)
-    ]
+    rows = [np.asarray(a, float).tolist() for a in (traj.lengths, traj.velocities)]
+    rows.append(np.asarray(traj.accelerations, float).tolist()
+                if traj.accelerations is not None else [[]] * len(traj))
+    msg.points = [JointTrajectoryPoint(positions=pos, velocities=vel, accelerations=acc,
+                                       time_from_start=duration_msg(t))
+                  for t, pos, vel, acc in zip(np.asarray(traj.time_from_start, float).tolist(),
+                                              *rows)]
     return msg
 
 

@@ -707,6 +707,7 @@ def test_covered_by_is_the_ball_and_the_tangent_distance_of_each_chart():
             assert got.tolist() == want
             hits += sum(want)
     assert hits > 60        # points off the sphere too: some charts cover them, many do not
+    assert covered_by(m, [], x, 0.1).shape == (0,)
 
 
 @pytest.mark.parametrize('factor', [3.0, 5.0])

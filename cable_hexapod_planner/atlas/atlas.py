@@ -153,9 +153,8 @@ class Atlas:
         covers x without reaching it.
         """
         charts = self.nearby(x, self.params.radius + 1e-12)
-        if charts:
-            charts = [c for c, ok in zip(charts, covered_by(self.manifold, charts, x,
-                                                            self.params.epsilon)) if ok]
+        charts = [c for c, ok in zip(charts, covered_by(self.manifold, charts, x,
+                                                        self.params.epsilon)) if ok]
         if not charts:
             return None
         centres = np.array([c.center for c in charts])

@@ -61,6 +61,8 @@ class Chart:
 def covered_by(manifold: Manifold, charts: Sequence[Chart], x: np.ndarray,
                epsilon: float) -> np.ndarray:
     """Tell for each chart whether it covers x (:meth:`Chart.covers`), in one vectorised call."""
+    if not charts:
+        return np.zeros(0, dtype=bool)
     delta = manifold.difference(x, np.array([c.center for c in charts]))
     bases = np.array([c.basis for c in charts])
     u = np.einsum('cnk,cn->ck', bases, delta)

@@ -48,6 +48,7 @@ from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 import numpy as np
+from table1 import UNBOUNDED
 
 #: Robot 1's slice, a pose in another component than q_g (collision-free), and Robot 2's sphere,
 #: two poses in different components of its lower lobes (an independent grid says so, with and
@@ -79,7 +80,7 @@ def _query(config, value) -> np.ndarray:
 def _planner(row: tuple, strategy: str, timeout: float, collisions: bool, *waypoints):
     config = load_config(shipped_config_path(row[0]))
     planner, *lams = planner_for(config, row[3], {'strategy': strategy, 'timeout': timeout,
-                                                  'max_charts': 10_000_000},
+                                                  **UNBOUNDED},
                                  *(_query(config, w) for w in waypoints))
     if not collisions:
         planner.set_collision(None)

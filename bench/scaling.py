@@ -26,6 +26,7 @@ import sys
 import time
 
 import numpy as np
+from table1 import UNBOUNDED
 
 SLICE_OTHER_COMPONENT = [2.33, 2.323]
 DIMENSION_ROWS = {2: None, 3: 'sphere-free-torsion', 6: 'free'}
@@ -44,11 +45,13 @@ def measure(kind: str, value: float) -> dict:
     if kind == 'size':
         config = load_config(shipped_config_path('robot1_slice'))
         settings = {'strategy': 'bfs', 'chart_radius': value, 'epsilon': value,
-                    'max_charts': 400_000, 'timeout': 3600.0}
+                    'max_charts': 400_000, 'timeout': 3600.0,
+                    'max_atlas_memory': UNBOUNDED['max_atlas_memory']}
         start, goal, variant = config.queries['q_g'], np.array(SLICE_OTHER_COMPONENT), None
     else:
         config = load_config(shipped_config_path('robot2_sphere'))
-        settings = {'strategy': 'bfs', 'max_charts': 400, 'timeout': 3600.0}
+        settings = {'strategy': 'bfs', 'max_charts': 400, 'timeout': 3600.0,
+                    'max_atlas_memory': UNBOUNDED['max_atlas_memory']}
         start, goal, variant = config.queries['q2'], config.queries['q3'], DIMENSION_ROWS[value]
     warm, s, g = planner_for(config, variant, {**settings, 'max_charts': 5}, start, goal)
     warm.set_collision(None)

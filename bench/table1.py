@@ -25,6 +25,9 @@ from cable_hexapod_planner.files.params_file import load_config, shipped_config_
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.search import Strategy
 
+#: the benches measure time: a request's chart and memory budgets are lifted (the timeouts
+#: bound the 6-D A* rows, about 2 MiB of polytope a chart)
+UNBOUNDED = {'max_charts': 10_000_000, 'max_atlas_memory': 1e7}
 # (config, start, goal, constraint variant, paper GBF [s], paper A* [s], RRTConnect median [s])
 ROWS = [
     ('robot1_slice', 'q_s', 'q_g', None, 29, 62, 0.55),
@@ -41,7 +44,7 @@ def run_row(row: tuple, strategy: str, timeout: float) -> dict:
     name, start, goal, variant = row[:4]
     config = load_config(shipped_config_path(name))
     planner, s, g = planner_for(config, variant, {'strategy': strategy, 'timeout': timeout,
-                                                  'max_charts': 10_000_000},
+                                                  **UNBOUNDED},
                                 config.queries[start], config.queries[goal])
     constraint = planner.constraint
     t0 = time.perf_counter()

@@ -288,6 +288,10 @@ PLANNER = _rows(
             low=1, high=10_000_000),
     Setting('planner.timeout', 'float', 60.0, 'wall-clock budget of one request', _S,
             low=1e-3, high=86400.0),
+    Setting('planner.max_atlas_memory', 'float', 2048.0,
+            'memory budget of the atlas (its chart polytopes): a search stops beyond it, and a '
+            'kept atlas beyond it is dropped before the next request', 'MiB',
+            low=0.01, high=1e7),
     Setting('planner.slack_weight', 'float', 0.2,
             'metric weight of the log-slack variables (README, "The metric")', '-',
             low=1e-3, high=10.0),

@@ -15,6 +15,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from cable_hexapod_planner.atlas.atlas_store import AtlasFileError
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.model.feasibility import evaluate, margin_widths
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
@@ -225,6 +226,33 @@ def test_a_leg_that_cannot_be_drawn_is_searched_round_on_the_kept_atlas(monkeypa
     again = p.plan(q1, q3)
     assert again.status is PlanStatus.FOUND and again.stats['kept_atlas'], again.message
     assert again.stats['transitions_not_drawn'] >= 1 and again.stats['charts_created'] == 0
+
+
+def test_the_atlas_counts_the_memory_of_its_polytopes_read_back_too(covered):
+    """Atlas.memory follows every clip, growth and compaction: the sum over its charts."""
+    p = planner(ROBOT2, atlas_file=str(covered))
+    held = sum(c.domain.nbytes for c in p.atlas.charts)
+    assert p.atlas.memory.nbytes == held > 100 * 1024
+    fresh = planner(ROBOT2)
+    assert fresh.plan(ConstraintParams(ROBOT2.queries['q2']),
+                      ConstraintParams(ROBOT2.queries['q3'])).success
+    assert fresh.atlas.memory.nbytes == sum(c.domain.nbytes for c in fresh.atlas.charts) > 0
+
+
+def test_a_search_stops_at_the_memory_budget_and_the_next_request_drops_the_atlas(covered):
+    """planner.max_atlas_memory: BUDGET_EXCEEDED beyond it, then a new atlas; no file beyond it."""
+    budget = sum(c.domain.nbytes for c in planner(ROBOT2, atlas_file=str(covered)).atlas.charts)
+    mib = round(0.5 * budget / 2 ** 20, 3)        # half of what the covered component holds
+    p = planner(ROBOT2, max_atlas_memory=mib)
+    out = p.cover(ConstraintParams(ROBOT2.queries['q2']))
+    assert out.status is PlanStatus.BUDGET_EXCEEDED, out.message
+    assert out.message.startswith(f'memory budget of {mib:g} MiB exceeded')
+    assert p.atlas.memory.nbytes > mib * 2 ** 20
+    again = p.plan(ConstraintParams(ROBOT2.queries['q2']), ConstraintParams(ROBOT2.queries['q3']))
+    assert again.success and again.stats['charts_total'] == again.stats['charts_created']
+    assert p.atlas.memory.nbytes <= mib * 2 ** 20
+    with pytest.raises(AtlasFileError, match=f'more than planner.max_atlas_memory \\({mib:g} MiB'):
+        planner(ROBOT2, atlas_file=str(covered), max_atlas_memory=mib)
 
 
 def test_the_planner_starts_every_new_atlas_from_its_file(covered):

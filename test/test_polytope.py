@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import itertools
 
-from cable_hexapod_planner.atlas.polytope import Polytope
+from cable_hexapod_planner.atlas.polytope import Ledger, Polytope
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -277,3 +277,23 @@ def test_many_compiled_clips_in_six_dimensions_keep_every_vertex_on_its_k_faces(
     box = np.concatenate([2 * np.arange(k) + 1, 2 * np.arange(k)])  # +w rows, then -w rows
     order = np.concatenate([box, 2 * k + np.arange(p.n_cuts)])
     assert np.array_equal(p.incidence[:, order], tight)
+
+
+def test_a_ledger_holds_the_bytes_of_its_polytopes_through_growth_and_compaction():
+    """Every clip, growth of the rows or the edge table and compaction is accounted for."""
+    rng = np.random.default_rng(12)
+    ledger = Ledger()
+    polytopes = [Polytope(6, 0.25, ledger), Polytope(2, 0.25, ledger)]
+    start = ledger.nbytes
+    assert start == sum(p.nbytes for p in polytopes) > 0
+    seen = set()
+    for _ in range(120):
+        for p in polytopes:
+            n = rng.normal(size=p.dim)
+            p.clip(n / np.linalg.norm(n), rng.uniform(0.08, 0.22))
+            assert ledger.nbytes == sum(q.nbytes for q in polytopes)
+            seen.add(len(p._coords))
+    assert len(seen) > 4 and ledger.nbytes > 10 * start     # rows grew and were compacted
+    state = polytopes[0].state()
+    again = Polytope.from_state(6, 0.25, *state.values(), ledger=ledger)
+    assert ledger.nbytes == sum(q.nbytes for q in polytopes) + again.nbytes

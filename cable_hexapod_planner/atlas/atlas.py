@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chart import Chart, covered_by, tangent_cosine
-from .polytope import Polytope
+from .polytope import Ledger, Polytope
 from .spatial_index import SpatialIndex
 from .. import settings
 from ..manifold.manifold import Manifold, Projection
@@ -87,6 +87,8 @@ class Atlas:
         self.newton_iterations = 0
         self.failed_projections = 0
         self._cos_max = float(np.cos(self.params.max_tangent_angle))
+        #: the bytes the charts' polytopes hold (by far most of an atlas's memory)
+        self.memory = Ledger()
 
     def __len__(self) -> int:
         return len(self.charts)
@@ -110,7 +112,7 @@ class Atlas:
         if basis is None:
             basis = self.manifold.tangent_basis(center)
         chart = Chart(len(self.charts), center, basis, self.params.radius,
-                      Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6)))
+                      Polytope(basis.shape[1], self.params.radius * (1.0 + 1e-6), self.memory))
         others = self.nearby(chart.center, 2.0 * self.params.radius)
         linked, mine, theirs = self._linkable(chart, others, parent)
         for k in np.flatnonzero(linked):

@@ -155,7 +155,8 @@ def _rebuild(arrays: dict, manifold: Manifold, params: AtlasParameters) -> Atlas
     atlas = Atlas(manifold, params)
     for i in range(count):
         domain = Polytope.from_state(k, float(arrays['half_widths'][i]),
-                                     *(splits[name][i] for name in _POLYTOPE_ARRAYS))
+                                     *(splits[name][i] for name in _POLYTOPE_ARRAYS),
+                                     ledger=atlas.memory)
         border, expanded, incomplete = (bool(f) for f in arrays['flags'][i])
         atlas.insert(Chart(i, centers[i].copy(), bases[i].copy(), float(arrays['radii'][i]),
                            domain, border=border, expanded=expanded, incomplete=incomplete))

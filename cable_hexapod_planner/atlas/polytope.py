@@ -25,15 +25,22 @@ import numpy as np
 from . import polytope_kernels as kernels
 
 
+class Ledger:
+    """The bytes that the arrays of every polytope reporting to it hold (one atlas's)."""
+
+    def __init__(self) -> None:
+        self.nbytes = 0
+
+
 class Polytope:
     """
     A bounded convex polytope {u : |u_j| <= w, A u <= b} in R^k with its vertex list.
 
     The vertex rows live in arrays with spare capacity; the clip itself is compiled
-    (polytope_kernels.py).
+    (polytope_kernels.py).  ``ledger`` is told of every change in the bytes they hold.
     """
 
-    def __init__(self, dim: int, half_width: float) -> None:
+    def __init__(self, dim: int, half_width: float, ledger: Ledger | None = None) -> None:
         if not 1 <= dim <= 6:
             raise ValueError(f'chart dimension must be between 1 and 6, got {dim}')
         self.dim = dim
@@ -50,6 +57,8 @@ class Polytope:
         self._link_all()
         self._cuts: list[np.ndarray] = []
         self._cut_offsets: list[float] = []
+        self._ledger, self._held = ledger, 0
+        self._account()
 
     # -- views -------------------------------------------------------------------------------
     @property
@@ -108,9 +117,10 @@ class Polytope:
 
     @classmethod
     def from_state(cls, dim: int, half_width: float, vertices: np.ndarray, faces: np.ndarray,
-                   normals: np.ndarray, offsets: np.ndarray) -> 'Polytope':
+                   normals: np.ndarray, offsets: np.ndarray,
+                   ledger: Ledger | None = None) -> 'Polytope':
         """Return the polytope that state() described (its edges are rebuilt from the faces)."""
-        out = cls(dim, half_width)
+        out = cls(dim, half_width, ledger)
         n = len(vertices)
         out._coords = np.zeros((max(2 * n, 16), dim))
         out._faces = np.zeros((max(2 * n, 16), dim), dtype=np.int64)
@@ -120,6 +130,7 @@ class Polytope:
         out._cuts = list(np.array(normals, dtype=float).reshape(-1, dim))
         out._cut_offsets = np.array(offsets, dtype=float).reshape(-1).tolist()
         out._link_all()
+        out._account()
         return out
 
     # -- clipping ------------------------------------------------------------------------------
@@ -149,6 +160,7 @@ class Polytope:
             else:
                 self._link_all(removed * self.dim ** 2)
         if removed == 0:
+            self._account()
             return False
         self._live += n - self._n - removed
         self._n = n
@@ -156,7 +168,22 @@ class Polytope:
         self._cut_offsets.append(offset)
         if n > 2 * max(self._live, 16):
             self._compact()
+        self._account()
         return True
+
+    @property
+    def nbytes(self) -> int:
+        """Return the bytes its arrays hold: vertex rows (spare ones too), edge table, cuts."""
+        e = self._edges
+        return (self._coords.nbytes + self._faces.nbytes + self._alive.nbytes + e.keys.nbytes
+                + e.slots.nbytes + e.used.nbytes + 8 * (self.dim + 1) * len(self._cut_offsets))
+
+    def _account(self) -> None:
+        """Tell the ledger how many bytes the arrays hold now."""
+        held = self.nbytes
+        if self._ledger is not None:
+            self._ledger.nbytes += held - self._held
+        self._held = held
 
     def _grow(self, need: int) -> None:
         """Twice the rows, or more: room for ``need`` rows."""

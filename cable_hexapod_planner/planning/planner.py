@@ -28,7 +28,7 @@ from .search import best_first_search, SearchLimits, SearchStatus, Strategy
 from .status import PlanStatus
 from .verification import PathVerification, verify_path
 from ..atlas.atlas import Atlas, SETTING_OF
-from ..atlas.atlas_store import AtlasStamp, load_atlas, save_atlas
+from ..atlas.atlas_store import AtlasFileError, AtlasStamp, load_atlas, save_atlas
 from ..manifold.conditioned_manifold import ConditionedNavigationManifold
 from ..manifold.manifold import wrap_angles
 from ..model.collision import CollisionModel
@@ -175,8 +175,13 @@ class Planner:
         """Return a new atlas: empty, or read from ``settings.atlas_file`` (checked)."""
         if not settings.atlas_file:
             return Atlas(manifold, settings.atlas_parameters())
-        return load_atlas(settings.atlas_file, manifold, settings.atlas_parameters(),
-                          self.atlas_stamp(settings))
+        atlas = load_atlas(settings.atlas_file, manifold, settings.atlas_parameters(),
+                           self.atlas_stamp(settings))
+        if atlas.memory.nbytes > settings.max_atlas_bytes:
+            raise AtlasFileError(f'{settings.atlas_file}: its charts hold '
+                                 f'{atlas.memory.nbytes / 2 ** 20:.0f} MiB, more than '
+                                 f'planner.max_atlas_memory ({settings.max_atlas_memory:g} MiB)')
+        return atlas
 
     def _manifold_arguments(self, settings: PlannerSettings) -> tuple[float, float, float]:
         """
@@ -213,6 +218,11 @@ class Planner:
             steps = cost.unchecked.between(self.atlas.centers[ends[0]],
                                            self.atlas.centers[ends[1]])
             self._edge_costs(cost).update(zip(edges, np.where(allowed, steps, np.inf).tolist()))
+
+    def _within_budget(self) -> None:
+        """Drop a kept atlas beyond planner.max_atlas_memory (a search stopped there)."""
+        if self.atlas.memory.nbytes > self.settings.max_atlas_bytes:
+            self.reset_atlas()
 
     def reset_atlas(self) -> None:
         """Forget every chart (and the collision verdicts of their edges)."""
@@ -333,7 +343,9 @@ class Planner:
                               f'start to goal ({cost.heuristic(xs, xg):.4g}): the start meets it',
                               stats=self._stats(t0, 0, 0, 0))
         deadline = t0 + (s.timeout if timeout is None else timeout)
-        limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts, deadline=deadline,
+        self._within_budget()
+        limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts,
+                              max_bytes=s.max_atlas_bytes, deadline=deadline,
                               cancelled=cancelled, progress=progress,
                               goal_tolerance=goal_tolerance)
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations
@@ -412,7 +424,9 @@ class Planner:
             return PlanResult(PlanStatus.START_INFEASIBLE, f'start is infeasible: {why}',
                               stats=self._stats(t0, 0, 0, 0))
         s = self.settings
+        self._within_budget()
         limits = SearchLimits(max_charts=len(self.atlas) + s.max_charts,
+                              max_bytes=s.max_atlas_bytes,
                               deadline=t0 + (s.timeout if timeout is None else timeout),
                               cancelled=cancelled, progress=progress)
         charts_before, newton_before = len(self.atlas), self.atlas.newton_iterations

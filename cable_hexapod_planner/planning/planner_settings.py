@@ -32,12 +32,18 @@ class PlannerSettings(settings.RowFields):
     newton_max_iterations: int = ROWS['newton_max_iterations'].default
     max_charts: int = ROWS['max_charts'].default
     timeout: float = ROWS['timeout'].default
+    max_atlas_memory: float = ROWS['max_atlas_memory'].default
     slack_weight: float = ROWS['slack_weight'].default
     margin_floor: float = ROWS['margin_floor'].default
     max_rotation_step: float = ROWS['max_rotation_step'].default
     max_translation_step: float = ROWS['max_translation_step'].default
     smoothing: bool = ROWS['smoothing'].default
     atlas_file: str = ROWS['atlas_file'].default
+
+    @property
+    def max_atlas_bytes(self) -> float:
+        """Return max_atlas_memory in bytes (MiB of 2^20 bytes)."""
+        return self.max_atlas_memory * 2 ** 20
 
     def atlas_parameters(self) -> AtlasParameters:
         """Return the continuation part of these settings."""

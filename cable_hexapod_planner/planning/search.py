@@ -75,9 +75,14 @@ class SearchOutcome:
 
 @dataclass(frozen=True)
 class SearchLimits:
-    """Budget of one search: charts in the atlas, a wall-clock deadline and a cancel checker."""
+    """
+    Budget of one search: charts in the atlas, their memory, a deadline and a cancel checker.
+
+    max_bytes: the most the atlas's polytopes may hold (``Atlas.memory``).
+    """
 
     max_charts: int = 20000
+    max_bytes: float = np.inf
     deadline: float = np.inf
     cancelled: Callable[[], bool] = lambda: False
     progress: Callable[[int, float], None] | None = None
@@ -243,6 +248,11 @@ def best_first_search(
             if len(atlas) > limits.max_charts:
                 return outcome(SearchStatus.BUDGET_EXCEEDED,
                                f'chart budget of {limits.max_charts} exceeded')
+            if atlas.memory.nbytes > limits.max_bytes:
+                return outcome(SearchStatus.BUDGET_EXCEEDED,
+                               f'memory budget of {limits.max_bytes / 2 ** 20:g} MiB exceeded: '
+                               f'the polytopes of {len(atlas)} charts hold '
+                               f'{atlas.memory.nbytes / 2 ** 20:.0f} MiB')
         if chart.expanded or not grow:
             closed.add(i)
         relax_all(i, [j for j in chart.neighbours if j not in closed])

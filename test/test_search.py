@@ -550,6 +550,31 @@ def test_densify_draws_many_curves_in_one_call_each_as_if_alone():
         assert np.array_equal(pts, alone)
 
 
+def test_densify_with_known_ends_draws_the_same_samples_with_one_call_fewer():
+    arcs = [_arc(NORTH, on_sphere(2.0)), lambda ts, c=_arc(NORTH, on_sphere(1.0, 2.0)):
+            c(np.asarray(ts) ** 3)]
+    ends = (np.array([arc(np.zeros(1))[0] for arc in arcs]),
+            np.array([arc(np.ones(1))[0] for arc in arcs]))
+    calls = {False: [], True: []}
+    drawn = {}
+    for known in calls:
+        def counted(which, ts, known=known):
+            calls[known].append(len(ts))
+            return _curves(*arcs)(which, ts)
+        drawn[known] = densify(counted, len(arcs), sphere_spacing(0.02),
+                               ends=ends if known else None)
+    assert len(calls[True]) == len(calls[False]) - 1
+    assert calls[False][0] == 2 * len(arcs) and calls[True] == calls[False][1:]
+    for alone, given in zip(drawn[False], drawn[True]):
+        assert np.array_equal(alone, given)
+
+    def no_goal(which, ts):          # known ends do not vouch for the curve: t = 1 has no point
+        points, side = _curves(*arcs)(which, ts)
+        return points, np.where((which == 1) & (ts == 1.0), 0, side)
+    first, second = densify(no_goal, 2, sphere_spacing(0.02), ends=ends)
+    assert np.array_equal(first, drawn[False][0]) and second is None
+
+
 def test_densify_refuses_a_curve_without_a_point_or_that_changes_side():
     arcs = _curves(lambda ts, c=_arc(NORTH, on_sphere(2.0)): c(np.asarray(ts) ** 4),
                    _arc(NORTH, on_sphere(1.0, 1.0)))

@@ -37,8 +37,8 @@ Screen = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 SCREEN_BLOCK = 16
 
 
-def densify(curves: Curves, count: int, spacing: Spacing,
-            max_rounds: int = 18) -> list[np.ndarray | None]:
+def densify(curves: Curves, count: int, spacing: Spacing, max_rounds: int = 18,
+            ends: tuple[np.ndarray, np.ndarray] | None = None) -> list[np.ndarray | None]:
     """
     Return samples (N, n) of each of ``count`` curves, so dense that consecutive rows pass.
 
@@ -46,14 +46,20 @@ def densify(curves: Curves, count: int, spacing: Spacing,
     [0, 1]; a curve that has no point somewhere or changes side is None.  Each curve starts
     from a uniform grid sized by its end points' spacing; then midpoints are inserted in every
     interval that still fails ``spacing``.  Every round evaluates all the curves in one call.
+    ``ends``, the points (count, n) of the curves at t = 0 and at t = 1, spares the call that
+    finds them when the caller knows them: they only size the grids (every point of a curve,
+    its ends included, is still evaluated and must lie on one side).
     """
     if count == 0:
         return []
-    which = np.repeat(np.arange(count), 2)
-    ends, side = curves(which, np.tile([0.0, 1.0], count))
+    if ends is None:
+        ends, side = curves(np.repeat(np.arange(count), 2), np.tile([0.0, 1.0], count))
+        exists = side[::2] * side[1::2] > 0
+    else:
+        ends, exists = np.stack(ends, axis=1).reshape(2 * count, -1), np.ones(count, dtype=bool)
     ratio = spacing(ends)[::2]
-    sizes = np.where(side[::2] * side[1::2] > 0,
-                     np.minimum(np.ceil(np.nan_to_num(ratio) * 1.25), 100_000), 0).astype(int) + 2
+    sizes = np.where(exists, np.minimum(np.ceil(np.nan_to_num(ratio) * 1.25), 100_000),
+                     0).astype(int) + 2
     which = np.repeat(np.arange(count), sizes)
     ts = np.arange(len(which)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
     ts = ts / np.repeat(sizes - 1, sizes)
@@ -134,8 +140,9 @@ def atlas_path(atlas: Atlas, chain: Sequence[int], start: Point, goal: Point, sp
     memo = {} if memo is None else memo
     legs = [memo.get(key) for key in keys]
     todo = [k for k, key in enumerate(keys) if key not in memo]
-    drawn = densify(segments(atlas.manifold, np.array([ends[k][1] for k in todo]),
-                             np.array([ends[k][2] for k in todo])), len(todo), spacing)
+    starts, stops = (np.array([ends[k][e] for k in todo]) for e in (1, 2))
+    drawn = densify(segments(atlas.manifold, starts, stops), len(todo), spacing,
+                    ends=(starts, stops))
     for k, samples in zip(todo, drawn):
         if samples is None:
             samples = densify(chart_curve(atlas, *ends[k]), 1, spacing)[0]

@@ -585,7 +585,8 @@ class Planner:
         """
         m = self.manifold
         for k, end in enumerate(ends):
-            samples = densify(segments(m, xa[None], end[None]), 1, self._spacing)[0]
+            samples = densify(segments(m, xa[None], end[None]), 1, self._spacing,
+                              ends=(xa[None], end[None]))[0]
             if samples is None or cost.along(samples) >= budgets[k]:
                 continue
             required = min(float(m.clearance(np.array(leg)).min()) for leg in skipped[k])

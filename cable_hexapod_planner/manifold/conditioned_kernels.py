@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.jit import njit
-from ..model.kernels import (constraint_arrays, constraint_pose, JIT, lu_factor, lu_solve,
-                             pose_margins, RobotArrays)
+from ..model.jit import JIT, njit
+from ..model.kernels import constraint_arrays, constraint_pose, pose_margins, RobotArrays
+from ..model.linalg import lu_factor, lu_solve
 from ..model.robot import HexapodRobot
 
 

@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .collision_geometry import Prism
-from .jit import njit
-from .kernels import JIT
+from .jit import JIT, njit
 
 #: squared length [m^2] below which a segment counts as a point (as collision_geometry)
 _EPS_LENGTH2 = 1e-24

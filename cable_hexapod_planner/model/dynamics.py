@@ -28,6 +28,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .feasibility import evaluate
+from .linalg import solve_many
 from .robot import cross, HexapodRobot, ModelError, WrenchEllipsoid
 from .. import settings
 
@@ -193,8 +194,7 @@ def evaluate_dynamic(robot: HexapodRobot, body: PlatformDynamics, p: np.ndarray,
     w_in = inertial_wrench(body, p, rot, omega, acceleration, alpha)
     w_in = np.broadcast_to(w_in, ev.f0.shape).copy()
     ok = ev.nonsingular
-    safe = np.where(ok[..., None, None], ev.J, np.eye(6))
-    df = np.linalg.solve(safe, w_in[..., None])[..., 0]
+    df = solve_many(ev.J, w_in[..., None])[0][..., 0]
     tensions = np.where(ok[..., None], ev.f0 + df, np.nan)
     margins = dynamic_margins(robot, tensions, ev.v, ev.lengths)
     margins[..., :12] = np.where(ok[..., None], margins[..., :12], -np.inf)

@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dynamics import PlatformDynamics
-from .jit import njit
-from .kernels import JIT, lu_factor, lu_solve, RobotArrays
+from .jit import JIT, njit
+from .kernels import RobotArrays
+from .linalg import lu_factor, lu_solve
 from .robot import HexapodRobot, ModelError, N_CABLES
 
 

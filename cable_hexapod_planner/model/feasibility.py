@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linalg import solve_many
 from .orientation import quaternion_to_matrix, tilt_torsion_derivatives, tilt_torsion_to_matrix
-from .robot import HexapodRobot, ModelError, N_CABLES, skew
+from .robot import cross, HexapodRobot, ModelError, N_CABLES, skew
 
 MARGIN_GROUPS: tuple[str, ...] = ('tension_low', 'tension_high', 'length_low', 'length_high')
 MARGIN_NAMES: tuple[str, ...] = tuple(f'{g}[{i + 1}]' for g in MARGIN_GROUPS
@@ -109,7 +110,7 @@ def force_jacobian(robot: HexapodRobot, u: np.ndarray) -> np.ndarray:
     """J (..., 6, 6) with columns [u_i; a_i x u_i]."""
     jac = np.empty(u.shape[:-2] + (6, N_CABLES))
     jac[..., :3, :] = np.swapaxes(u, -1, -2)
-    jac[..., 3:, :] = np.einsum('iab,...ib->...ai', robot.base_anchor_skews, u)
+    jac[..., 3:, :] = np.swapaxes(cross(robot.base_anchors, u), -1, -2)
     return jac
 
 
@@ -132,12 +133,9 @@ def evaluate(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray) -> WrenchFeasi
     rot = np.asarray(rot, dtype=float)
     d, length, u = cables(robot, p, rot)
     jac = force_jacobian(robot, u)
-    det = np.linalg.det(jac)
-    ok = _is_nonsingular(jac, det)
     w0, l_o = robot.ellipsoid.in_base_frame(p, rot)
-    rhs = np.concatenate([w0[..., None], l_o], axis=-1)
-    safe_jac = np.where(ok[..., None, None], jac, np.eye(N_CABLES))
-    sol = np.linalg.solve(safe_jac, rhs)
+    sol, det = solve_many(jac, np.concatenate([w0[..., None], l_o], axis=-1))
+    ok = _is_nonsingular(jac, det)
     sol = np.where(ok[..., None, None], sol, np.nan)
     f0, m = sol[..., 0], sol[..., 1:]
     v = np.sqrt(np.einsum('...ij,...ij->...i', m, m))

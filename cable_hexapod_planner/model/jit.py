@@ -26,3 +26,5 @@ finally:
 
 #: numba.njit, for the kernels of model/, manifold/ and atlas/
 njit = numba.njit
+#: the options of the model's kernels (cached on disk, no Python exceptions for 1 / 0)
+JIT = {'cache': True, 'nogil': True, 'fastmath': False, 'error_model': 'numpy'}

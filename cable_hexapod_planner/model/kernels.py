@@ -22,10 +22,10 @@ import numpy as np
 
 from .constraints import FreeConstraint, ParametricConstraint, SliceConstraint, SphereConstraint
 from .feasibility import SINGULAR_TOL
-from .jit import njit
+from .jit import JIT, njit
+from .linalg import lu_factor, lu_solve
 from .robot import HexapodRobot
 
-JIT = {'cache': True, 'nogil': True, 'fastmath': False, 'error_model': 'numpy'}
 #: kinds of compiled pose constraint (:func:`constraint_pose`)
 SLICE, SPHERE, FREE = 0, 1, 2
 
@@ -236,57 +236,6 @@ def _rows(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
             v = np.broadcast_to(v, shape + (3,))
         rows.append(np.ascontiguousarray(v.reshape(-1, 3)))
     return rows[0], rows[1], np.empty(shape)
-
-
-@njit(**JIT)
-def lu_factor(a, piv):
-    """In-place LU with partial pivoting of a square matrix; returns det(a) (0: singular)."""
-    n = a.shape[0]
-    det = 1.0
-    for k in range(n):
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                p = i
-        piv[k] = p
-        if p != k:
-            det = -det
-            for j in range(n):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-        det *= a[k, k]
-        if a[k, k] == 0.0:
-            return 0.0
-        for i in range(k + 1, n):
-            a[i, k] /= a[k, k]
-            f = a[i, k]
-            for j in range(k + 1, n):
-                a[i, j] -= f * a[k, j]
-    return det
-
-
-@njit(**JIT)
-def lu_solve(lu, piv, b):
-    """Solve in place for every column of b (n, m) with the factors of :func:`lu_factor`."""
-    n = lu.shape[0]
-    m = b.shape[1]
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            for j in range(m):
-                b[k, j], b[p, j] = b[p, j], b[k, j]
-    for j in range(m):
-        for i in range(1, n):
-            s = b[i, j]
-            for k in range(i):
-                s -= lu[i, k] * b[k, j]
-            b[i, j] = s
-        for i in range(n - 1, -1, -1):
-            s = b[i, j]
-            for k in range(i + 1, n):
-                s -= lu[i, k] * b[k, j]
-            b[i, j] = s / lu[i, i]
 
 
 @njit(**JIT)

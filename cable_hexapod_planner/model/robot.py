@@ -150,8 +150,6 @@ class HexapodRobot:
     tension_max: np.ndarray
     ellipsoid: WrenchEllipsoid
     name: str = 'hexapod'
-    #: [a_i]x, the cross-product matrices of the base anchors (moment rows of J)
-    base_anchor_skews: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         anchors = {n: _array(getattr(self, n), n, (N_CABLES, 3))
@@ -172,9 +170,6 @@ class HexapodRobot:
         for n, v in {**anchors, **limits}.items():
             object.__setattr__(self, n, v)
         object.__setattr__(self, 'name', str(self.name))
-        skews = skew(self.base_anchors)
-        skews.setflags(write=False)
-        object.__setattr__(self, 'base_anchor_skews', skews)
         if not self.platform_radius > 0.0:
             raise ModelError('platform_anchors are all at the platform origin: the platform '
                              'radius is 0')

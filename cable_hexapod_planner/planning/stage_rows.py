@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.jit import njit
-from ..model.kernels import JIT
+from ..model.jit import JIT, njit
 
 #: a row is kept if it comes within this share of its terms' size of a vertex of P_i
 EPS = 1e-9

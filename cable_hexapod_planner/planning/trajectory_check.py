@@ -40,6 +40,7 @@ from scipy.spatial.transform import Rotation, RotationSpline
 from .trajectory import hermite, TimedTrajectory, TrajectoryLimits
 from ..model.dynamics import DynamicFeasibility, evaluate_dynamic, PlatformDynamics
 from ..model.feasibility import cables, force_jacobian, MARGIN_NAMES, margin_widths
+from ..model.linalg import solve_many
 from ..model.robot import cross, HexapodRobot, N_CABLES
 
 #: the smallest replay rate [Hz]
@@ -164,7 +165,7 @@ def forward_kinematics(robot: HexapodRobot, lengths: np.ndarray, p: np.ndarray,
         if not np.any(todo):
             break
         jt = np.swapaxes(force_jacobian(robot, u[todo]), -1, -2)
-        xi = np.linalg.solve(jt, -r[todo][..., None])[..., 0]
+        xi = solve_many(jt, -r[todo][..., None])[0][..., 0]
         v_o, omega = xi[:, :3], xi[:, 3:]
         p[todo] = p[todo] + v_o + cross(omega, p[todo])
         rot[todo] = Rotation.from_rotvec(omega).as_matrix() @ rot[todo]
@@ -183,8 +184,8 @@ def platform_motion(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray, speeds:
     linear in (p'', alpha) with the rows [u_i, r_i x u_i].
     """
     _, length, u = cables(robot, p, rot)
-    twist = np.linalg.solve(np.swapaxes(force_jacobian(robot, u), -1, -2),
-                            speeds[..., None])[..., 0]
+    jt = np.swapaxes(force_jacobian(robot, u), -1, -2)
+    twist = solve_many(jt, speeds[..., None])[0][..., 0]
     omega = twist[..., 3:]
     p_dot = twist[..., :3] + cross(omega, p)
     r = robot.platform_anchors @ np.swapaxes(rot, -1, -2)
@@ -193,7 +194,7 @@ def platform_motion(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray, speeds:
     rhs = (accelerations - np.einsum('...ij,...ij->...i', u, centripetal)
            - (np.einsum('...ij,...ij->...i', d_dot, d_dot) - speeds ** 2) / length)
     rows = np.concatenate([u, cross(r, u)], axis=-1)
-    second = np.linalg.solve(rows, rhs[..., None])[..., 0]
+    second = solve_many(rows, rhs[..., None])[0][..., 0]
     return omega, second[..., :3], second[..., 3:]
 
 
@@ -316,7 +317,7 @@ def check_trajectory(robot: HexapodRobot, body: PlatformDynamics, traj: TimedTra
         'peak_speed': float(np.abs(smp.speeds).max()),
         'peak_acceleration': float(np.abs(smp.accelerations).max()),
         'max_ik_error': float(smp.ik_error.max()), 'samples': len(ts), 'replay': smp}
-    if smp.fk_residual > 1e3 * FK_TOLERANCE:
+    if not smp.fk_residual <= 1e3 * FK_TOLERANCE:      # NaN too
         return TrajectoryCheck(False, 'forward kinematics did not converge (residual '
                                f'{smp.fk_residual:.3g} m)', **info)
     det = dyn.det_J

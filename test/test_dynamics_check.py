@@ -75,6 +75,31 @@ def test_forward_kinematics_inverts_the_inverse_kinematics():
     assert so3_distance(rot_fk, rot).max() < 1e-9
 
 
+def test_forward_kinematics_never_reports_an_impossible_length_set_as_reached():
+    """Lengths no pose can take, or a start at no pose, leave a residual or NaN (not 0)."""
+    p0, tau0 = ROBOT2.query_pose('q2')
+    rot = np.repeat(tilt_torsion_to_matrix(tau0)[None], 3, axis=0)
+    p = np.repeat(p0[None], 3, axis=0)
+    lengths = evaluate(ROBOT2.robot, p, rot).lengths
+    lengths[1] *= 0.01                       # every cable a hundredth of its length
+    p[2] = np.nan
+    p_fk, rot_fk, res = forward_kinematics(ROBOT2.robot, lengths, p, rot)
+    assert res[0] < 1e-12 and np.allclose(p_fk[0], p0, atol=1e-10)
+    assert res[1] > 1e-6 and np.isnan(res[2]) and np.all(np.isnan(p_fk[2]))
+
+
+def test_the_cable_rates_at_an_undefined_pose_give_nan_and_leave_the_others():
+    p0, tau0 = ROBOT2.query_pose('q2')
+    p = np.repeat(p0[None], 3, axis=0)
+    rot = np.repeat(tilt_torsion_to_matrix(tau0)[None], 3, axis=0)
+    rot[1] = np.nan
+    speeds = np.full((3, 6), 0.01)
+    motion = platform_motion(ROBOT2.robot, p, rot, speeds, np.zeros((3, 6)))
+    for value in motion:
+        assert np.all(np.isnan(value[1])) and np.all(np.isfinite(value[[0, 2]]))
+        np.testing.assert_array_equal(value[0], value[2])
+
+
 def test_the_cable_rates_give_back_a_known_motion():
     """
     Invert the cable-rate kinematics of a known motion.

@@ -39,9 +39,9 @@ from scipy.spatial.transform import Rotation, RotationSpline
 
 from .trajectory import hermite, TimedTrajectory, TrajectoryLimits
 from ..model.dynamics import DynamicFeasibility, evaluate_dynamic, PlatformDynamics
-from ..model.feasibility import cables, force_jacobian, MARGIN_NAMES, margin_widths
-from ..model.linalg import solve_many
-from ..model.robot import cross, HexapodRobot, N_CABLES
+from ..model.feasibility import cables, MARGIN_NAMES, margin_widths
+from ..model.kinematics_kernels import forward_kinematics_kernel, platform_motion_kernel
+from ..model.robot import HexapodRobot, N_CABLES
 
 #: the smallest replay rate [Hz]
 MIN_RATE = 1000.0
@@ -151,24 +151,15 @@ def forward_kinematics(robot: HexapodRobot, lengths: np.ndarray, p: np.ndarray,
 
     Residual r_i = |p + R b_i - a_i| - L_i; dr = J^T [v_O; omega] for a twist about O, so each
     step solves J^T xi = -r, rotates R by omega and moves p by v_O + omega x p.  Also returns
-    the final largest |r| per pose.
+    the final largest |r| per pose (NaN where J^T became singular).  Compiled pose by pose
+    (model/kinematics_kernels.py).
     """
-    p = np.array(p, float)
-    rot = np.array(rot, float)
-    lengths = np.asarray(lengths, float)
+    p = np.array(p, dtype=np.float64, order='C')
+    rot = np.array(rot, dtype=np.float64, order='C')
     res = np.full(len(p), np.inf)
-    for _ in range(max_iterations):
-        _, length, u = cables(robot, p, rot)
-        r = length - lengths
-        res = np.abs(r).max(axis=1)
-        todo = res > FK_TOLERANCE
-        if not np.any(todo):
-            break
-        jt = np.swapaxes(force_jacobian(robot, u[todo]), -1, -2)
-        xi = solve_many(jt, -r[todo][..., None])[0][..., 0]
-        v_o, omega = xi[:, :3], xi[:, 3:]
-        p[todo] = p[todo] + v_o + cross(omega, p[todo])
-        rot[todo] = Rotation.from_rotvec(omega).as_matrix() @ rot[todo]
+    forward_kinematics_kernel(robot.base_anchors, robot.platform_anchors,
+                              np.ascontiguousarray(lengths, dtype=np.float64), p, rot,
+                              FK_TOLERANCE, max_iterations, res)
     return p, rot, res
 
 
@@ -181,21 +172,16 @@ def platform_motion(robot: HexapodRobot, p: np.ndarray, rot: np.ndarray, speeds:
     platform would turn into newtons): L' = J^T [v_O; omega] gives the twist about O, so
     p' = v_O + omega x p; with r_i = R b_i and d_i' = p' + omega x r_i,
     L_i'' = u_i . (p'' + alpha x r_i + omega x (omega x r_i)) + (|d_i'|^2 - L_i'^2) / L_i is
-    linear in (p'', alpha) with the rows [u_i, r_i x u_i].
+    linear in (p'', alpha) with the rows [u_i, r_i x u_i].  Compiled pose by pose
+    (model/kinematics_kernels.py); NaN where a system is singular.
     """
-    _, length, u = cables(robot, p, rot)
-    jt = np.swapaxes(force_jacobian(robot, u), -1, -2)
-    twist = solve_many(jt, speeds[..., None])[0][..., 0]
-    omega = twist[..., 3:]
-    p_dot = twist[..., :3] + cross(omega, p)
-    r = robot.platform_anchors @ np.swapaxes(rot, -1, -2)
-    d_dot = p_dot[..., None, :] + cross(omega[..., None, :], r)
-    centripetal = cross(omega[..., None, :], cross(omega[..., None, :], r))
-    rhs = (accelerations - np.einsum('...ij,...ij->...i', u, centripetal)
-           - (np.einsum('...ij,...ij->...i', d_dot, d_dot) - speeds ** 2) / length)
-    rows = np.concatenate([u, cross(r, u)], axis=-1)
-    second = solve_many(rows, rhs[..., None])[0][..., 0]
-    return omega, second[..., :3], second[..., 3:]
+    p, rot = np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(rot, dtype=np.float64)
+    omega, p_ddot, alpha = np.empty_like(p), np.empty_like(p), np.empty_like(p)
+    platform_motion_kernel(robot.base_anchors, robot.platform_anchors, p, rot,
+                           np.ascontiguousarray(speeds, dtype=np.float64),
+                           np.ascontiguousarray(accelerations, dtype=np.float64),
+                           omega, p_ddot, alpha)
+    return omega, p_ddot, alpha
 
 
 def knot_problem(robot: HexapodRobot, traj: TimedTrajectory) -> str:

@@ -158,6 +158,23 @@ def test_interpolation_is_on_the_manifold_and_none_off_it():
     assert m.interpolate_many(m.lift(points[1]), m.lift(points[2]), np.linspace(0, 1, 200)) is None
 
 
+def test_pose_rows_are_the_lifted_rows_without_their_margins(case):
+    """pose_rows gives every coordinate a cost of the pose reads, as interpolate_rows does."""
+    m, points = case
+    xa, xb = m.lift(points[0]), m.lift(points[-1])
+    ts = np.linspace(0.0, 1.0, 41)
+    lifted, side = m.interpolate_rows(xa[None].repeat(41, 0), xb[None].repeat(41, 0), ts)
+    rows = m.pose_rows(m.segment_params(xa[None].repeat(41, 0), xb[None].repeat(41, 0), ts))
+    slack = m.blocks['slack']
+    assert np.all(np.isnan(rows[:, slack]))
+    rest = np.ones(m.ambient_dim, dtype=bool)
+    rest[slack] = False
+    inside = side != 0
+    assert inside.any()
+    np.testing.assert_array_equal(rows[inside][:, rest], lifted[inside][:, rest])
+    assert np.all(np.isfinite(rows[:, rest]))      # off the box too: the poses exist
+
+
 def test_rejects_bad_settings():
     robot, constraint, _ = CONFIGS['slice']
     with pytest.raises(ValueError, match='slack_weight'):

@@ -215,15 +215,31 @@ class ConditionedNavigationManifold(Manifold):
         return None if points is None else points[0]
 
     def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray,
-                  y: np.ndarray) -> np.ndarray:
-        """Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0."""
+                  y: np.ndarray | None = None) -> np.ndarray:
+        """
+        Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0.
+
+        Without y the slack block is NaN (:meth:`pose_rows`).
+        """
         b = self.blocks
-        x = np.empty((len(lams), self.ambient_dim))
+        x = np.full((len(lams), self.ambient_dim), np.nan)
         x[:, b['lam']] = lams * self.lam_scale
         x[:, b['position']] = p / self.rho
         x[:, b['angles']] = tau
-        x[:, b['slack']] = -self.slack_weight * np.log(y)
-        return wrap_angles(x, self.periodic)
+        x = wrap_angles(x, self.periodic)
+        if y is not None:
+            x[:, b['slack']] = -self.slack_weight * np.log(y)
+        return x
+
+    def pose_rows(self, lams: np.ndarray) -> np.ndarray:
+        """
+        Return rows of x over lambda (B, k) as far as the poses give them: the slack block NaN.
+
+        Enough for a cost of the pose (position and angles), without the margins; not points
+        of M (:meth:`interpolate_rows` lifts them).
+        """
+        p, tau = self.constraint.pose(lams)
+        return self._assemble(lams, p, tau)
 
     def segment_params(self, xa: np.ndarray, xb: np.ndarray,
                        ts: np.ndarray | None = None) -> np.ndarray:

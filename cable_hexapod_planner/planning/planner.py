@@ -559,18 +559,25 @@ class Planner:
         A coarse polyline along every segment, all in one call: its cost is a lower bound of
         the dense one's (triangle inequality), so a segment it already prices at its budget or
         more is given up before densifying; so is one that leaves the search box or crosses
-        the singular set at one of its points.
+        the singular set at one of its points.  The price needs the poses alone: only the
+        segments it keeps are lifted onto M for that test.
         """
         m, coarse = self.manifold, 17
         count, dim = starts.shape
-        candidates = segments(m, starts, ends)
-        points, side = candidates(np.repeat(np.arange(count), coarse),
-                                  np.tile(np.linspace(0.0, 1.0, coarse), count))
-        points, side = points.reshape(count, coarse, dim), side.reshape(count, coarse)
-        priced = cost.between(points[:, :-1].reshape(-1, dim),
-                              points[:, 1:].reshape(-1, dim)).reshape(count, -1)
-        return ((side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
-                & (priced.sum(axis=1) < budgets))
+        grid = np.linspace(0.0, 1.0, coarse)
+        which, ts = np.repeat(np.arange(count), coarse), np.tile(grid, count)
+        poses = m.pose_rows(m.segment_params(starts[which], ends[which], ts))
+        poses = poses.reshape(count, coarse, dim)
+        priced = cost.between(poses[:, :-1].reshape(-1, dim),
+                              poses[:, 1:].reshape(-1, dim)).reshape(count, -1)
+        ok = priced.sum(axis=1) < budgets
+        if ok.any():
+            kept = np.flatnonzero(ok)
+            _, side = segments(m, starts, ends)(np.repeat(kept, coarse),
+                                                np.tile(grid, len(kept)))
+            side = side.reshape(len(kept), coarse)
+            ok[kept] = (side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
+        return ok
 
     def _connect(self, xa: np.ndarray, ends: list[np.ndarray],
                  skipped: list[list[list[np.ndarray]]], budgets: list[float],

@@ -14,8 +14,7 @@ import numpy as np
 
 from .jit import JIT, njit
 from .linalg import lu_factor, lu_solve
-
-N = 6
+from .robot import N_CABLES as N
 
 
 @njit(**JIT)

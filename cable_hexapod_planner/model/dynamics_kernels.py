@@ -23,7 +23,7 @@ import numpy as np
 from .dynamics import PlatformDynamics
 from .jit import JIT, njit
 from .kernels import RobotArrays
-from .linalg import lu_factor, lu_solve
+from .linalg import cross3, lu_factor, lu_solve
 from .robot import HexapodRobot, ModelError, N_CABLES
 
 
@@ -45,13 +45,6 @@ class PathTensions:
 
 
 @njit(**JIT)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@njit(**JIT)
 def _matvec(m, x, out):
     for a in range(3):
         out[a] = m[a, 0] * x[0] + m[a, 1] * x[1] + m[a, 2] * x[2]
@@ -62,16 +55,16 @@ def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
     """w_in of dynamics.inertial_wrench at one pose (rc = R c, inertia = R I_c R^T) into out."""
     t1, t2, a_c, i_alpha, i_omega, arm = (scratch[0], scratch[1], scratch[2], scratch[3],
                                           scratch[4], scratch[5])
-    _cross(alpha, rc, t1)
-    _cross(omega, rc, t2)
-    _cross(omega, t2, a_c)
+    cross3(alpha, rc, t1)
+    cross3(omega, rc, t2)
+    cross3(omega, t2, a_c)
     _matvec(inertia, alpha, i_alpha)
     _matvec(inertia, omega, i_omega)
-    _cross(omega, i_omega, t2)
+    cross3(omega, i_omega, t2)
     for a in range(3):
         a_c[a] = -mass * (a_c[a] + acc[a] + t1[a])   # the force -m a_c
         arm[a] = p[a] + rc[a]
-    _cross(arm, a_c, t1)
+    cross3(arm, a_c, t1)
     for a in range(3):
         out[a] = a_c[a]
         out[3 + a] = -(i_alpha[a] + t2[a]) + t1[a]
@@ -103,9 +96,9 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
             length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
             for a in range(3):
                 u[a] /= length
-            _cross(w[k], rb, wrb)
-            _cross(dw[k], rb, tmp)
-            _cross(w[k], wrb, d2)
+            cross3(w[k], rb, wrb)
+            cross3(dw[k], rb, tmp)
+            cross3(w[k], wrb, d2)
             dl = 0.0
             ddl = 0.0
             n1 = 0.0

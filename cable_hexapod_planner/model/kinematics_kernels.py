@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import JIT, njit
-from .linalg import lu_factor, lu_solve
+from .linalg import cross3, lu_factor, lu_solve
 from .robot import N_CABLES as N
 
 
@@ -30,10 +30,12 @@ def _cables(p, rot, base, plat, d, length, u):
 
 
 @njit(**JIT)
-def _cross_into(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+def _line_rows(arms, u, out, t):
+    """out[i] = [u_i, arm_i x u_i] (6 x 6): J^T with arms a_i, or the rows with r_i = R b_i."""
+    for i in range(N):
+        cross3(arms[i], u[i], t)
+        for c in range(3):
+            out[i, c], out[i, 3 + c] = u[i, c], t[c]
 
 
 @njit(**JIT)
@@ -76,10 +78,7 @@ def forward_kinematics_kernel(base, plat, lengths, p, rot, tol, max_iterations, 
                     res[k] = abs(rhs[i, 0]) if res[k] == res[k] else res[k]
             if not res[k] > tol:                          # converged, or NaN: no step
                 break
-            for i in range(N):
-                _cross_into(base[i], u[i], moment)
-                for c in range(3):
-                    jt[i, c], jt[i, 3 + c] = u[i, c], moment[c]
+            _line_rows(base, u, jt, moment)
             det = lu_factor(jt, piv)
             if det == 0.0 or not np.isfinite(det):
                 p[k, :] = np.nan
@@ -88,7 +87,7 @@ def forward_kinematics_kernel(base, plat, lengths, p, rot, tol, max_iterations, 
             lu_solve(jt, piv, rhs)
             for c in range(3):
                 w[c] = rhs[3 + c, 0]
-            _cross_into(w, p[k], moment)
+            cross3(w, p[k], moment)
             for c in range(3):
                 p[k, c] += rhs[c, 0] + moment[c]
             _rotate(w, rot[k])
@@ -107,10 +106,8 @@ def platform_motion_kernel(base, plat, p, rot, speeds, accelerations, omega, p_d
     r, t, t2, p_dot = np.empty((N, 3)), np.empty(3), np.empty(3), np.empty(3)
     for k in range(len(p)):
         _cables(p[k], rot[k], base, plat, d, length, u)
+        _line_rows(base, u, a, t)
         for i in range(N):
-            _cross_into(base[i], u[i], t)
-            for c in range(3):
-                a[i, c], a[i, 3 + c] = u[i, c], t[c]
             rhs[i, 0] = speeds[k, i]
         det = lu_factor(a, piv)
         if det == 0.0 or not np.isfinite(det):
@@ -121,24 +118,22 @@ def platform_motion_kernel(base, plat, p, rot, speeds, accelerations, omega, p_d
         lu_solve(a, piv, rhs)
         for c in range(3):
             omega[k, c] = rhs[3 + c, 0]
-        _cross_into(omega[k], p[k], t)
+        cross3(omega[k], p[k], t)
         for c in range(3):
             p_dot[c] = rhs[c, 0] + t[c]
         for i in range(N):
             for c in range(3):
                 r[i, c] = rot[k, c, 0] * plat[i, 0] + rot[k, c, 1] * plat[i, 1] \
                     + rot[k, c, 2] * plat[i, 2]
-            _cross_into(omega[k], r[i], t)             # omega x r_i
-            _cross_into(omega[k], t, t2)               # omega x (omega x r_i)
+            cross3(omega[k], r[i], t)             # omega x r_i
+            cross3(omega[k], t, t2)               # omega x (omega x r_i)
             dd = 0.0
             for c in range(3):
                 dd += (p_dot[c] + t[c]) ** 2
             rhs[i, 0] = (accelerations[k, i] - (u[i, 0] * t2[0] + u[i, 1] * t2[1]
                                                 + u[i, 2] * t2[2])
                          - (dd - speeds[k, i] ** 2) / length[i])
-            _cross_into(r[i], u[i], t)
-            for c in range(3):
-                a[i, c], a[i, 3 + c] = u[i, c], t[c]
+        _line_rows(r, u, a, t)
         det = lu_factor(a, piv)
         if det == 0.0 or not np.isfinite(det):
             p_ddot[k, :] = np.nan

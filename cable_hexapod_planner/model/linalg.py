@@ -6,8 +6,8 @@ stack of 6 x 6 force Jacobians (Eq. 4) that per-matrix overhead is most of the c
 1 microsecond a matrix with one right-hand side.  :func:`solve_many` factors each matrix once
 in a compiled loop, gives its determinant from the same factors, and solves for every
 right-hand side.  :func:`lu_factor` and :func:`lu_solve` are the kernels' own building blocks
-(one matrix, in place).  The algorithm is LAPACK's (getrf: partial pivoting), so results
-agree with numpy's to rounding.
+(one matrix, in place), and :func:`cross3` their cross product.  The algorithm is LAPACK's
+(getrf: partial pivoting), so results agree with numpy's to rounding.
 """
 
 from __future__ import annotations
@@ -15,6 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import JIT, njit
+
+
+@njit(**JIT)
+def cross3(a, b, out):
+    """Write a x b of 3-vectors into out (no allocation)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
 
 
 @njit(**JIT)

@@ -239,6 +239,18 @@ def _rows(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 @njit(**JIT)
+def pose_cables(p, rot, base, plat, d, length, u):
+    """d_i = p + R b_i - a_i, |d_i| and u_i of one pose (Eqs. 1-2), into d, length, u."""
+    for i in range(len(base)):
+        for a in range(3):
+            d[i, a] = p[a] + rot[a, 0] * plat[i, 0] + rot[a, 1] * plat[i, 1] \
+                + rot[a, 2] * plat[i, 2] - base[i, a]
+        length[i] = np.sqrt(d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
+        for a in range(3):
+            u[i, a] = d[i, a] / length[i]
+
+
+@njit(**JIT)
 def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
                  margins, dmargins, with_jacobian):
     """
@@ -255,13 +267,8 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
     u = np.empty((6, 3))
     jac = np.empty((6, 6))
     scale = 1.0
+    pose_cables(p, rot, base, plat, d, length, u)
     for i in range(6):
-        for a in range(3):
-            d[i, a] = p[a] + rot[a, 0] * plat[i, 0] + rot[a, 1] * plat[i, 1] \
-                + rot[a, 2] * plat[i, 2] - base[i, a]
-        length[i] = np.sqrt(d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
-        for a in range(3):
-            u[i, a] = d[i, a] / length[i]
         jac[0, i], jac[1, i], jac[2, i] = u[i, 0], u[i, 1], u[i, 2]
         jac[3, i] = base[i, 1] * u[i, 2] - base[i, 2] * u[i, 1]
         jac[4, i] = base[i, 2] * u[i, 0] - base[i, 0] * u[i, 2]

@@ -3,7 +3,8 @@ The replay's kinematics compiled pose by pose (numba): forward kinematics and ca
 
 The trajectory check replays thousands of samples (>= 1 kHz); in numpy each Newton step and
 each 6 x 6 solve over them costs a dozen temporaries.  These loops do one pose at a time with
-the LU of :mod:`.linalg`; :func:`...planning.trajectory_check.forward_kinematics` and
+the cables of :func:`.kernels.pose_cables` and the LU of :mod:`.linalg`;
+:func:`...planning.trajectory_check.forward_kinematics` and
 :func:`...planning.trajectory_check.platform_motion` are their documented entry points.
 A singular J^T (det 0 or not finite) gives NaN, as :func:`.linalg.solve_many` does.
 """
@@ -13,20 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import JIT, njit
+from .kernels import pose_cables
 from .linalg import cross3, lu_factor, lu_solve
 from .robot import N_CABLES as N
-
-
-@njit(**JIT)
-def _cables(p, rot, base, plat, d, length, u):
-    """d_i = p + R b_i - a_i, |d_i| and u_i of one pose (Eqs. 1-2), into d, length, u."""
-    for i in range(N):
-        for k in range(3):
-            d[i, k] = (p[k] + rot[k, 0] * plat[i, 0] + rot[k, 1] * plat[i, 1]
-                       + rot[k, 2] * plat[i, 2] - base[i, k])
-        length[i] = np.sqrt(d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
-        for k in range(3):
-            u[i, k] = d[i, k] / length[i]
 
 
 @njit(**JIT)
@@ -70,7 +60,7 @@ def forward_kinematics_kernel(base, plat, lengths, p, rot, tol, max_iterations, 
     moment, w = np.empty(3), np.empty(3)
     for k in range(len(p)):
         for _ in range(max_iterations):
-            _cables(p[k], rot[k], base, plat, d, length, u)
+            pose_cables(p[k], rot[k], base, plat, d, length, u)
             res[k] = 0.0
             for i in range(N):
                 rhs[i, 0] = lengths[k, i] - length[i]
@@ -105,7 +95,7 @@ def platform_motion_kernel(base, plat, p, rot, speeds, accelerations, omega, p_d
     a, rhs, piv = np.empty((N, N)), np.empty((N, 1)), np.empty(N, dtype=np.int64)
     r, t, t2, p_dot = np.empty((N, 3)), np.empty(3), np.empty(3), np.empty(3)
     for k in range(len(p)):
-        _cables(p[k], rot[k], base, plat, d, length, u)
+        pose_cables(p[k], rot[k], base, plat, d, length, u)
         _line_rows(base, u, a, t)
         for i in range(N):
             rhs[i, 0] = speeds[k, i]

@@ -94,6 +94,38 @@ def test_the_point_beside_each_platform_anchor_matches_the_numpy_body_distance(r
 
 
 @pytest.mark.parametrize('robot', ROBOTS, ids=['robot1', 'robot2'])
+def test_query_keeps_the_least_pair_and_the_least_cable_beside_its_anchor(robot):
+    """The model's built-in kinds in one call: min and argmin of the kernels above, NaN kept."""
+    model = CollisionModel(robot, anchor_exclusion=0.01)
+    rng = np.random.default_rng(7)
+    p, rot = _poses(robot, rng, 300)
+    p[5] = np.nan
+    report = model.query(p, rot)
+    vec = _cable_vectors(robot, p, rot)
+    length = np.linalg.norm(vec, axis=-1)
+    r, body = model.cable_radius, model.platform
+    pairs = kernels.cable_cable(robot.base_anchors, vec, length, model.pair_i, model.pair_j,
+                                model.shared_base, model.shared_platform, 0.01) - 2.0 * r
+    beside = kernels.beside_anchors(rot, vec, length,
+                                    (robot.platform_anchors - body.position) @ body.rotation,
+                                    body.rotation, 0.01, body.prism) - r
+    shared = model.shared_base | model.shared_platform
+    rows = np.arange(len(p))
+    for kind, d, mask in ((0, pairs, ~shared), (1, pairs, shared), (2, beside, None)):
+        if mask is not None and not mask.any():
+            assert np.all(report.distance[:, kind] == np.inf)
+            continue
+        d = d if mask is None else np.where(mask, d, np.inf)
+        k = np.argmin(d, axis=1)
+        np.testing.assert_allclose(report.distance[:, kind], d[rows, k], rtol=1e-12, atol=1e-15)
+        want = (np.stack([k, np.full_like(k, -1)], axis=1) if mask is None
+                else np.stack([model.pair_i[k], model.pair_j[k]], axis=1))
+        np.testing.assert_array_equal(report.pair[:, kind], want)
+    assert np.isnan(report.distance[5, :2]).all() and not report.collision_free[5]
+    assert report.collision_free.any() and not report.collision_free.all()
+
+
+@pytest.mark.parametrize('robot', ROBOTS, ids=['robot1', 'robot2'])
 def test_pose_state_matches_its_numpy_formulas(robot):
     """Lengths, the sines of the pairs' angles, their trimmed ends' distance, the reach."""
     model = CollisionModel(robot, anchor_exclusion=0.01)

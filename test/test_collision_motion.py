@@ -13,7 +13,7 @@ from cable_hexapod_planner.model.orientation import (geodesic_midpoint, so3_dist
                                                      tilt_torsion_to_matrix)
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 from cable_hexapod_planner.planning.collisions import (check_motion, CollisionGuard,
-                                                       motions_collision_free)
+                                                       MotionBatch, motions_collision_free)
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.status import (exit_code, ExitCode, PlanStatus,
@@ -150,7 +150,7 @@ def test_batched_motions_agree_with_single_checks_and_brute_force():
     rng = np.random.default_rng(SEED + 1)
     model = CollisionModel(ROBOT2.robot, obstacles=[o for o in _scene() if o.name != 'ball'])
     motions = _edges(ROBOT2, 40, rng)
-    verdicts, ends = motions_collision_free(model, motions)
+    verdicts, ends = motions_collision_free(model, MotionBatch.of(motions))
     single = [check_motion(model, p, r).ok for p, r in motions]
     sparse = [check_motion(model, p, r, dense=False) for p, r in motions]
     assert [c.ok for c in sparse] == single
@@ -161,7 +161,7 @@ def test_batched_motions_agree_with_single_checks_and_brute_force():
         assert not ok or free                      # certified free: free at 20x the samples
         assert not one or free
         assert ok == one
-    again, _ = motions_collision_free(model, motions, ends)   # the ends' margins known
+    again, _ = motions_collision_free(model, MotionBatch.of(motions), ends)  # ends known
     assert again == verdicts
     np.testing.assert_allclose(ends[0][0], model.query(*[a[0] for a in motions[0]]).margins)
 
@@ -180,7 +180,7 @@ def test_the_guard_certifies_an_edge_once_for_both_directions():
             i, j = int(a[0]), int(b[0])
             p, r = table[(min(i, j), max(i, j))]
             out.append((p, r) if i < j else (p[::-1], r[::-1]))
-        return out
+        return MotionBatch.of(out)
 
     neighbours = {0: [1, 2], 1: [0], 2: [0, 3], 3: [2]}
     queried = []

@@ -2,11 +2,12 @@
 
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
 from cable_hexapod_planner.manifold.conditioned_manifold import ConditionedNavigationManifold
-from cable_hexapod_planner.manifold.manifold import Manifold
+from cable_hexapod_planner.manifold.manifold import Manifold, wrap_angles
 from cable_hexapod_planner.model import kernels
 from cable_hexapod_planner.model.constraints import FreeConstraint, SphereConstraint
 from cable_hexapod_planner.model.feasibility import evaluate, margins_with_jacobian_many
 from cable_hexapod_planner.model.orientation import so3_distance, tilt_torsion_to_matrix
+from cable_hexapod_planner.model.pose_parameters import constraint_variant, convert_params
 from cable_hexapod_planner.model.robot import ModelError
 import numpy as np
 import pytest
@@ -174,26 +175,41 @@ def test_compiled_projection_of_a_guess_off_the_c_space_fails():
     np.testing.assert_array_equal(out.x, guess)
 
 
-@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
-def test_compiled_edge_check_equals_the_numpy_model(cfg):
-    """connects_many: every sample of the segment regular, det J of one sign, margins >= floor."""
-    m, centres = _manifold_and_centres(cfg)
-    rng = np.random.default_rng(8)
+def _edges(cfg, constraint=None, seed=8, scale=0.6):
+    """Return a manifold and edges (xa, xb rows) from its queries to random points of M."""
+    constraint = constraint or cfg.constraint
+    m = ConditionedNavigationManifold(cfg.robot, constraint)
+    rng = np.random.default_rng(seed)
     xa, xb = [], []
-    for c in centres:
+    for q in cfg.queries.values():
+        c = m.lift(convert_params(np.asarray(q, float), cfg.constraint, constraint))
         for _ in range(15):
-            lam = m.params(c) + rng.normal(scale=0.6, size=m.params(c).shape)
+            lam = m.params(c) + rng.normal(scale=scale, size=m.params(c).shape)
             try:
                 other = m.lift(lam)
             except ModelError:
                 continue
             xa.append(c)
             xb.append(other)
-    xa, xb = np.array(xa), np.array(xb)
+    return m, np.array(xa), np.array(xb)
+
+
+def _edge_lams(m, a, b):
+    """Return the samples of a -> b in lambda every edge_step (scaled), both ends, in numpy."""
+    lam = m.blocks['lam']
+    scaled = wrap_angles(b[lam] - a[lam], m.periodic[lam])
+    count = int(np.ceil(np.linalg.norm(scaled) / m.edge_step)) + 2
+    return (a[lam] + (np.arange(count) / (count - 1))[:, None] * scaled) / m.lam_scale
+
+
+@pytest.mark.parametrize('cfg', [ROBOT1, ROBOT2])
+def test_compiled_edge_check_equals_the_numpy_model(cfg):
+    """connects_many: every sample of the segment regular, det J of one sign, margins >= floor."""
+    m, xa, xb = _edges(cfg)
     got = m.connects_many(xa, xb)
     want = []
     for a, b in zip(xa, xb):
-        p, tau = cfg.constraint.pose(m.segment_params(a, b))
+        p, tau = cfg.constraint.pose(_edge_lams(m, a, b))
         ev = evaluate(cfg.robot, p, tilt_torsion_to_matrix(tau))
         regular = bool(ev.nonsingular.all()
                        and (np.all(ev.det_J > 0.0) or np.all(ev.det_J < 0.0)))
@@ -201,6 +217,31 @@ def test_compiled_edge_check_equals_the_numpy_model(cfg):
     np.testing.assert_array_equal(got, want)
     assert 0 < got.sum() < len(got)  # both verdicts occur
     assert m.connects(xa[0], xb[0]) == got[0]
+
+
+@pytest.mark.parametrize('cfg, kind', [(ROBOT1, 'slice'), (ROBOT2, 'sphere'),
+                                       (ROBOT2, 'sphere-free-torsion'), (ROBOT2, 'free')])
+def test_edge_poses_are_the_poses_of_the_samples_the_edge_check_takes(cfg, kind):
+    """The same samples as connects, their poses, and the steps between them within an edge."""
+    constraint = constraint_variant(cfg.constraint, kind)
+    m, xa, xb = _edges(cfg, constraint, seed=9, scale=0.1 if kind == 'free' else 0.6)
+    p, rot, counts, (moved, turned) = m.edge_poses(xa, xb)
+    lams = [_edge_lams(m, a, b) for a, b in zip(xa, xb)]
+    assert len(lams) >= 5 and counts.tolist() == [len(lam) for lam in lams]
+    want_p, want_tau = constraint.pose(np.concatenate(lams))
+    want_rot = tilt_torsion_to_matrix(want_tau)
+    np.testing.assert_allclose(p, want_p, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(rot, want_rot, rtol=0.0, atol=1e-12)
+    for start, count in zip(np.cumsum(counts) - counts, counts):
+        edge = slice(start, start + count)
+        np.testing.assert_allclose(moved[edge][:-1],
+                                   np.linalg.norm(np.diff(want_p[edge], axis=0), axis=1),
+                                   rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(turned[edge][:-1],
+                                   so3_distance(want_rot[edge][:-1], want_rot[edge][1:]),
+                                   rtol=0.0, atol=1e-9)
+        assert moved[start + count - 1] == turned[start + count - 1] == 0.0
+    assert turned.max() > 0.0
 
 
 def test_tilt_torsion_distance_is_the_so3_distance_of_the_angles_matrices():

@@ -22,7 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.jit import JIT, njit
-from ..model.kernels import constraint_arrays, constraint_pose, pose_margins, RobotArrays
+from ..model.kernels import (angle, constraint_arrays, constraint_pose, pose_margins,
+                             RobotArrays, rotation)
 from ..model.linalg import lu_factor, lu_solve
 from ..model.robot import HexapodRobot
 
@@ -210,6 +211,19 @@ def project(arrays: ManifoldArrays, center: np.ndarray, basis: np.ndarray, u: np
 
 
 @njit(**JIT)
+def _segment(xa, xb, periodic, edge_step, delta):
+    """Write xb - xa (angles wrapped) into delta; return the segment's samples, ends included."""
+    length = 0.0
+    for a in range(xa.shape[0]):
+        d = xb[a] - xa[a]
+        if periodic[a]:
+            d = (d + np.pi) % (2.0 * np.pi) - np.pi
+        delta[a] = d
+        length += d * d
+    return int(np.ceil(np.sqrt(length) / edge_step)) + 2
+
+
+@njit(**JIT)
 def _edges_in_box(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
                   lam_scale, rho, ranges, weight, periodic, xa, xb, edge_step, floor, out):
     """out[e]: the segment xa[e] -> xb[e] in the scaled lambda is in the search box."""
@@ -222,14 +236,7 @@ def _edges_in_box(base, plat, f_min, f_max, d_min, d_max, center, factor, load, 
     margins = np.empty(24)
     dmargins = np.empty((1, 1))
     for e in range(edges):
-        length = 0.0
-        for a in range(k):
-            d = xb[e, a] - xa[e, a]
-            if periodic[a]:
-                d = (d + np.pi) % (2.0 * np.pi) - np.pi
-            delta[a] = d
-            length += d * d
-        count = int(np.ceil(np.sqrt(length) / edge_step)) + 2
+        count = _segment(xa[e], xb[e], periodic, edge_step, delta)
         ok = True
         sign = 0.0
         for i in range(count):
@@ -258,11 +265,68 @@ def edges_in_box(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_st
     Tell for each row e whether the segment in lambda from xa[e] to xb[e] is in the search box.
 
     xa, xb (E, k) are the lambda blocks of points (scaled, angles wrapped), sampled every
-    ``edge_step`` with both ends (as ConditionedNavigationManifold.edge_params): every sample
-    regular with det J of one sign and every margin at least ``floor`` of its interval.
+    ``edge_step`` with both ends (as :func:`edge_poses`): every sample regular with det J of
+    one sign and every margin at least ``floor`` of its interval.
     """
     out = np.empty(len(xa), dtype=np.bool_)
     _edges_in_box(*arrays.args, np.ascontiguousarray(xa, dtype=np.float64),
                   np.ascontiguousarray(xb, dtype=np.float64), float(edge_step), float(floor),
                   out)
     return out
+
+
+@njit(**JIT)
+def _edge_counts(periodic, xa, xb, edge_step, counts):
+    delta = np.empty(xa.shape[1])
+    for e in range(xa.shape[0]):
+        counts[e] = _segment(xa[e], xb[e], periodic, edge_step, delta)
+
+
+@njit(**JIT)
+def _edge_poses(kind, prm, lam_scale, periodic, xa, xb, edge_step, first, p, rot, moved,
+                turned):
+    edges, k = xa.shape
+    lam = np.empty(k)
+    delta = np.empty(k)
+    tau = np.empty(3)
+    d_pose = np.empty((6, k))
+    unused = np.empty((3, 3, 3))
+    for e in range(edges):
+        count = _segment(xa[e], xb[e], periodic, edge_step, delta)
+        for i in range(count):
+            n = first[e] + i
+            t = i / (count - 1)
+            for a in range(k):
+                lam[a] = (xa[e, a] + t * delta[a]) / lam_scale[a]
+            constraint_pose(kind, prm, lam, p[n], tau, d_pose)
+            rotation(tau, rot[n], unused, False)
+            if i > 0:
+                gap = 0.0
+                for a in range(3):
+                    gap += (p[n, a] - p[n - 1, a]) ** 2
+                moved[n - 1] = np.sqrt(gap)
+                turned[n - 1] = angle(rot[n - 1], rot[n])
+        moved[first[e] + count - 1] = 0.0
+        turned[first[e] + count - 1] = 0.0
+
+
+def edge_poses(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_step: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the poses of the segments xa[e] -> xb[e] sampled as :func:`edges_in_box` does.
+
+    End to end: positions (N, 3) [m], rotations (N, 3, 3), the count per segment (E,), and per
+    sample the translation [m] and the rotation angle [rad] of the step to the next sample of
+    its segment (0 at a segment's last sample).
+    """
+    *_, kind, prm, lam_scale, _, _, _, periodic = arrays.args
+    xa = np.ascontiguousarray(xa, dtype=np.float64)
+    xb = np.ascontiguousarray(xb, dtype=np.float64)
+    counts = np.empty(len(xa), dtype=np.int64)
+    _edge_counts(periodic, xa, xb, float(edge_step), counts)
+    n = int(counts.sum())
+    p, rot = np.empty((n, 3)), np.empty((n, 3, 3))
+    moved, turned = np.empty(n), np.empty(n)
+    _edge_poses(kind, prm, lam_scale, periodic, xa, xb, float(edge_step),
+                np.cumsum(counts) - counts, p, rot, moved, turned)
+    return p, rot, counts, moved, turned

@@ -37,7 +37,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .conditioned_kernels import edges_in_box, lift_many, ManifoldArrays, project
+from .conditioned_kernels import edge_poses, edges_in_box, lift_many, ManifoldArrays, project
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from ..model.constraints import ParametricConstraint
 from ..model.feasibility import margin_widths, margins_with_jacobian, N_MARGINS
@@ -241,41 +241,30 @@ class ConditionedNavigationManifold(Manifold):
         p, tau = self.constraint.pose(lams)
         return self._assemble(lams, p, tau)
 
-    def segment_params(self, xa: np.ndarray, xb: np.ndarray,
-                       ts: np.ndarray | None = None) -> np.ndarray:
+    def segment_params(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """
         Return lambda_a + t (lambda_b - lambda_a) (angles wrapped) at every t.
 
         xa and xb are points, or rows of points, one per t.
-
-        Without ``ts``: every ``edge_step`` (in the scaled lambda), the samples ``connects``
-        checks (:meth:`edge_params`).
         """
-        if ts is None:
-            return self.edge_params(np.asarray(xa)[None], np.asarray(xb)[None])[0]
         la = self.params(xa)
         delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
         return la + np.asarray(ts, float)[:, None] * delta
 
-    def edge_params(self, xa: np.ndarray, xb: np.ndarray) -> list[np.ndarray]:
+    def edge_poses(self, xa: np.ndarray, xb: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """
-        Return the lambdas of the straight segments from rows of xa to rows of xb (E, n).
+        Return the poses of the straight segments in lambda from rows of xa to rows of xb.
 
-        Sampled every ``edge_step`` (in the scaled lambda), ends included: one array per edge.
+        Sampled as :meth:`connects` samples them (every ``edge_step`` in the scaled lambda,
+        ends included), end to end: positions (N, 3) [m], rotations (N, 3, 3), the count per
+        edge, and the steps: per sample the translation [m] and the rotation angle [rad] to the
+        next sample of its edge (0 at an edge's last).  One compiled call.
         """
-        lams, counts = self.edge_samples(xa, xb)
-        return np.split(lams, np.cumsum(counts)[:-1])
-
-    def edge_samples(self, xa: np.ndarray, xb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the samples of :meth:`edge_params` end to end, and their count per edge."""
         lam = self.blocks['lam']
-        scaled = wrap_angles(xb[:, lam] - xa[:, lam], self.periodic[lam])
-        counts = np.ceil(np.linalg.norm(scaled, axis=1) / self.edge_step).astype(int) + 2
-        first = np.repeat(np.cumsum(counts) - counts, counts)
-        ts = (np.arange(counts.sum()) - first) / np.repeat(counts - 1, counts)
-        lams = (np.repeat(xa[:, lam], counts, axis=0) + ts[:, None]
-                * np.repeat(scaled, counts, axis=0)) / self.lam_scale
-        return lams, counts
+        p, rot, counts, moved, turned = edge_poses(self._arrays, xa[:, lam], xb[:, lam],
+                                                   self.edge_step)
+        return p, rot, counts, (moved, turned)
 
     def interpolate_rows(self, xa: np.ndarray, xb: np.ndarray,
                          ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -488,6 +488,16 @@ class CollisionModel:
         self._pairs()
         self._check_anchors()
         self._motion_constants()
+        body = self.check_cable_platform and self.platform.shape_type != 'none'
+        beside = (body and self.platform.shape_type != 'cylinder'
+                  and bool(np.all(self._anchor_in_body)))
+        self._body_in_numpy = body and not beside
+        self._self = kernels.SelfDistances(
+            self.anchors, self.base, self.pair_i, self.pair_j, self.shared_base,
+            self.shared_platform, self.anchor_exclusion, self.cable_radius,
+            self.check_cable_cable,
+            (self._anchors_in_body, self.platform.rotation, self.platform.prism) if beside
+            else None)
 
     # ---- set-up
 
@@ -565,25 +575,18 @@ class CollisionModel:
         ``prune`` False computes every pair exactly (the same result; to check the pruning).
         """
         single = np.ndim(positions) == 1
-        p, rot, tip, vec, length = self._cables(positions, rotations)
+        p = np.atleast_2d(np.asarray(positions, float))
+        rot = np.asarray(rotations, float).reshape(-1, 3, 3)
         n = len(p)
         if n == 0:
             return CollisionReport(np.zeros((0, len(KINDS))), np.zeros((0, len(KINDS), 2), int),
                                    self.thresholds, self.obstacle_names)
-        dist = np.full((n, len(KINDS)), np.inf)
-        pair = np.full((n, len(KINDS), 2), -1, dtype=int)
-        r = self.cable_radius
-        rows = np.arange(n)
-        if self.check_cable_cable and len(self.pair_i):
-            d = self._cable_cable(vec, length) - 2.0 * r
-            shared = self.shared_base | self.shared_platform
-            for kind, mask in ((0, ~shared), (1, shared)):
-                if np.any(mask):
-                    sub = np.where(mask, d, np.inf)
-                    k = np.argmin(sub, axis=1)
-                    dist[:, kind] = sub[rows, k]
-                    pair[:, kind, 0], pair[:, kind, 1] = self.pair_i[k], self.pair_j[k]
-        if self.check_cable_platform and self.platform.shape_type != 'none':
+        dist, pair = self._self(p, rot, len(KINDS))
+        if self._body_in_numpy or self.obstacles:
+            _, _, tip, vec, length = self._cables(p, rot)
+            r = self.cable_radius
+            rows = np.arange(n)
+        if self._body_in_numpy:
             d = self._cable_platform(p, rot, vec, length)
             k = np.argmin(d, axis=1)
             dist[:, 2], pair[:, 2, 0] = d[rows, k] - r, k

@@ -169,6 +169,97 @@ def beside_anchors(rot: np.ndarray, vec: np.ndarray, length: np.ndarray,
 
 
 @njit(**JIT)
+def _keep_least(dist, pair, n, kind, value, i, j):
+    """Keep value, i, j at row n of a kind if it is less (NaN is least, as in np.argmin)."""
+    best = dist[n, kind]
+    if best != best:
+        return
+    if value != value or value < best:
+        dist[n, kind] = value
+        pair[n, kind, 0] = i
+        pair[n, kind, 1] = j
+
+
+@njit(**JIT)
+def _self_distances(p, rot, anchors, base, pair_i, pair_j, shared_base, shared_platform,
+                    exclusion, radius, cable_cable, beside, anchors_in_body, frame, normals,
+                    offsets, polygon, edges, lengths2, z0, z1, half, dist, pair):
+    cables, pairs = anchors.shape[0], len(pair_i)
+    vec = np.empty((1, cables, 3))
+    length = np.empty((1, cables))
+    between = np.empty((1, pairs))
+    body = np.empty((1, cables))
+    for n in range(p.shape[0]):
+        for k in range(cables):
+            s = 0.0
+            for a in range(3):
+                v = (p[n, a] + rot[n, a, 0] * anchors[k, 0] + rot[n, a, 1] * anchors[k, 1]
+                     + rot[n, a, 2] * anchors[k, 2]) - base[k, a]
+                vec[0, k, a] = v
+                s += v * v
+            length[0, k] = np.sqrt(s)
+        if cable_cable:
+            _cable_cable(base, vec, length, pair_i, pair_j, shared_base, shared_platform,
+                         exclusion, between)
+            for m in range(pairs):
+                kind = 1 if shared_base[m] or shared_platform[m] else 0
+                _keep_least(dist, pair, n, kind, between[0, m] - 2.0 * radius, pair_i[m],
+                            pair_j[m])
+        if beside:
+            _beside_anchors(rot[n:n + 1], vec, length, anchors_in_body, frame, exclusion,
+                            normals, offsets, polygon, edges, lengths2, z0, z1, half, body)
+            for k in range(cables):
+                _keep_least(dist, pair, n, 2, body[0, k] - radius, k, -1)
+
+
+class SelfDistances:
+    """
+    The two built-in kinds of a collision model, compiled: its constants packed once.
+
+    ``beside``: the platform is a prism (or box) holding every anchor, so a cable's distance
+    to it is that of its point beside the anchor (:func:`beside_anchors`); otherwise the
+    model computes that kind itself.
+    """
+
+    def __init__(self, anchors: np.ndarray, base: np.ndarray, pair_i: np.ndarray,
+                 pair_j: np.ndarray, shared_base: np.ndarray, shared_platform: np.ndarray,
+                 exclusion: float, radius: float, cable_cable: bool,
+                 beside: tuple[np.ndarray, np.ndarray, Prism] | None) -> None:
+        anchors_in_body, frame, prism = beside or (np.zeros((len(anchors), 3)), np.eye(3),
+                                                   None)
+        if prism is None:
+            body = (np.zeros((1, 2)), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)),
+                    np.ones(1), 0.0, 0.0, np.zeros(3))
+        else:
+            body = (*(np.ascontiguousarray(a, dtype=np.float64) for a in (
+                prism.edge_normals_2d, prism.edge_offsets_2d, prism.polygon, prism.edges_2d,
+                prism.edge_lengths2_2d)), float(prism.z0), float(prism.z1),
+                np.zeros(3) if prism.half is None else np.asarray(prism.half, np.float64))
+        f64 = [np.ascontiguousarray(a, dtype=np.float64) for a in (anchors, base)]
+        self.args = (*f64, np.ascontiguousarray(pair_i, dtype=np.int64),
+                     np.ascontiguousarray(pair_j, dtype=np.int64),
+                     np.ascontiguousarray(shared_base, dtype=np.bool_),
+                     np.ascontiguousarray(shared_platform, dtype=np.bool_), float(exclusion),
+                     float(radius), bool(cable_cable and len(pair_i)), prism is not None,
+                     np.ascontiguousarray(anchors_in_body, dtype=np.float64),
+                     np.ascontiguousarray(frame, dtype=np.float64), *body)
+
+    def __call__(self, p: np.ndarray, rot: np.ndarray, kinds: int) -> tuple[np.ndarray, ...]:
+        """
+        Return the distances (B, kinds) and pairs (B, kinds, 2) of poses p (B, 3), R (B, 3, 3).
+
+        Columns 0-2: the least axis distance of two cables sharing no anchor and of two sharing
+        one, less 2 radius, and (``beside``) the least distance of a cable to the body, less
+        radius, with their cables (i, j), (k, -1); +inf and -1 where nothing is computed.
+        """
+        dist = np.full((len(p), kinds), np.inf)
+        pair = np.full((len(p), kinds, 2), -1, dtype=np.int64)
+        _self_distances(np.ascontiguousarray(p, dtype=np.float64),
+                        np.ascontiguousarray(rot, dtype=np.float64), *self.args, dist, pair)
+        return dist, pair
+
+
+@njit(**JIT)
 def _pose_state(p, rot, anchors, base, pair_i, pair_j, shared_base, base_gaps, platform_gaps,
                 ray_sign, length, sine, near, reach):
     u = np.empty((anchors.shape[0], 3))

@@ -94,7 +94,7 @@ def constraint_pose(kind, prm, lam, p, tau, d_pose):
 
 
 @njit(**JIT)
-def _rotation(tau, rot, d_rot, with_derivatives):
+def rotation(tau, rot, d_rot, with_derivatives):
     """R = Rz(phi) Ry(theta) Rz(sigma - phi) and, if asked, dR/dphi, dR/dtheta, dR/dsigma."""
     cf, sf = np.cos(tau[0]), np.sin(tau[0])
     ct, st = np.cos(tau[1]), np.sin(tau[1])
@@ -132,7 +132,7 @@ def _rotation(tau, rot, d_rot, with_derivatives):
 
 
 @njit(**JIT)
-def _angle(rot_a, rot_b):
+def angle(rot_a, rot_b):
     """||log(R_a^T R_b)||, as orientation.so3_distance computes it."""
     trace = 0.0
     for k in range(3):
@@ -154,15 +154,15 @@ def _tilt_torsion_distance(tau_a, tau_b, out):
     rot_b = np.empty((3, 3))
     unused = np.empty((3, 3, 3))
     for i in range(len(out)):
-        _rotation(tau_a[i if len(tau_a) > 1 else 0], rot_a, unused, False)
-        _rotation(tau_b[i if len(tau_b) > 1 else 0], rot_b, unused, False)
-        out[i] = _angle(rot_a, rot_b)
+        rotation(tau_a[i if len(tau_a) > 1 else 0], rot_a, unused, False)
+        rotation(tau_b[i if len(tau_b) > 1 else 0], rot_b, unused, False)
+        out[i] = angle(rot_a, rot_b)
 
 
 @njit(**JIT)
 def _step_angles(rot, out):
     for i in range(len(out)):
-        out[i] = _angle(rot[i], rot[i + 1])
+        out[i] = angle(rot[i], rot[i + 1])
 
 
 def step_angles(rotations: np.ndarray) -> np.ndarray:
@@ -177,7 +177,7 @@ def step_angles(rotations: np.ndarray) -> np.ndarray:
 def _matrices(tau, out):
     unused = np.empty((3, 3, 3))
     for i in range(len(tau)):
-        _rotation(tau[i], out[i], unused, False)
+        rotation(tau[i], out[i], unused, False)
 
 
 def tilt_torsion_matrices(tau: np.ndarray) -> np.ndarray:
@@ -261,7 +261,7 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
     """
     rot = np.empty((3, 3))
     d_rot = np.empty((3, 3, 3))
-    _rotation(tau, rot, d_rot, with_jacobian)
+    rotation(tau, rot, d_rot, with_jacobian)
     d = np.empty((6, 3))
     length = np.empty(6)
     u = np.empty((6, 3))

@@ -14,8 +14,9 @@ samples; one whose clearance is too small for :data:`MAX_SPLITS` halvings of a s
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -253,31 +254,57 @@ def check_motion(model: CollisionModel, positions: np.ndarray, rotations: np.nda
     return least.result(motions.certify(known, max_splits)[0])
 
 
-def motions_collision_free(model: CollisionModel,
-                           motions: list[tuple[np.ndarray, np.ndarray]],
+@dataclass(frozen=True)
+class MotionBatch:
+    """
+    Motions end to end: samples p (N, 3) [m], rot (N, 3, 3), ``sizes`` (M,) samples each.
+
+    ``steps`` (moved, turned) (N,): the translation [m] and the rotation angle [rad] from each
+    sample to the next of its motion, 0 at a motion's last sample (what :func:`_steps` gives).
+    """
+
+    p: np.ndarray
+    rot: np.ndarray
+    sizes: np.ndarray
+    steps: tuple[np.ndarray, np.ndarray]
+
+    @staticmethod
+    def of(motions: Sequence[tuple[np.ndarray, np.ndarray]]) -> MotionBatch:
+        """Return the batch of motions given one by one (poses (N_k, 3), (N_k, 3, 3))."""
+        sizes = np.array([len(p) for p, _ in motions])
+        p = np.concatenate([np.asarray(q, float).reshape(-1, 3) for q, _ in motions])
+        rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
+        return MotionBatch(p, rot, sizes, _steps(p, rot, sizes))
+
+    @cached_property
+    def tips(self) -> np.ndarray:
+        """Return the first and the last sample of every motion, in that order (2M,)."""
+        last = np.cumsum(self.sizes) - 1
+        out = np.empty(2 * len(last), dtype=np.int64)
+        out[0::2], out[1::2] = last - self.sizes + 1, last
+        return out
+
+
+def motions_collision_free(model: CollisionModel, motions: MotionBatch,
                            ends: tuple[np.ndarray, PoseState] | None = None,
                            max_splits: int = MAX_SPLITS
                            ) -> tuple[list[bool], tuple[np.ndarray, PoseState]]:
     """
-    Tell for each motion (poses (N_k, 3), (N_k, 3, 3)) whether it is collision-free all along.
+    Tell for each motion of a batch whether it is collision-free all along.
 
     First each motion's ends are evaluated (one query for all): their margins certify most
     motions at once.  The others have every sample evaluated (one query), and their steps that
-    the bounds still do not certify are halved (:class:`_Motions`).  ``ends``: the first and
-    the last sample of every motion, in that order (2M rows), when the caller knows them all:
-    margins (2M, 5) and their :class:`~..model.collision.PoseState`; None evaluates them here.
-    Returns the verdicts and the ends.
+    the bounds still do not certify are halved (:class:`_Motions`).  ``ends``: the samples
+    ``motions.tips``, when the caller knows them all: margins (2M, 5) and their
+    :class:`~..model.collision.PoseState`; None evaluates them here.  Returns the verdicts and
+    the ends.
     """
-    sizes = np.array([len(p) for p, _ in motions])
-    first = np.cumsum(sizes) - sizes
-    last = first + sizes - 1
-    p = np.concatenate([np.asarray(q, float).reshape(-1, 3) for q, _ in motions])
-    rot = np.concatenate([np.asarray(r, float).reshape(-1, 3, 3) for _, r in motions])
-    tips = np.ravel(np.column_stack([first, last]))
+    p, rot, sizes, steps = motions.p, motions.rot, motions.sizes, motions.steps
+    tips = motions.tips
+    first, last = tips[0::2], tips[1::2]
     if ends is None:
         ends = model.query(p[tips], rot[tips]).margins, model.pose_state(p[tips], rot[tips])
     margins, states = ends
-    steps = _steps(p, rot, sizes)
     bound = model.motion_bound(p[first], rot[first], p[last], rot[last],
                                tuple(np.add.reduceat(step, first) for step in steps),
                                (states[0::2], states[1::2]))
@@ -285,7 +312,7 @@ def motions_collision_free(model: CollisionModel,
     verdicts = clear & _certified(margins[0::2], margins[1::2], bound)
     rest = np.flatnonzero(clear & ~verdicts)
     if rest.size:
-        rows = np.isin(np.repeat(np.arange(len(motions)), sizes), rest)
+        rows = np.isin(np.repeat(np.arange(len(sizes)), sizes), rest)
         batch = _Motions(_Least(model), p[rows], rot[rows], sizes[rest],
                          tuple(step[rows] for step in steps))
         ends_rest = np.ravel(np.column_stack([batch.first, batch.first + sizes[rest] - 1]))
@@ -327,8 +354,9 @@ class CollisionGuard:
     """
     The search's transition check: an edge is allowed when its motion is collision-free.
 
-    ``poses(edges)`` gives the poses of edges (pairs of points of M), sampled at the step the
-    edges' feasibility is checked at; ``siblings(x)`` the points x has edges to (the neighbours
+    ``poses(edges)`` gives the poses of edges (pairs of points of M) as a
+    :class:`MotionBatch`, sampled at the step the edges' feasibility is checked at;
+    ``siblings(x)`` the points x has edges to (the neighbours
     of the chart centred there).  An edge is certified together with the other unknown edges
     of its start and of the points new to the guard among its start's neighbours (charts just
     created, whose edges the search relaxes next), in one batch.  Verdicts are kept per pair
@@ -337,8 +365,7 @@ class CollisionGuard:
     """
 
     def __init__(self, model: CollisionModel,
-                 poses: Callable[[list[tuple[np.ndarray, np.ndarray]]],
-                                 list[tuple[np.ndarray, np.ndarray]]],
+                 poses: Callable[[list[tuple[np.ndarray, np.ndarray]]], MotionBatch],
                  siblings: Callable[[np.ndarray], list[np.ndarray]] = lambda x: []) -> None:
         self.model = model
         self.poses = poses
@@ -386,9 +413,8 @@ class CollisionGuard:
         new, at = np.unique(rows, return_index=True)
         fresh = np.isnan(points.margins[new]).any(axis=1)
         if fresh.any():
-            new, at = new[fresh], at[fresh]
-            p = np.array([motions[k // 2][0][0 if k % 2 == 0 else -1] for k in at])
-            rot = np.array([motions[k // 2][1][0 if k % 2 == 0 else -1] for k in at])
+            new, at = new[fresh], motions.tips[at[fresh]]
+            p, rot = motions.p[at], motions.rot[at]
             points.margins[new] = self.model.query(p, rot).margins
             points.states.put(new, self.model.pose_state(p, rot))
         verdicts, _ = motions_collision_free(self.model, motions,

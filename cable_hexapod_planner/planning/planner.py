@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from .cable_path import CablePath
-from .collisions import check_motion, CollisionGuard
+from .collisions import check_motion, CollisionGuard, MotionBatch
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
 from .path import atlas_path, densify, flatten, segments, shortcut
@@ -35,7 +35,7 @@ from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
-from ..model.kernels import tilt_torsion_distance, tilt_torsion_matrices
+from ..model.kernels import tilt_torsion_distance
 from ..model.orientation import tilt_torsion_to_matrix
 from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
                                      waypoint_params)
@@ -106,14 +106,10 @@ class Planner:
         self._guard = (None if collision is None
                        else CollisionGuard(collision, self._edge_poses, self._neighbour_centres))
 
-    def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]
-                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+    def _edge_poses(self, edges: list[tuple[np.ndarray, np.ndarray]]) -> MotionBatch:
         """Return the poses of edges (pairs of points of M), sampled as their feasibility is."""
-        lams, counts = self.manifold.edge_samples(np.array([xa for xa, _ in edges]),
-                                                  np.array([xb for _, xb in edges]))
-        p, tau = self.constraint.pose(lams)
-        cut = np.cumsum(counts)[:-1]
-        return list(zip(np.split(p, cut), np.split(tilt_torsion_matrices(tau), cut)))
+        return MotionBatch(*self.manifold.edge_poses(np.array([xa for xa, _ in edges]),
+                                                     np.array([xb for _, xb in edges])))
 
     def _neighbour_centres(self, x: np.ndarray) -> list[np.ndarray]:
         """Return the centres of the neighbours of the chart centred at x (none: no such chart)."""

@@ -88,6 +88,7 @@ Changes made while a plan runs are applied when it ends.  ``trajectory.joint_nam
 from __future__ import annotations
 
 from collections.abc import Sequence
+import gc
 import re
 import sys
 import threading
@@ -123,6 +124,7 @@ from ..model.dynamics import weight_mismatch
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner
 from ..planning.status import ExitCode, ServiceStatus
+from ..planning.time_optimal import toppra_classes
 
 EXECUTOR_THREADS = 8
 
@@ -449,6 +451,7 @@ def main(args: list[str] | None = None) -> int:
             check_parameters_file(path)
         command_line_parameters(argv, names.NODE_NAME)
         _init_rclpy(argv)
+        _settle_imports()
         node = CableHexapodPlannerNode(argv=argv)
         executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
@@ -464,6 +467,20 @@ def main(args: list[str] | None = None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _settle_imports() -> None:
+    """
+    Import what the first request would (toppra), then exempt every object so far from GC.
+
+    The libraries' objects (numba, scipy, rclpy, toppra's matplotlib) live as long as the
+    process: frozen, they are never scanned again, where each full collection of them paused
+    a request for 65-80 ms.  The planner and its atlas are made after, so a replaced one is
+    still collected.
+    """
+    toppra_classes()
+    gc.collect()
+    gc.freeze()
 
 
 def _init_rclpy(argv: list[str]) -> None:

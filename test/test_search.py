@@ -768,3 +768,16 @@ def test_cost_along_a_curve_is_the_sum_over_its_samples():
     euclid = EuclideanCost(lambda x: x)
     assert euclid.along(points) == pytest.approx(
         np.linalg.norm(np.diff(points, axis=0), axis=1).sum(), rel=1e-12)
+
+
+@pytest.mark.parametrize('cost', [GREAT_CIRCLE, ARC, EuclideanCost(lambda x: x)],
+                         ids=['rows', 'generic', 'euclidean'])
+def test_costs_along_several_curves_are_each_curves_own_to_the_last_bit(cost):
+    """One call for many curves (the smoothing's legs) rounds as a call per curve does."""
+    rng = np.random.default_rng(8)
+    points = rng.normal(size=(300, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    cuts = np.sort(rng.choice(np.arange(1, 300), 25, replace=False))
+    curves = [c for c in np.split(points, cuts) if len(c)] + [points[:1]]  # and one point
+    got = cost.along_each(curves)
+    assert got.tolist() == [cost.along(c) for c in curves] and got[-1] == 0.0

@@ -9,7 +9,7 @@ costs work on rows of points too (leading dimensions), so the cost of a densely 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -48,6 +48,10 @@ class Cost:
         """
         return float(sum(self(a, b) for a, b in zip(points[:-1], points[1:])))
 
+    def along_each(self, curves: Sequence[np.ndarray]) -> np.ndarray:
+        """Return :meth:`along` of each of several curves (rows of samples each)."""
+        return np.array([self.along(np.asarray(c, float)) for c in curves], dtype=float)
+
     def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
         """Return c(x, y) for every row y of ys."""
         return np.array([self(x, y) for y in ys], dtype=float)
@@ -74,6 +78,18 @@ class RowCost(Cost):
     def along(self, points: np.ndarray) -> float:
         points = np.asarray(points, float)
         return float(np.sum(self.steps(points[:-1], points[1:])))
+
+    def along_each(self, curves: Sequence[np.ndarray]) -> np.ndarray:
+        """Return :meth:`along` of each curve, the steps of all of them in one call."""
+        sizes = np.array([len(c) for c in curves])
+        if len(sizes) == 0 or sizes.min() < 1:
+            return super().along_each(curves)
+        points = np.concatenate([np.asarray(c, float) for c in curves])
+        steps = np.asarray(self.steps(points[:-1], points[1:]), float)
+        first = np.cumsum(sizes) - sizes
+        # each curve's own steps, summed as along sums them (the same rounding)
+        return np.array([np.sum(steps[a:a + n - 1]) for a, n in zip(first.tolist(),
+                                                                   sizes.tolist())])
 
     def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
         return np.asarray(self.steps(np.asarray(x, float)[None], np.asarray(ys, float)), float)

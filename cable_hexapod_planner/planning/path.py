@@ -179,7 +179,7 @@ def shortcut(legs: Sequence[list[Point]], connect: Connect, cost: Cost,
     beat.  O(log n) candidates per waypoint.
     """
     waypoints = [leg[0] for leg in legs] + [legs[-1][-1]]
-    prefix = np.concatenate([[0.0], np.cumsum([cost.along(np.array(leg)) for leg in legs])])
+    prefix = np.concatenate([[0.0], np.cumsum(cost.along_each(legs))])
     kept: dict[int, list[int]] = {}
     out: list[list[Point]] = []
     i, n = 0, len(waypoints)

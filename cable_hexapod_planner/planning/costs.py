@@ -88,8 +88,8 @@ class RowCost(Cost):
         steps = np.asarray(self.steps(points[:-1], points[1:]), float)
         first = np.cumsum(sizes) - sizes
         # each curve's own steps, summed as along sums them (the same rounding)
-        return np.array([np.sum(steps[a:a + n - 1]) for a, n in zip(first.tolist(),
-                                                                   sizes.tolist())])
+        return np.array([np.sum(steps[a:a + n - 1])
+                         for a, n in zip(first.tolist(), sizes.tolist())])
 
     def many(self, x: Vector, ys: np.ndarray) -> np.ndarray:
         return np.asarray(self.steps(np.asarray(x, float)[None], np.asarray(ys, float)), float)

@@ -21,7 +21,9 @@ import zlib
 from analytic_manifolds import (AngleCircle, atlas_parameters, Circle, Hyperboloid, ParallelPlanes,
                                 Plane, random_sphere_points, Sphere, Torus, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
-from cable_hexapod_planner.atlas.chart import covered_by, tangent_cosine
+from cable_hexapod_planner.atlas.chart import covered_by
+from cable_hexapod_planner.atlas.neighbour_kernels import same_sheet, tangent_cosine
+from cable_hexapod_planner.manifold.manifold import wrap_angles
 from cable_hexapod_planner.planning.costs import EuclideanCost
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.search import (best_first_search, SearchLimits, SearchStatus,
@@ -412,6 +414,38 @@ def test_tangent_cosine_is_the_cosine_of_the_largest_principal_angle():
     assert tangent_cosine(e[:, :2], tilted) == pytest.approx(np.cos(a))
 
 
+@pytest.mark.parametrize('k', [1, 2, 3, 6])
+def test_same_sheet_is_henderson_s_neighbour_test_in_numpy(k):
+    """Random charts of R^(k + 4), some wrapped: the SVD cosine and the tangent offsets."""
+    rng = np.random.default_rng(40 + k)
+    n = k + 4
+    periodic = np.zeros(n, dtype=bool)
+    periodic[[0, n - 1]] = True
+    center = rng.uniform(-3.0, 3.0, n)
+    basis = np.linalg.qr(rng.normal(size=(n, k)))[0]
+    bases = np.array([np.linalg.qr(basis + s * rng.normal(size=(n, k)))[0]
+                      for s in rng.uniform(0.0, 0.6, 60)])
+    centers = center + 0.12 * rng.normal(size=(60, n)) + 0.4 * np.einsum(
+        'enk,ek->en', bases, rng.normal(size=(60, k)))
+    centers[:, 0] += 2 * np.pi * rng.integers(-1, 2, 60)     # the same point, another turn
+    eps, cos_max = 0.35, np.cos(0.5)
+    ok, mine, theirs = same_sheet(center, basis, centers, bases, periodic, eps, cos_max)
+    to_others = wrap_angles(centers - center, periodic)
+    to_mine = wrap_angles(center - centers, periodic)
+    want_mine = to_others @ basis
+    want_theirs = np.einsum('en,enk->ek', to_mine, bases)
+    cosines = np.linalg.svd(basis.T @ bases, compute_uv=False).min(axis=-1)
+    want = ((cosines >= cos_max)
+            & (np.linalg.norm(to_others - want_mine @ basis.T, axis=1) <= eps)
+            & (np.linalg.norm(to_mine - np.einsum('ek,enk->en', want_theirs, bases), axis=1)
+               <= eps))
+    np.testing.assert_allclose(mine, want_mine, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(theirs, want_theirs, rtol=0.0, atol=1e-12)
+    np.testing.assert_array_equal(ok, want)
+    assert 0 < ok.sum() < len(ok)      # both verdicts occur
+    assert [tangent_cosine(basis, b) for b in bases] == pytest.approx(cosines, abs=1e-12)
+
+
 def test_difference_wraps_periodic_coordinates_only():
     m = WavyTorus()
     d = m.difference(np.array([np.pi - 0.1, -np.pi + 0.1, 5.0]),
@@ -736,7 +770,6 @@ def test_spatial_index_candidates_contain_every_point_within_a_cell(cell):
     Cells from small to wider than half the period (one or two cells around the circle).
     """
     from cable_hexapod_planner.atlas.spatial_index import SpatialIndex
-    from cable_hexapod_planner.manifold.manifold import wrap_angles
 
     periodic = np.array([True, False, False, True])
     index = SpatialIndex(np.array([0, 1, 3]), periodic, cell)

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chart import Chart, covered_by, tangent_cosine
+from .chart import Chart, covered_by
+from .neighbour_kernels import same_sheet, tangent_cosine
 from .polytope import Ledger, Polytope
 from .spatial_index import SpatialIndex
 from .. import settings
@@ -180,20 +181,13 @@ class Atlas:
         k = chart.basis.shape[1]
         if not others:
             return np.zeros(0, dtype=bool), np.zeros((0, k)), np.zeros((0, k))
-        m, eps = self.manifold, self.params.epsilon
+        m = self.manifold
         centers = np.array([o.center for o in others])
-        bases = np.array([o.basis for o in others])
-        cosines = np.linalg.svd(chart.basis.T @ bases, compute_uv=False).min(axis=-1)
-        to_others = m.difference(centers, chart.center)
-        mine = to_others @ chart.basis
-        to_mine = m.difference(chart.center[None], centers)
-        theirs = np.einsum('en,enk->ek', to_mine, bases)
-        off_mine = to_others - mine @ chart.basis.T
-        off_theirs = to_mine - np.einsum('ek,enk->en', theirs, bases)
+        sheet, mine, theirs = same_sheet(chart.center, chart.basis, centers,
+                                         np.array([o.basis for o in others]), m.periodic,
+                                         self.params.epsilon, self._cos_max)
         is_parent = np.array([o is parent for o in others])
-        linked = (~is_parent & (cosines >= self._cos_max)
-                  & (np.linalg.norm(off_mine, axis=1) <= eps)
-                  & (np.linalg.norm(off_theirs, axis=1) <= eps))
+        linked = ~is_parent & sheet
         if linked.any():
             linked[linked] = m.connects_many(centers[linked],
                                              np.broadcast_to(chart.center, centers[linked].shape))

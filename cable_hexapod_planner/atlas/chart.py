@@ -69,8 +69,3 @@ def covered_by(manifold: Manifold, charts: Sequence[Chart], x: np.ndarray,
     off_tangent = np.linalg.norm(delta - np.einsum('cnk,ck->cn', bases, u), axis=1)
     return ((np.linalg.norm(u, axis=1) <= np.array([c.radius for c in charts]))
             & (off_tangent <= epsilon))
-
-
-def tangent_cosine(basis_a: np.ndarray, basis_b: np.ndarray) -> float:
-    """Cosine of the largest principal angle between two tangent spaces."""
-    return float(np.linalg.svd(basis_a.T @ basis_b, compute_uv=False).min())

@@ -1,0 +1,103 @@
+"""
+Compiled (numba) neighbour test of Henderson's atlas: whether two charts map one sheet of M.
+
+Two charts are neighbours when their tangent spaces are within ``max_tangent_angle`` (the
+cosine of their largest principal angle, the least singular value of B_a^T B_b, at least
+cos_max) and each centre lies within epsilon of the other's tangent plane (Sec. IV, [36]).
+Profiled on the slice's proof of non-existence (645 charts), testing a new chart against its
+nearby ones cost about 0.15 ms a chart in numpy calls on arrays of a few rows (a batched SVD,
+wrapped differences, einsums); here it is one call, which also returns the tangent
+coordinates of each centre in the other chart (the planes :meth:`.atlas.Atlas._clip_pair`
+cuts along).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..manifold.manifold import TWO_PI
+from ..model.jit import JIT, njit
+
+
+@njit(**JIT)
+def _cosine(basis_a, basis_b):
+    """Least singular value of basis_a^T basis_b (n, k) each: sqrt of the least eigenvalue."""
+    n, k = basis_a.shape
+    m = np.empty((k, k))
+    for i in range(k):
+        for j in range(k):
+            s = 0.0
+            for a in range(n):
+                s += basis_a[a, i] * basis_b[a, j]
+            m[i, j] = s
+    gram = np.empty((k, k))
+    for i in range(k):
+        for j in range(k):
+            s = 0.0
+            for a in range(k):
+                s += m[a, i] * m[a, j]
+            gram[i, j] = s
+    return np.sqrt(max(np.linalg.eigvalsh(gram)[0], 0.0))
+
+
+@njit(**JIT)
+def _wrap(value, periodic):
+    """Wrap a periodic coordinate's difference into [-pi, pi) (manifold.wrap_angles)."""
+    return (value + np.pi) % TWO_PI - np.pi if periodic else value
+
+
+@njit(**JIT)
+def _same_sheet(center, basis, centers, bases, periodic, epsilon, cos_max, mine, theirs, out):
+    n, k = basis.shape
+    to_other = np.empty(n)
+    to_mine = np.empty(n)
+    for e in range(centers.shape[0]):
+        for a in range(n):
+            to_other[a] = _wrap(centers[e, a] - center[a], periodic[a])
+            to_mine[a] = _wrap(center[a] - centers[e, a], periodic[a])
+        for j in range(k):
+            s = 0.0
+            t = 0.0
+            for a in range(n):
+                s += to_other[a] * basis[a, j]
+                t += to_mine[a] * bases[e, a, j]
+            mine[e, j] = s
+            theirs[e, j] = t
+        off_mine = 0.0
+        off_theirs = 0.0
+        for a in range(n):
+            r = to_other[a]
+            q = to_mine[a]
+            for j in range(k):
+                r -= mine[e, j] * basis[a, j]
+                q -= theirs[e, j] * bases[e, a, j]
+            off_mine += r * r
+            off_theirs += q * q
+        out[e] = (np.sqrt(off_mine) <= epsilon and np.sqrt(off_theirs) <= epsilon
+                  and _cosine(basis, bases[e]) >= cos_max)
+
+
+def tangent_cosine(basis_a: np.ndarray, basis_b: np.ndarray) -> float:
+    """Return the cosine of the largest principal angle between two tangent spaces (n, k)."""
+    return float(_cosine(np.ascontiguousarray(basis_a, dtype=np.float64),
+                         np.ascontiguousarray(basis_b, dtype=np.float64)))
+
+
+def same_sheet(center: np.ndarray, basis: np.ndarray, centers: np.ndarray, bases: np.ndarray,
+               periodic: np.ndarray, epsilon: float,
+               cos_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Tell for each chart (centres (E, n), bases (E, n, k)) whether it maps the sheet of one.
+
+    The one is centred at ``center`` with tangent ``basis`` (n, k); periodic coordinates
+    (n,) are wrapped.  Returns that mask (E,), phi of each centre in the one (E, k) and phi
+    of the one's centre in each (E, k).
+    """
+    edges, k = len(centers), basis.shape[1]
+    mine, theirs = np.empty((edges, k)), np.empty((edges, k))
+    out = np.empty(edges, dtype=np.bool_)
+    _same_sheet(*(np.ascontiguousarray(a, dtype=np.float64) for a in (center, basis, centers,
+                                                                      bases)),
+                np.ascontiguousarray(periodic, dtype=np.bool_), float(epsilon), float(cos_max),
+                mine, theirs, out)
+    return out, mine, theirs

@@ -1,6 +1,6 @@
 """The compiled batched LU solve (model/linalg.py) against numpy's LAPACK solve and det."""
 
-from cable_hexapod_planner.model.linalg import solve_many
+from cable_hexapod_planner.model.linalg import solve_many, transpose_product
 import numpy as np
 import pytest
 
@@ -47,3 +47,12 @@ def test_singular_or_non_finite_matrices_give_nan_rows_and_leave_the_others():
     assert det[1] == 0.0 and np.isnan(det[2]) and not np.isfinite(det[3])
     assert np.all(np.isnan(x[1:]))
     np.testing.assert_allclose(x[0], np.linalg.solve(a[0], b[0]), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize('n, p, q', [(1, 1, 1), (36, 6, 6), (32, 2, 3), (5, 4, 1)])
+def test_transpose_product_is_a_t_b(n, p, q):
+    rng = np.random.default_rng(n + p + q)
+    a, b = rng.normal(size=(n, p)), rng.normal(size=(n, q))
+    out = np.full((p, q), np.nan)
+    transpose_product(a, b, out)
+    np.testing.assert_allclose(out, a.T @ b, rtol=1e-12, atol=1e-12)

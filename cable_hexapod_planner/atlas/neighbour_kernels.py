@@ -17,26 +17,17 @@ import numpy as np
 
 from ..manifold.manifold import TWO_PI
 from ..model.jit import JIT, njit
+from ..model.linalg import transpose_product
 
 
 @njit(**JIT)
 def _cosine(basis_a, basis_b):
     """Least singular value of basis_a^T basis_b (n, k) each: sqrt of the least eigenvalue."""
-    n, k = basis_a.shape
+    k = basis_a.shape[1]
     m = np.empty((k, k))
-    for i in range(k):
-        for j in range(k):
-            s = 0.0
-            for a in range(n):
-                s += basis_a[a, i] * basis_b[a, j]
-            m[i, j] = s
     gram = np.empty((k, k))
-    for i in range(k):
-        for j in range(k):
-            s = 0.0
-            for a in range(k):
-                s += m[a, i] * m[a, j]
-            gram[i, j] = s
+    transpose_product(basis_a, basis_b, m)
+    transpose_product(m, m, gram)
     return np.sqrt(max(np.linalg.eigvalsh(gram)[0], 0.0))
 
 

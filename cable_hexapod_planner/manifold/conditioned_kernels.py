@@ -24,7 +24,7 @@ import numpy as np
 from ..model.jit import JIT, njit
 from ..model.kernels import (angle, constraint_arrays, constraint_pose, pose_margins,
                              RobotArrays, rotation)
-from ..model.linalg import lu_factor, lu_solve
+from ..model.linalg import lu_factor, lu_solve, transpose_product
 from ..model.robot import HexapodRobot
 
 
@@ -158,12 +158,8 @@ def _project(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind,
             return True, it, res, True
         if it == max_iter or not res < previous:
             break
+        transpose_product(basis, dx, lhs)
         for a in range(k):
-            for b in range(k):
-                s = 0.0
-                for j in range(n):
-                    s += basis[j, a] * dx[j, b]
-                lhs[a, b] = s
             step[a, 0] = -g[a]
         if lu_factor(lhs, piv) == 0.0:
             break

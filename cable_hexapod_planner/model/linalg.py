@@ -26,6 +26,17 @@ def cross3(a, b, out):
 
 
 @njit(**JIT)
+def transpose_product(a, b, out):
+    """Write a^T b of a (n, p) and b (n, q) into out (p, q), each sum in order of n."""
+    for i in range(a.shape[1]):
+        for j in range(b.shape[1]):
+            s = 0.0
+            for r in range(a.shape[0]):
+                s += a[r, i] * b[r, j]
+            out[i, j] = s
+
+
+@njit(**JIT)
 def lu_factor(a, piv):
     """In-place LU with partial pivoting of a square matrix; returns det(a) (0: singular)."""
     n = a.shape[0]

@@ -262,14 +262,11 @@ def test_tilt_torsion_distance_is_the_so3_distance_of_the_angles_matrices():
     assert np.shape(kernels.tilt_torsion_distance(a[0], b[0])) == ()
 
 
-def test_compiled_rotations_and_step_angles_match_the_numpy_orientation():
-    """R(tau) in batches of any leading shape; the angle of each step of a rotation sequence."""
+def test_compiled_step_angles_match_the_numpy_orientation():
+    """The angle of each step of a rotation sequence, steps of no rotation included."""
     rng = np.random.default_rng(13)
     tau = rng.uniform(-4.0, 4.0, (2, 150, 3))
-    rot = kernels.tilt_torsion_matrices(tau)
-    np.testing.assert_allclose(rot, tilt_torsion_to_matrix(tau), rtol=0.0, atol=1e-15)
-    assert kernels.tilt_torsion_matrices(tau[0, 0]).shape == (3, 3)
-    seq = rot.reshape(-1, 3, 3)
+    seq = tilt_torsion_to_matrix(tau).reshape(-1, 3, 3)
     seq[1::7] = seq[0::7][:len(seq[1::7])]                # steps of no rotation at all
     steps = kernels.step_angles(seq)
     np.testing.assert_allclose(steps, so3_distance(seq[:-1], seq[1:]), rtol=0.0, atol=1e-12)

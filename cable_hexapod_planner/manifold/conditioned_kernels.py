@@ -29,15 +29,21 @@ from ..model.robot import HexapodRobot
 
 
 class ManifoldArrays:
-    """The constants the kernels take, in their order: the robot's, then the manifold's."""
+    """
+    The constants the kernels take (``args``), in their order: the robot's, then the manifold's.
+
+    The constraint's ``kind`` and ``prm``, ``lam_scale`` and ``periodic`` are kept by name too.
+    """
 
     def __init__(self, robot: HexapodRobot, constraint, lam_scale: np.ndarray, rho: float,
                  ranges: np.ndarray, slack_weight: float, periodic: np.ndarray) -> None:
-        kind, prm = constraint_arrays(constraint)
+        kind, self.prm = constraint_arrays(constraint)
+        self.kind = np.int64(kind)
+        self.lam_scale = np.ascontiguousarray(lam_scale, dtype=np.float64)
+        self.periodic = np.ascontiguousarray(periodic, dtype=np.bool_)
         self.args = RobotArrays(robot).args + (
-            np.int64(kind), prm, np.ascontiguousarray(lam_scale, dtype=np.float64),
-            float(rho), np.ascontiguousarray(ranges, dtype=np.float64), float(slack_weight),
-            np.ascontiguousarray(periodic, dtype=np.bool_))
+            self.kind, self.prm, self.lam_scale, float(rho),
+            np.ascontiguousarray(ranges, dtype=np.float64), float(slack_weight), self.periodic)
 
 
 @njit(**JIT)
@@ -315,14 +321,13 @@ def edge_poses(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_step
     sample the translation [m] and the rotation angle [rad] of the step to the next sample of
     its segment (0 at a segment's last sample).
     """
-    *_, kind, prm, lam_scale, _, _, _, periodic = arrays.args
     xa = np.ascontiguousarray(xa, dtype=np.float64)
     xb = np.ascontiguousarray(xb, dtype=np.float64)
     counts = np.empty(len(xa), dtype=np.int64)
-    _edge_counts(periodic, xa, xb, float(edge_step), counts)
+    _edge_counts(arrays.periodic, xa, xb, float(edge_step), counts)
     n = int(counts.sum())
     p, rot = np.empty((n, 3)), np.empty((n, 3, 3))
     moved, turned = np.empty(n), np.empty(n)
-    _edge_poses(kind, prm, lam_scale, periodic, xa, xb, float(edge_step),
-                np.cumsum(counts) - counts, p, rot, moved, turned)
+    _edge_poses(arrays.kind, arrays.prm, arrays.lam_scale, arrays.periodic, xa, xb,
+                float(edge_step), np.cumsum(counts) - counts, p, rot, moved, turned)
     return p, rot, counts, moved, turned

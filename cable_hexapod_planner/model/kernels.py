@@ -173,22 +173,6 @@ def step_angles(rotations: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(**JIT)
-def _matrices(tau, out):
-    unused = np.empty((3, 3, 3))
-    for i in range(len(tau)):
-        rotation(tau[i], out[i], unused, False)
-
-
-def tilt_torsion_matrices(tau: np.ndarray) -> np.ndarray:
-    """Return R(tau) of tilt-and-torsion angles (..., 3): orientation.tilt_torsion_to_matrix."""
-    tau = np.asarray(tau, dtype=np.float64)
-    flat = np.ascontiguousarray(tau.reshape(-1, 3))
-    out = np.empty((len(flat), 3, 3))
-    _matrices(flat, out)
-    return out.reshape(tau.shape[:-1] + (3, 3))
-
-
 def tilt_torsion_distance(tau_a: np.ndarray, tau_b: np.ndarray) -> np.ndarray:
     """
     Return the rotation angle ||log(R_a^T R_b)|| between tilt-and-torsion angles (..., 3).

@@ -15,6 +15,7 @@ from cable_hexapod_planner.model.parameters import flatten
 from cable_hexapod_planner.planning import timing
 from cable_hexapod_planner.planning.trajectory_check import TrajectoryCheck
 from cable_hexapod_planner.ros import conversions as conv
+from cable_hexapod_planner.ros import interface as names
 from cable_hexapod_planner.ros import node as node_module
 from cable_hexapod_planner.ros.node import CableHexapodPlannerNode, ParameterError
 from nav_msgs.msg import Path as PathMsg
@@ -25,6 +26,7 @@ import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -348,6 +350,24 @@ def test_rerun_recording_of_the_node(tmp_path):
     assert {'/world/base/anchors', '/world/platform', '/world/cables', '/world/atlas/centres',
             '/plots/cable_length/cable_1', '/plots/tension/cable_6/max',
             '/world/wrench/ellipsoid'} <= entities
+
+
+def test_the_services_come_last_so_a_client_that_sees_them_finds_the_node_ready(tmp_path,
+                                                                               monkeypatch):
+    """A client that sees plan_path reads the parameters next: nothing may delay spin after."""
+    seen = []
+
+    def create_service(self, srv_type, name, *args, **kwargs):
+        seen.append((name, getattr(self, '_configuration', None) is not None,
+                     getattr(self, '_viz', None) is not None))
+        return Node.create_service(self, srv_type, name, *args, **kwargs)
+
+    monkeypatch.setattr(CableHexapodPlannerNode, 'create_service', create_service)
+    with harness('rerun.mode:=save', f'rerun.path:={tmp_path / "node.rrd"}'):
+        pass
+    ours = [s for s in seen if s[0] in (names.PLAN_PATH, names.CANCEL)]
+    assert [s[0] for s in ours] == [names.PLAN_PATH, names.CANCEL]
+    assert all(configured and viz for _, configured, viz in ours)
 
 
 def test_cancel_and_busy_during_a_long_plan(tmp_path):

@@ -35,6 +35,7 @@ from ..cli.main import OneLineParser
 from ..files.params_file import DEFAULT_CONFIG, shipped_config_path
 
 NODE_SCRIPT = 'cable-hexapod-planner-node'
+STARTUP_WAIT = 60.0   # [s] for the node to serve and answer its parameters
 
 
 def node_command(config: Path, rrd: Path) -> list[str]:
@@ -82,15 +83,15 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
     client = PlanClient(PLAN_SERVICE, node_name='cable_hexapod_main_job')
     rows: list[dict] = []
     try:
-        deadline = time.monotonic() + 60.0
+        deadline = time.monotonic() + STARTUP_WAIT
         while not client.wait_for_service(1.0):
             if node.poll() is not None:
                 return rows, f'the node exited with code {node.returncode} before serving'
             if time.monotonic() > deadline:
-                return rows, f'no service {PLAN_SERVICE} within 60 s'
-        remote = client.remote_config()
+                return rows, f'no service {PLAN_SERVICE} within {STARTUP_WAIT:g} s'
+        remote = client.remote_config(max(5.0, deadline - time.monotonic()))  # same start-up budget
         if remote is None:
-            return rows, "could not read the node's parameters"
+            return rows, f"could not read the node's parameters within {STARTUP_WAIT:g} s"
         config, frame = remote
         previous_found = False
         for a, b in zip(legs[:-1], legs[1:]):

@@ -163,6 +163,7 @@ class CableHexapodPlannerNode(Node):
         self._create_interfaces(configuration)
         self._ready = True
         self._apply(configuration)
+        self._create_services()   # last: a client that finds the service finds the node ready
         self.get_logger().info(
             f'planning for {configuration.config.robot.name} on '
             f"{self.get_parameter('constraint.type').value}: service "
@@ -292,12 +293,6 @@ class CableHexapodPlannerNode(Node):
         self._markers_pub = self.create_publisher(MarkerArray, names.MARKERS, names.LATCHED_QOS)
         self._trajectory_pub = self.create_publisher(JointTrajectory, names.JOINT_TRAJECTORY, 10)
         self._commands_pub = self.create_publisher(Float64MultiArray, names.COMMANDS, 10)
-        self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
-                                                 qos_profile=names.SERVICE_QOS,
-                                                 callback_group=self._plan_group)
-        self._cancel_service = self.create_service(Trigger, names.CANCEL, self._on_cancel,
-                                                   qos_profile=names.SERVICE_QOS,
-                                                   callback_group=self._control_group)
         self._status_name = f'{self.get_fully_qualified_name()}: plan_path'
         rerun = configuration.rerun
         if rerun['mode'] != 'off':
@@ -305,6 +300,14 @@ class CableHexapodPlannerNode(Node):
 
             self._viz = Visualizer.create(rerun['mode'], rerun['path'], rerun['url'])
         self.context.on_shutdown(self._cancel.set)
+
+    def _create_services(self) -> None:
+        self._plan_service = self.create_service(GetPlan, names.PLAN_PATH, self._on_plan_path,
+                                                 qos_profile=names.SERVICE_QOS,
+                                                 callback_group=self._plan_group)
+        self._cancel_service = self.create_service(Trigger, names.CANCEL, self._on_cancel,
+                                                   qos_profile=names.SERVICE_QOS,
+                                                   callback_group=self._control_group)
 
     def _configure_stream(self, rate: float) -> None:
         period = 1.0 / rate if rate > 0 else 0.0

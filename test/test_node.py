@@ -352,8 +352,8 @@ def test_rerun_recording_of_the_node(tmp_path):
             '/world/wrench/ellipsoid'} <= entities
 
 
-def test_the_services_come_last_so_a_client_that_sees_them_finds_the_node_ready(tmp_path,
-                                                                               monkeypatch):
+def test_services_come_last_so_a_client_that_sees_them_finds_the_node_ready(tmp_path,
+                                                                            monkeypatch):
     """A client that sees plan_path reads the parameters next: nothing may delay spin after."""
     seen = []
 

@@ -89,7 +89,7 @@ def _plan_legs(legs: list[str], timeout: float, node: subprocess.Popen) -> tuple
                 return rows, f'the node exited with code {node.returncode} before serving'
             if time.monotonic() > deadline:
                 return rows, f'no service {PLAN_SERVICE} within {STARTUP_WAIT:g} s'
-        remote = client.remote_config(max(5.0, deadline - time.monotonic()))  # same start-up budget
+        remote = client.remote_config(max(5.0, deadline - time.monotonic()))  # the same budget
         if remote is None:
             return rows, f"could not read the node's parameters within {STARTUP_WAIT:g} s"
         config, frame = remote

@@ -81,5 +81,10 @@ PIP=("$VENV/bin/python" -m pip --disable-pip-version-check --no-input)
 "${PIP[@]}" install --no-build-isolation --use-pep517 --no-deps -e "$ROOT" >>"$LOG" 2>&1 ||
     fail "pip install -e ."
 "${PIP[@]}" check >>"$LOG" 2>&1 || fail "pip check"
+# numba compiles the kernels on first use and caches them in the package's __pycache__: one
+# plan of the shipped default config, timed and checked, compiles every kernel the main job
+# calls (about 40 s), so that the node's first request is as fast as the next.
+"$VENV/bin/cable-hexapod-planner" plan --start q1 --goal q2 --output "$VENV/.warm_up_path.json" \
+    >>"$LOG" 2>&1 || fail "compiling the kernels (a plan of the default config)"
 
 want_stamp >"$STAMP"

@@ -175,6 +175,31 @@ def test_pose_rows_are_the_lifted_rows_without_their_margins(case):
     assert np.all(np.isfinite(rows[:, rest]))      # off the box too: the poses exist
 
 
+def test_interpolated_rows_are_the_direct_model_along_the_segment(case):
+    """
+    interpolate_rows (one compiled call) against Eqs. 1-9 at the constraint's poses.
+
+    The same points with the slack of the margins (feasibility.evaluate), the sides the signs
+    of det J, and NaN rows (side 0) where a margin is below the floor, beyond the segment too.
+    """
+    m, points = case
+    xa, xb = m.lift(points[0]), m.lift(points[-1])
+    ts = np.linspace(-1.0, 2.0, 121)
+    starts, ends = np.repeat(xa[None], len(ts), 0), np.repeat(xb[None], len(ts), 0)
+    lifted, side = m.interpolate_rows(starts, ends, ts)
+    lams = m.segment_params(starts, ends, ts)
+    p, tau = m.constraint.pose(lams)
+    ev = evaluate(m.robot, p, tilt_torsion_to_matrix(tau))
+    y = ev.margins / m.ranges
+    inside = ev.nonsingular & np.all(y >= m.margin_floor, axis=1)
+    assert inside.any() and not inside.all()
+    np.testing.assert_array_equal(side, np.where(inside, np.sign(ev.det_J), 0))
+    expected = m.pose_rows(lams[inside])
+    expected[:, m.blocks['slack']] = -m.slack_weight * np.log(y[inside])
+    np.testing.assert_allclose(lifted[inside], expected, rtol=1e-10, atol=1e-12)
+    assert np.all(np.isnan(lifted[~inside]))
+
+
 def test_rejects_bad_settings():
     robot, constraint, _ = CONFIGS['slice']
     with pytest.raises(ValueError, match='slack_weight'):

@@ -278,6 +278,60 @@ def edges_in_box(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_st
 
 
 @njit(**JIT)
+def _interpolate(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                 lam_scale, rho, ranges, weight, periodic, la, delta, ts, floor, x, side):
+    """Row b of x: the point of M over la[b] + ts[b] delta[b], side[b] its sign of det J."""
+    rows, k = la.shape
+    lam = np.empty(k)
+    p = np.empty(3)
+    tau = np.empty(3)
+    d_pose = np.empty((6, k))
+    margins = np.empty(24)
+    dmargins = np.empty((1, 1))
+    for b in range(rows):
+        for a in range(k):
+            lam[a] = la[b, a] + ts[b] * delta[b, a]
+        constraint_pose(kind, prm, lam, p, tau, d_pose)
+        det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
+                           p, tau, margins, dmargins, False)
+        inside = det != 0.0 and np.isfinite(det)
+        for i in range(24):
+            if not margins[i] / ranges[i] >= floor:
+                inside = False
+        side[b] = (1 if det > 0.0 else -1) if inside else 0
+        if not inside:
+            x[b, :] = np.nan
+            continue
+        for a in range(k):
+            x[b, a] = lam[a] * lam_scale[a]
+        for a in range(3):
+            x[b, k + a] = p[a] / rho
+            x[b, k + 3 + a] = tau[a]
+        for a in range(k + 6):
+            if periodic[a]:
+                x[b, a] = np.remainder(x[b, a] + np.pi, 2.0 * np.pi) - np.pi
+        for i in range(24):
+            x[b, k + 6 + i] = -weight * np.log(margins[i] / ranges[i])
+
+
+def interpolate_rows(arrays: ManifoldArrays, la: np.ndarray, delta: np.ndarray, ts: np.ndarray,
+                     floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the points of M over la + t delta, one row per t, and their sides.
+
+    la, delta (B, k): constraint parameters and steps in them (angles wrapped), ts (B,).  The
+    side of a point in the search box (every margin at least ``floor`` of its interval) is the
+    sign of det J; outside it the side is 0 and the row NaN.  One compiled call.
+    """
+    la = np.ascontiguousarray(la, dtype=np.float64)
+    x = np.empty((len(la), la.shape[1] + 30))
+    side = np.empty(len(la), dtype=np.int64)
+    _interpolate(*arrays.args, la, np.ascontiguousarray(delta, dtype=np.float64),
+                 np.ascontiguousarray(ts, dtype=np.float64), float(floor), x, side)
+    return x, side
+
+
+@njit(**JIT)
 def _edge_counts(periodic, xa, xb, edge_step, counts):
     delta = np.empty(xa.shape[1])
     for e in range(xa.shape[0]):

@@ -37,11 +37,11 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .conditioned_kernels import edge_poses, edges_in_box, lift_many, ManifoldArrays, project
+from .conditioned_kernels import (edge_poses, edges_in_box, interpolate_rows, lift_many,
+                                  ManifoldArrays, project)
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from ..model.constraints import ParametricConstraint
 from ..model.feasibility import margin_widths, margins_with_jacobian, N_MARGINS
-from ..model.kernels import margins_many, RobotArrays
 from ..model.robot import HexapodRobot, ModelError
 from ..settings import check
 
@@ -85,7 +85,6 @@ class ConditionedNavigationManifold(Manifold):
         self.upper[self.periodic] = np.inf
         self.upper[self.blocks['slack']] = self.slack_weight * -np.log(self.margin_floor)
         self.ranges = margin_widths(robot)
-        self._model = RobotArrays(robot)
         self._arrays = ManifoldArrays(robot, constraint, self.lam_scale, self.rho, self.ranges,
                                       self.slack_weight, self.periodic)
         self._recent: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -214,23 +213,6 @@ class ConditionedNavigationManifold(Manifold):
         points = self.interpolate_many(xa, xb, np.array([t]))
         return None if points is None else points[0]
 
-    def _assemble(self, lams: np.ndarray, p: np.ndarray, tau: np.ndarray,
-                  y: np.ndarray | None = None) -> np.ndarray:
-        """
-        Rows of x from lambda (B, k), the poses and the normalised margins y (B, 24) > 0.
-
-        Without y the slack block is NaN (:meth:`pose_rows`).
-        """
-        b = self.blocks
-        x = np.full((len(lams), self.ambient_dim), np.nan)
-        x[:, b['lam']] = lams * self.lam_scale
-        x[:, b['position']] = p / self.rho
-        x[:, b['angles']] = tau
-        x = wrap_angles(x, self.periodic)
-        if y is not None:
-            x[:, b['slack']] = -self.slack_weight * np.log(y)
-        return x
-
     def pose_rows(self, lams: np.ndarray) -> np.ndarray:
         """
         Return rows of x over lambda (B, k) as far as the poses give them: the slack block NaN.
@@ -239,7 +221,12 @@ class ConditionedNavigationManifold(Manifold):
         of M (:meth:`interpolate_rows` lifts them).
         """
         p, tau = self.constraint.pose(lams)
-        return self._assemble(lams, p, tau)
+        b = self.blocks
+        x = np.full((len(lams), self.ambient_dim), np.nan)
+        x[:, b['lam']] = lams * self.lam_scale
+        x[:, b['position']] = p / self.rho
+        x[:, b['angles']] = tau
+        return wrap_angles(x, self.periodic)
 
     def segment_params(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """
@@ -247,9 +234,14 @@ class ConditionedNavigationManifold(Manifold):
 
         xa and xb are points, or rows of points, one per t.
         """
-        la = self.params(xa)
-        delta = wrap_angles(self.params(xb) - la, np.asarray(self.constraint.param_periodic, bool))
+        la, delta = self._segment_steps(xa, xb)
         return la + np.asarray(ts, float)[:, None] * delta
+
+    def _segment_steps(self, xa: np.ndarray, xb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return lambda_a and lambda_b - lambda_a (angles wrapped) of points or rows of them."""
+        la = self.params(xa)
+        return la, wrap_angles(self.params(xb) - la,
+                               np.asarray(self.constraint.param_periodic, bool))
 
     def edge_poses(self, xa: np.ndarray, xb: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
@@ -274,15 +266,8 @@ class ConditionedNavigationManifold(Manifold):
         The side of a point in the search box (every margin at least the floor) is the sign
         of det J, which no path on M changes; outside it the side is 0 and the row NaN.
         """
-        lams = self.segment_params(xa, xb, ts)
-        p, tau = self.constraint.pose(lams)
-        margins, det = margins_many(self._model, p, tau)
-        y = margins / self.ranges
-        inside = np.all(y >= self.margin_floor, axis=1) & np.isfinite(det) & (det != 0.0)
-        side = np.where(inside, np.sign(det), 0.0).astype(int)
-        out = np.full((len(lams), self.ambient_dim), np.nan)
-        out[inside] = self._assemble(lams[inside], p[inside], tau[inside], y[inside])
-        return out, side
+        la, delta = self._segment_steps(xa, xb)
+        return interpolate_rows(self._arrays, la, delta, ts, self.margin_floor)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         """

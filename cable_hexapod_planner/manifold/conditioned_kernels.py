@@ -226,17 +226,32 @@ def _segment(xa, xb, periodic, edge_step, delta):
 
 
 @njit(**JIT)
+def _box_det(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm, ranges,
+             floor, lam, p, tau, d_pose, margins, unused):
+    """
+    Write the pose of lam into p, tau and its margins; return det J, 0.0 outside the box.
+
+    In the search box: J regular and every margin at least ``floor`` of its interval.
+    """
+    constraint_pose(kind, prm, lam, p, tau, d_pose)
+    det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
+                       margins, unused, False)
+    if not np.isfinite(det):
+        return 0.0
+    for j in range(24):
+        if not margins[j] / ranges[j] >= floor:
+            return 0.0
+    return det
+
+
+@njit(**JIT)
 def _edges_in_box(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
                   lam_scale, rho, ranges, weight, periodic, xa, xb, edge_step, floor, out):
     """out[e]: the segment xa[e] -> xb[e] in the scaled lambda is in the search box."""
     edges, k = xa.shape
-    lam = np.empty(k)
-    delta = np.empty(k)
-    p = np.empty(3)
-    tau = np.empty(3)
-    d_pose = np.empty((6, k))
-    margins = np.empty(24)
-    dmargins = np.empty((1, 1))
+    lam, delta = np.empty(k), np.empty(k)
+    p, tau, d_pose, margins = np.empty(3), np.empty(3), np.empty((6, k)), np.empty(24)
+    unused = np.empty((1, 1))
     for e in range(edges):
         count = _segment(xa[e], xb[e], periodic, edge_step, delta)
         ok = True
@@ -245,19 +260,12 @@ def _edges_in_box(base, plat, f_min, f_max, d_min, d_max, center, factor, load, 
             t = i / (count - 1)
             for a in range(k):
                 lam[a] = (xa[e, a] + t * delta[a]) / lam_scale[a]
-            constraint_pose(kind, prm, lam, p, tau, d_pose)
-            det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
-                               p, tau, margins, dmargins, False)
+            det = _box_det(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind,
+                           prm, ranges, floor, lam, p, tau, d_pose, margins, unused)
             if det == 0.0 or (sign != 0.0 and (det > 0.0) != (sign > 0.0)):
                 ok = False
                 break
             sign = det
-            for j in range(24):
-                if not margins[j] / ranges[j] >= floor:
-                    ok = False
-                    break
-            if not ok:
-                break
         out[e] = ok
 
 
@@ -283,23 +291,15 @@ def _interpolate(base, plat, f_min, f_max, d_min, d_max, center, factor, load, k
     """Row b of x: the point of M over la[b] + ts[b] delta[b], side[b] its sign of det J."""
     rows, k = la.shape
     lam = np.empty(k)
-    p = np.empty(3)
-    tau = np.empty(3)
-    d_pose = np.empty((6, k))
-    margins = np.empty(24)
-    dmargins = np.empty((1, 1))
+    p, tau, d_pose, margins = np.empty(3), np.empty(3), np.empty((6, k)), np.empty(24)
+    unused = np.empty((1, 1))
     for b in range(rows):
         for a in range(k):
             lam[a] = la[b, a] + ts[b] * delta[b, a]
-        constraint_pose(kind, prm, lam, p, tau, d_pose)
-        det = pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load,
-                           p, tau, margins, dmargins, False)
-        inside = det != 0.0 and np.isfinite(det)
-        for i in range(24):
-            if not margins[i] / ranges[i] >= floor:
-                inside = False
-        side[b] = (1 if det > 0.0 else -1) if inside else 0
-        if not inside:
+        det = _box_det(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind,
+                       prm, ranges, floor, lam, p, tau, d_pose, margins, unused)
+        side[b] = 0 if det == 0.0 else (1 if det > 0.0 else -1)
+        if det == 0.0:
             x[b, :] = np.nan
             continue
         for a in range(k):

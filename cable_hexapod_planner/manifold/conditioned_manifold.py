@@ -261,7 +261,7 @@ class ConditionedNavigationManifold(Manifold):
     def interpolate_rows(self, xa: np.ndarray, xb: np.ndarray,
                          ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return the points of M over lam_a + t (lam_b - lam_a), row by row, vectorised.
+        Return the points of M over lam_a + t (lam_b - lam_a), row by row, in one compiled call.
 
         The side of a point in the search box (every margin at least the floor) is the sign
         of det J, which no path on M changes; outside it the side is 0 and the row NaN.

@@ -1,6 +1,6 @@
-"""The compiled batched LU solve (model/linalg.py) against numpy's LAPACK solve and det."""
+"""The compiled linear algebra (model/linalg.py) against numpy's LAPACK solve, det and QR."""
 
-from cable_hexapod_planner.model.linalg import solve_many, transpose_product
+from cable_hexapod_planner.model.linalg import orthonormal_columns, solve_many, transpose_product
 import numpy as np
 import pytest
 
@@ -56,3 +56,15 @@ def test_transpose_product_is_a_t_b(n, p, q):
     out = np.full((p, q), np.nan)
     transpose_product(a, b, out)
     np.testing.assert_allclose(out, a.T @ b, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize('k', [1, 2, 3, 6])
+def test_orthonormal_columns_are_numpys_qr(k):
+    """The tangent bases of the atlas: Q of numpy's reduced QR, orthonormal, spanning a."""
+    rng = np.random.default_rng(k)
+    a = rng.standard_normal((26 + 2 * k, k)) * rng.uniform(0.01, 100.0, size=k)
+    q = orthonormal_columns(a)
+    np.testing.assert_allclose(q, np.linalg.qr(a)[0], rtol=0.0, atol=1e-13)
+    np.testing.assert_allclose(q.T @ q, np.eye(k), atol=1e-13)
+    np.testing.assert_allclose(q @ (q.T @ a), a, atol=1e-11 * np.abs(a).max())
+    np.testing.assert_array_equal(orthonormal_columns(np.asfortranarray(a)), q)

@@ -42,6 +42,7 @@ from .conditioned_kernels import (edge_poses, edges_in_box, interpolate_rows, li
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from ..model.constraints import ParametricConstraint
 from ..model.feasibility import margin_widths, margins_with_jacobian, N_MARGINS
+from ..model.linalg import orthonormal_columns
 from ..model.robot import HexapodRobot, ModelError
 from ..settings import check
 
@@ -184,8 +185,7 @@ class ConditionedNavigationManifold(Manifold):
         out = self.lift_with_jacobian(self.params(x))
         if out is None:
             return super().tangent_basis(x)
-        q, _ = np.linalg.qr(out[1])
-        return q
+        return orthonormal_columns(out[1])
 
     def project(self, center: np.ndarray, basis: np.ndarray, u: np.ndarray, tol: float = 1e-10,
                 max_iter: int = 30, max_step: float = np.inf) -> Projection:

@@ -8,6 +8,7 @@ in a compiled loop, gives its determinant from the same factors, and solves for 
 right-hand side.  :func:`lu_factor` and :func:`lu_solve` are the kernels' own building blocks
 (one matrix, in place), and :func:`cross3` their cross product.  The algorithm is LAPACK's
 (getrf: partial pivoting), so results agree with numpy's to rounding.
+:func:`orthonormal_columns` is the QR of one tangent matrix, for the atlas's chart bases.
 """
 
 from __future__ import annotations
@@ -118,3 +119,19 @@ def solve_many(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     det = np.empty(len(mats))
     _solve_many(mats, x, det)
     return x.reshape(lead + (n, m)), det.reshape(lead)
+
+
+@njit(**JIT)
+def _orthonormal_columns(a):
+    q, _ = np.linalg.qr(a)
+    return q
+
+
+def orthonormal_columns(a: np.ndarray) -> np.ndarray:
+    """
+    Return Q of the reduced QR of a (n, k), n >= k: orthonormal columns spanning a's.
+
+    numba's ``np.linalg.qr`` (LAPACK's Householder geqrf / orgqr) in one compiled call,
+    without numpy's per-call overhead (about 22 -> 2 us for a 32 x 2 tangent matrix).
+    """
+    return _orthonormal_columns(np.ascontiguousarray(a, dtype=np.float64))

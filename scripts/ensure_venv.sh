@@ -83,8 +83,10 @@ PIP=("$VENV/bin/python" -m pip --disable-pip-version-check --no-input)
 "${PIP[@]}" check >>"$LOG" 2>&1 || fail "pip check"
 # numba compiles the kernels on first use and caches them in the package's __pycache__: one
 # plan of the shipped default config, timed and checked, compiles every kernel the main job
-# calls (about 40 s), so that the node's first request is as fast as the next.
+# calls (about 40 s), so that the node's first request is as fast as the next.  Only a speed-up:
+# if it fails, the kernels compile on first use and the tests say what is wrong.
 "$VENV/bin/cable-hexapod-planner" plan --start q1 --goal q2 --output "$VENV/.warm_up_path.json" \
-    >>"$LOG" 2>&1 || fail "compiling the kernels (a plan of the default config)"
+    >>"$LOG" 2>&1 ||
+    echo "ensure_venv: warning: the plan that compiles the kernels failed (see $LOG)" >&2
 
 want_stamp >"$STAMP"

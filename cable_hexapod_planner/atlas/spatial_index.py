@@ -41,9 +41,10 @@ class SpatialIndex:
     def insert(self, item: int, x: np.ndarray) -> None:
         """Store item at point x."""
         key = self._key(x)
-        items = self.cells.get(tuple(key))
+        cell = tuple(key.tolist())       # Python ints: hashed and compared without numpy
+        items = self.cells.get(cell)
         if items is None:
-            items = self.cells[tuple(key)] = []
+            items = self.cells[cell] = []
             if len(self._lists) == len(self._occupied):
                 self._occupied = np.vstack([self._occupied, np.empty_like(self._occupied)])
             self._occupied[len(self._lists)] = key
@@ -67,7 +68,7 @@ class SpatialIndex:
         keys = np.where(self.periodic, keys % np.maximum(self.counts, 1), keys)
         seen: set[tuple[int, ...]] = set()
         out: list[int] = []
-        for key in map(tuple, keys):
+        for key in map(tuple, keys.tolist()):
             if key in seen:
                 continue
             seen.add(key)

@@ -347,6 +347,24 @@ def test_periodic_points_across_the_wrap_have_small_tangent_coordinates():
     assert atlas.chart_covering(other) is chart
 
 
+@pytest.mark.parametrize('shape', [(31,), (40, 31), (3, 4, 31)])
+def test_wrapped_differences_are_the_floor_modulo_of_their_periodic_coordinates(shape):
+    """wrap_angles and difference (one compiled call) against numpy, row and column major."""
+    rng = np.random.default_rng(len(shape))
+    periodic = np.zeros(31, dtype=bool)
+    periodic[[2, 3, 30]] = True
+    x, y = rng.uniform(-20.0, 20.0, shape), rng.uniform(-20.0, 20.0, 31)
+    expected = x - y
+    expected[..., periodic] = np.remainder(expected[..., periodic] + np.pi, 2 * np.pi) - np.pi
+    m = AngleCircle()
+    m.periodic = periodic
+    for rows in (x, np.asfortranarray(x)):
+        np.testing.assert_array_equal(m.difference(rows, y), expected)
+        np.testing.assert_array_equal(wrap_angles(rows - y, periodic), expected)
+    assert np.all((expected[..., periodic] >= -np.pi) & (expected[..., periodic] < np.pi))
+    np.testing.assert_array_equal(expected[..., ~periodic], (x - y)[..., ~periodic])
+
+
 def test_plane_chart_maps_are_exact():
     m = Plane(normal=(1.0, -2.0, 0.5), offset=0.7)
     c = m.normal * m.offset

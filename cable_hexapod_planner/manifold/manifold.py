@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.jit import JIT, njit
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -30,14 +32,23 @@ class Projection:
 
 def wrap_angles(delta: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """Wrap the periodic components of a difference vector into [-pi, pi)."""
-    return _wrapped(np.array(delta, dtype=float, copy=True), periodic)
+    return _wrapped(np.array(delta, dtype=float, copy=True, order='C'), periodic)
 
 
 def _wrapped(out: np.ndarray, periodic: np.ndarray) -> np.ndarray:
-    """Wrap the periodic components of ``out`` in place; returns it."""
+    """Wrap the periodic components of ``out`` (C-contiguous, made by the caller) in place."""
     if periodic.any():
-        out[..., periodic] = np.remainder(out[..., periodic] + np.pi, TWO_PI) - np.pi
+        _wrap_rows(out.reshape(-1, out.shape[-1]), periodic)
     return out
+
+
+@njit(**JIT)
+def _wrap_rows(rows, periodic):
+    """Wrap the periodic columns of rows (m, n) in place into [-pi, pi) (one compiled call)."""
+    for i in range(rows.shape[0]):
+        for j in range(rows.shape[1]):
+            if periodic[j]:
+                rows[i, j] = np.remainder(rows[i, j] + np.pi, TWO_PI) - np.pi
 
 
 class Layout:
@@ -116,7 +127,7 @@ class Manifold(ABC):
 
     def difference(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Return x - y with periodic coordinates wrapped into [-pi, pi)."""
-        return _wrapped(np.subtract(x, y, dtype=float), self.periodic)
+        return _wrapped(np.subtract(x, y, dtype=float, order='C'), self.periodic)
 
     def normalize(self, x: np.ndarray) -> np.ndarray:
         """Return the representative of x with periodic coordinates in [-pi, pi)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -259,10 +260,11 @@ class Atlas:
         if not outside.any():
             chart.expanded = True
             return None
-        if toward is None or not np.linalg.norm(toward) > 0.0:
+        length = 0.0 if toward is None else math.sqrt(toward @ toward)  # np.linalg.norm's
+        if not length > 0.0:
             score = norms
         else:
-            score = (vertices @ toward) / (norms * np.linalg.norm(toward))
+            score = (vertices @ toward) / (norms * length)
         i = int(np.argmax(np.where(outside, score, -np.inf)))
         direction = vertices[i] / norms[i]
         new = self._step(chart, direction, should_stop)

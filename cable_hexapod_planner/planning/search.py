@@ -151,8 +151,8 @@ def best_first_search(
     def may_cover_goal(i: int) -> bool:
         if i < len(near):
             return bool(near[i])
-        return bool(np.linalg.norm(atlas.manifold.difference(atlas.charts[i].center, goal))
-                    <= reach)
+        gap = atlas.manifold.difference(atlas.charts[i].center, goal)
+        return math.sqrt(gap @ gap) <= reach        # np.linalg.norm's sum, without its overhead
 
     def h(i: int) -> float:
         if goal is None:

@@ -363,6 +363,8 @@ def test_wrapped_differences_are_the_floor_modulo_of_their_periodic_coordinates(
         np.testing.assert_array_equal(wrap_angles(rows - y, periodic), expected)
     assert np.all((expected[..., periodic] >= -np.pi) & (expected[..., periodic] < np.pi))
     np.testing.assert_array_equal(expected[..., ~periodic], (x - y)[..., ~periodic])
+    with pytest.raises(ValueError, match='periodic flags'):
+        wrap_angles(x[..., :30], periodic)
 
 
 def test_plane_chart_maps_are_exact():

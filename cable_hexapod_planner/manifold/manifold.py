@@ -37,6 +37,8 @@ def wrap_angles(delta: np.ndarray, periodic: np.ndarray) -> np.ndarray:
 
 def _wrapped(out: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """Wrap the periodic components of ``out`` (C-contiguous, made by the caller) in place."""
+    if periodic.shape != out.shape[-1:]:    # the compiled loop reads periodic unchecked
+        raise ValueError(f'{len(periodic)} periodic flags for vectors of {out.shape[-1:]}')
     if periodic.any():
         _wrap_rows(out.reshape(-1, out.shape[-1]), periodic)
     return out

@@ -17,6 +17,7 @@ import numpy as np
 
 from .collision_geometry import Prism
 from .jit import JIT, njit
+from .kernels import pose_cables
 
 #: squared length [m^2] below which a segment counts as a point (as collision_geometry)
 _EPS_LENGTH2 = 1e-24
@@ -187,17 +188,11 @@ def _self_distances(p, rot, anchors, base, pair_i, pair_j, shared_base, shared_p
     cables, pairs = anchors.shape[0], len(pair_i)
     vec = np.empty((1, cables, 3))
     length = np.empty((1, cables))
+    u = np.empty((cables, 3))
     between = np.empty((1, pairs))
     body = np.empty((1, cables))
     for n in range(p.shape[0]):
-        for k in range(cables):
-            s = 0.0
-            for a in range(3):
-                v = (p[n, a] + rot[n, a, 0] * anchors[k, 0] + rot[n, a, 1] * anchors[k, 1]
-                     + rot[n, a, 2] * anchors[k, 2]) - base[k, a]
-                vec[0, k, a] = v
-                s += v * v
-            length[0, k] = np.sqrt(s)
+        pose_cables(p[n], rot[n], base, anchors, vec[0], length[0], u)
         if cable_cable:
             _cable_cable(base, vec, length, pair_i, pair_j, shared_base, shared_platform,
                          exclusion, between)
@@ -262,21 +257,15 @@ class SelfDistances:
 @njit(**JIT)
 def _pose_state(p, rot, anchors, base, pair_i, pair_j, shared_base, base_gaps, platform_gaps,
                 ray_sign, length, sine, near, reach):
+    d = np.empty((anchors.shape[0], 3))
     u = np.empty((anchors.shape[0], 3))
     for n in range(p.shape[0]):
+        pose_cables(p[n], rot[n], base, anchors, d, length[n], u)
         far = 0.0
         for k in range(anchors.shape[0]):
-            s = 0.0
             dist = 0.0
             for a in range(3):
-                v = p[n, a] + rot[n, a, 0] * anchors[k, 0] + rot[n, a, 1] * anchors[k, 1] \
-                    + rot[n, a, 2] * anchors[k, 2] - base[k, a]
-                u[k, a] = v
-                s += v * v
                 dist += (base[k, a] - p[n, a]) ** 2
-            length[n, k] = np.sqrt(s)
-            for a in range(3):
-                u[k, a] /= length[n, k]
             far = max(far, np.sqrt(dist))
         reach[n] = far
         for m in range(len(pair_i)):

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..manifold.manifold import TWO_PI
+from ..manifold.manifold import wrap_scalar
 from ..model.jit import JIT, njit
 from ..model.linalg import transpose_product
 
@@ -32,20 +32,16 @@ def _cosine(basis_a, basis_b):
 
 
 @njit(**JIT)
-def _wrap(value, periodic):
-    """Wrap a periodic coordinate's difference into [-pi, pi) (manifold.wrap_angles)."""
-    return (value + np.pi) % TWO_PI - np.pi if periodic else value
-
-
-@njit(**JIT)
 def _same_sheet(center, basis, centers, bases, periodic, epsilon, cos_max, mine, theirs, out):
     n, k = basis.shape
     to_other = np.empty(n)
     to_mine = np.empty(n)
     for e in range(centers.shape[0]):
         for a in range(n):
-            to_other[a] = _wrap(centers[e, a] - center[a], periodic[a])
-            to_mine[a] = _wrap(center[a] - centers[e, a], periodic[a])
+            to_other[a] = centers[e, a] - center[a]
+            to_mine[a] = center[a] - centers[e, a]
+            if periodic[a]:
+                to_other[a], to_mine[a] = wrap_scalar(to_other[a]), wrap_scalar(to_mine[a])
         for j in range(k):
             s = 0.0
             t = 0.0

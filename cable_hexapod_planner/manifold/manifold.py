@@ -16,8 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.jit import JIT, njit
-
-TWO_PI = 2.0 * np.pi
+from ..model.orientation import TWO_PI
 
 
 @dataclass(frozen=True)
@@ -45,12 +44,18 @@ def _wrapped(out: np.ndarray, periodic: np.ndarray) -> np.ndarray:
 
 
 @njit(**JIT)
+def wrap_scalar(value):
+    """Return one angle wrapped into [-pi, pi): orientation.wrap_angle, compiled for kernels."""
+    return np.remainder(value + np.pi, TWO_PI) - np.pi
+
+
+@njit(**JIT)
 def _wrap_rows(rows, periodic):
     """Wrap the periodic columns of rows (m, n) in place into [-pi, pi) (one compiled call)."""
     for i in range(rows.shape[0]):
         for j in range(rows.shape[1]):
             if periodic[j]:
-                rows[i, j] = np.remainder(rows[i, j] + np.pi, TWO_PI) - np.pi
+                rows[i, j] = wrap_scalar(rows[i, j])
 
 
 class Layout:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .manifold import wrap_scalar
 from ..model.jit import JIT, njit
 from ..model.kernels import (angle, constraint_arrays, constraint_pose, pose_margins,
                              RobotArrays, rotation)
@@ -47,6 +48,26 @@ class ManifoldArrays:
 
 
 @njit(**JIT)
+def _point(lam, p, tau, margins, lam_scale, rho, ranges, weight, periodic, good, x):
+    """
+    Write the point x (n,) over lam with pose (p, tau) and its margins (angles wrapped).
+
+    x = (lam * scale, p / rho, tau, -w log(margins / ranges)); the slack is 0 unless ``good``.
+    """
+    k = lam.shape[0]
+    for j in range(k):
+        x[j] = lam[j] * lam_scale[j]
+    for a in range(3):
+        x[k + a] = p[a] / rho
+        x[k + 3 + a] = tau[a]
+    for i in range(24):
+        x[k + 6 + i] = -weight * np.log(margins[i] / ranges[i]) if good else 0.0
+    for j in range(x.shape[0]):
+        if periodic[j]:
+            x[j] = wrap_scalar(x[j])
+
+
+@njit(**JIT)
 def _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm, lam_scale,
           rho, ranges, weight, periodic, lam, x, dx):
     """Write X(lam) into x (n,) and dX/dlam into dx (n, k); True if lam is on M."""
@@ -63,16 +84,7 @@ def _lift(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, pr
     for i in range(24):
         if not margins[i] > 0.0:
             good = False
-    for j in range(k):
-        x[j] = lam[j] * lam_scale[j]
-    for a in range(3):
-        x[k + a] = p[a] / rho
-        x[k + 3 + a] = tau[a]
-    for i in range(24):
-        x[k + 6 + i] = -weight * np.log(margins[i] / ranges[i]) if good else 0.0
-    for j in range(x.shape[0]):
-        if periodic[j]:
-            x[j] = (x[j] + np.pi) % (2.0 * np.pi) - np.pi
+    _point(lam, p, tau, margins, lam_scale, rho, ranges, weight, periodic, good, x)
     dx[:, :] = 0.0
     for j in range(k):
         dx[j, j] = lam_scale[j]
@@ -156,7 +168,7 @@ def _project(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind,
             for j in range(n):
                 d = x[j] - x_c[j]
                 if periodic[j]:
-                    d = (d + np.pi) % (2.0 * np.pi) - np.pi
+                    d = wrap_scalar(d)
                 s += basis[j, a] * d
             g[a] = s
             res = max(res, abs(s))
@@ -219,7 +231,7 @@ def _segment(xa, xb, periodic, edge_step, delta):
     for a in range(xa.shape[0]):
         d = xb[a] - xa[a]
         if periodic[a]:
-            d = (d + np.pi) % (2.0 * np.pi) - np.pi
+            d = wrap_scalar(d)
         delta[a] = d
         length += d * d
     return int(np.ceil(np.sqrt(length) / edge_step)) + 2
@@ -302,16 +314,7 @@ def _interpolate(base, plat, f_min, f_max, d_min, d_max, center, factor, load, k
         if det == 0.0:
             x[b, :] = np.nan
             continue
-        for a in range(k):
-            x[b, a] = lam[a] * lam_scale[a]
-        for a in range(3):
-            x[b, k + a] = p[a] / rho
-            x[b, k + 3 + a] = tau[a]
-        for a in range(k + 6):
-            if periodic[a]:
-                x[b, a] = np.remainder(x[b, a] + np.pi, 2.0 * np.pi) - np.pi
-        for i in range(24):
-            x[b, k + 6 + i] = -weight * np.log(margins[i] / ranges[i])
+        _point(lam, p, tau, margins, lam_scale, rho, ranges, weight, periodic, True, x[b])
 
 
 def interpolate_rows(arrays: ManifoldArrays, la: np.ndarray, delta: np.ndarray, ts: np.ndarray,

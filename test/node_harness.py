@@ -80,14 +80,22 @@ class Harness:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.tester.create_subscription(PathMsg, f'{NODE}/path', self.paths.append, latched)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
         assert self.wait(self.plan_client.service_is_ready, 10.0)
         assert self.wait(lambda: self.tester.count_publishers(f'{NODE}/plan_status') > 0, 10.0)
 
+    def _spin(self):
+        while not self.stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
     def close(self):
+        # the spin loop ends before the executor shuts down: a task finishing in spin_once
+        # after shutdown would schedule its callbacks on an executor without a guard
+        self.stop.set()
+        self.thread.join(10.0)
         self.executor.shutdown(timeout_sec=10.0)
-        self.thread.join(10.0)  # spin() has returned before the context goes away
         self.node.destroy_node()
         self.tester.destroy_node()
         rclpy.shutdown(context=self.context)

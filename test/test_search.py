@@ -758,6 +758,49 @@ def test_forbidden_transitions_are_never_taken_and_the_search_goes_round_them():
     assert none.status is SearchStatus.NO_PATH
 
 
+def hashed_ban(xa, xb):
+    """Forbid about a third of the transitions, the same both ways (a hash of the two points)."""
+    ka, kb = sorted((xa.tobytes(), xb.tobytes()))
+    return zlib.crc32(ka + kb) % 3 != 0
+
+
+def test_edges_are_checked_lazily_and_astar_stays_optimal_over_the_allowed_ones():
+    """
+    Check only the edges charts are settled over, each once, and stay optimal.
+
+    A* returns the cheapest path over the allowed edges of the graph it built (Dijkstra, every
+    edge checked first).
+    """
+    asked = []
+
+    def counted(xa, xb):
+        asked.append((xa.tobytes(), xb.tobytes()))
+        return hashed_ban(xa, xb)
+
+    goal = on_sphere(2.5)
+    atlas, _, out = search(Sphere(2), NORTH, goal, CheckedCost(GREAT_CIRCLE, counted),
+                           Strategy.ASTAR, r=0.15)
+    assert out.status is SearchStatus.FOUND
+    pts = waypoints(atlas, out, NORTH, goal)
+    assert all(hashed_ban(a, b) for a, b in zip(pts[1:-1], pts[2:]))
+    best = graph_optimum(atlas, 0, goal, CheckedCost(GREAT_CIRCLE, hashed_ban))
+    assert out.cost == pytest.approx(best, rel=1e-12), (out.cost, best)
+    edges = sum(len(c.neighbours) for c in atlas.charts)
+    assert len(set(asked)) == len(asked) < edges / 3, (len(asked), edges)
+
+
+@pytest.mark.parametrize('strategy', ALL)
+def test_no_strategy_settles_a_chart_over_a_forbidden_edge(strategy):
+    goal = on_sphere(2.5)
+    atlas, _, out = search(Sphere(2), NORTH, goal, CheckedCost(GREAT_CIRCLE, hashed_ban),
+                           strategy, r=0.15)
+    assert out.status is SearchStatus.FOUND
+    assert_valid_chain(atlas, out, NORTH, goal)
+    pts = waypoints(atlas, out, NORTH, goal)
+    assert all(hashed_ban(a, b) for a, b in zip(pts[1:-1], pts[2:]))
+    assert out.cost == pytest.approx(chain_cost(atlas, out, NORTH, goal, GREAT_CIRCLE), rel=1e-12)
+
+
 def test_cost_along_a_curve_is_the_sum_over_its_samples():
     rng = np.random.default_rng(7)
     points = rng.normal(size=(40, 3))

@@ -358,10 +358,11 @@ class CollisionGuard:
     :class:`MotionBatch`, sampled at the step the edges' feasibility is checked at;
     ``siblings(x)`` the points x has edges to (the neighbours of the chart centred there).  An
     edge is certified together with the other unknown edges of its start and of the points new
-    to the guard among its start's neighbours (charts just created, whose edges the search
-    relaxes next), in one batch.  Verdicts are kept per pair
-    of points (both ways), margins and pose states per point: an edge is certified once however
-    often the search relaxes it, a point evaluated once.
+    to the guard among its start's neighbours (charts just created, whose edges the search is
+    likely to check next), in one batch: one batch a call costs less than a call an edge, though
+    the search checks only the edges it settles charts over.  Verdicts are kept per pair of
+    points (both ways), margins and pose states per point: an edge is certified once however
+    often the search asks, a point evaluated once.
     """
 
     def __init__(self, model: CollisionModel,

@@ -98,7 +98,7 @@ class Planner:
 
         The atlas is kept: it charts the wrench-feasible C-space and knows nothing of
         collisions.  The collision verdicts of its edges are dropped and found again when the
-        search next relaxes them.
+        search next checks them.
         """
         self.collision = collision
         self._memos.pop('edge costs', None)     # they hold the old model's verdicts

@@ -7,6 +7,8 @@ it).  A* and breadth-first expand a popped chart completely (all its neighbours 
 edges are relaxed); Greedy Best-First grows one chart at a time, in the direction of the goal,
 and puts the chart back while its boundary is still open, so it walks towards the goal and
 backs up only when blocked.  All three end with "no path" only when every chart is closed.
+Edges are checked lazily (Lazy A*): a chart is settled over its cheapest offer that the cost
+allows, and only the edges charts are settled over are checked.
 The goal is a virtual node, reached from a chart that covers it and connects to it on M.
 Without a goal, the search charts the whole connected component of the start (``cover``).
 Cancellation and the deadline are checked inside the loop, between chart expansions.
@@ -121,11 +123,16 @@ def best_first_search(
     Search the atlas from ``start`` towards ``goal``, expanding charts when ``grow``.
 
     A transition that ``cost`` does not allow (an infinite cost: it collides, or the planner
-    could not draw it) is never taken.  ``edge_costs`` memoises c(x_i, x_j) between chart
-    centres, infinite for a transition not allowed, across searches of one atlas with one cost
-    (the caller keeps it as long as both and their checks, and writes the transitions it forbids
-    later into it); the metric of a chart's new edges is computed in one vectorised call, and
-    each of them then asks ``cost.allowed``.  A chart over the goal with no usable leg to it
+    could not draw it) is never taken.  Edges are checked lazily: relaxing an edge offers its
+    end the cost through it (the metric of a chart's new edges in one vectorised call), and a
+    chart popped from the queue asks ``cost.allowed`` of its cheapest offer only, then of the
+    next if that one is forbidden (and goes back in the queue at the priority of the offer it
+    took).  A chart is thus settled over its cheapest allowed edge, as with every edge checked
+    first, and A* stays optimal on the graph it builds, but only the edges the search settles
+    charts over are checked.  ``edge_costs`` memoises c(x_i, x_j) between chart centres of the
+    checked edges, infinite for a transition not allowed, across searches of one atlas with one
+    cost (the caller keeps it as long as both and their checks, and writes the transitions it
+    forbids later into it).  A chart over the goal with no usable leg to it
     makes the search add a chart at the goal itself (once), whose edges it searches.  With
     ``goal`` None there is no goal: h is 0 and the search ends when the component of the start
     is exhausted (NO_PATH), or with its budget.
@@ -133,9 +140,12 @@ def best_first_search(
     memo = {} if edge_costs is None else edge_costs
     strategy = Strategy.parse(strategy)
     tie = itertools.count()
-    g: dict[int, float] = {start.index: 0.0}
+    g: dict[int, float] = {start.index: 0.0}      # over checked edges (a settled chart's)
     hops: dict[int, int] = {start.index: 0}
     parent: dict[int, int] = {}
+    offers: dict[int, list[tuple[float, int, int, int]]] = {}   # (g, tie, parent, hops) heaps
+    bound: dict[int, float] = {}                  # the cheapest offer a chart was queued for
+    metric: dict[tuple[int, int], float] = {}     # steps of edges not checked yet
     closed: set[int] = set()
     near_goal: set[int] = set()
     goal_checked: set[int] = set()
@@ -162,26 +172,62 @@ def best_first_search(
         return h_cache[i]
 
     def relax_all(i: int, js: list[int]) -> None:
-        """Relax the allowed edges from chart i to charts js (their costs from the memo)."""
-        todo = [j for j in js if (i, j) not in memo]
+        """Offer charts js the edges from chart i (not checked yet unless memoised)."""
+        todo = [j for j in js if (i, j) not in memo and (i, j) not in metric]
         if todo:
-            centre = atlas.charts[i].center
-            steps = cost.unchecked.many(centre, atlas.centers[todo]).tolist()
-            memo.update(((i, j), step if cost.allowed(centre, atlas.charts[j].center) else np.inf)
-                        for j, step in zip(todo, steps))
-        _relax(g, hops, parent, heap, tie, priority, i, js, [memo[(i, j)] for j in js])
+            steps = cost.unchecked.many(atlas.charts[i].center, atlas.centers[todo]).tolist()
+            metric.update(zip([(i, j) for j in todo], steps))
+        relax(i, js, [memo[(i, j)] if (i, j) in memo else metric[(i, j)] for j in js])
 
-    def relax(i: int, j: int, step: float) -> None:
-        _relax(g, hops, parent, heap, tie, priority, i, [j], [step])
+    def relax(i: int, js: list[int], steps: list[float]) -> None:
+        """Offer js[k] the edge i -> js[k] of cost steps[k] (infinite: a forbidden one)."""
+        g_i, hop = g[i], hops[i] + 1
+        for j, step in zip(js, steps):
+            candidate = g_i + step
+            if candidate < math.inf:
+                heapq.heappush(offers.setdefault(j, []), (candidate, next(tie), i, hop))
+                if candidate < bound.get(j, math.inf):
+                    bound[j] = candidate
+                    heapq.heappush(heap, (priority(j, candidate, hop), next(tie), j))
 
-    def priority(i: int, g_i: float) -> float:
+    def allowed(i: int, j: int) -> bool:
+        """Check the edge i -> j once (the last leg to the goal was checked when offered)."""
+        if j == GOAL:
+            return True
+        if (i, j) not in memo:
+            ok = cost.allowed(atlas.charts[i].center, atlas.charts[j].center)
+            memo[(i, j)] = metric.pop((i, j)) if ok else np.inf
+        return memo[(i, j)] < math.inf
+
+    def settle(j: int, popped: float) -> bool:
+        """
+        Settle chart j over its cheapest allowed offer, when popped at that offer's priority.
+
+        False: j has no allowed offer yet, or goes back in the queue at its cheapest allowed
+        offer's priority (its cheaper offers were forbidden).
+        """
+        pending = offers.get(j, [])
+        while pending and not allowed(pending[0][2], j):
+            heapq.heappop(pending)
+        if not pending:
+            bound.pop(j, None)
+            return False
+        g_j, _, i, hop = pending[0]
+        if priority(j, g_j, hop) > popped:
+            bound[j] = g_j
+            heapq.heappush(heap, (priority(j, g_j, hop), next(tie), j))
+            return False
+        g[j], parent[j], hops[j] = g_j, i, hop
+        return True
+
+    def priority(i: int, g_i: float, hop: int) -> float:
         if strategy is Strategy.ASTAR:
             return g_i + (0.0 if i == GOAL else h(i))
         if strategy is Strategy.GBF:
             return 0.0 if i == GOAL else h(i)
-        return float(hops.get(i, 0))
+        return float(hop)
 
-    heap = [(priority(start.index, 0.0), next(tie), start.index)]
+    heap = [(priority(start.index, 0.0, 0), next(tie), start.index)]
     best_h = h(start.index)
     expanded = 0
     last_report = time.monotonic()
@@ -198,7 +244,9 @@ def best_first_search(
         if limits.progress is not None and now - last_report >= limits.progress_period:
             limits.progress(len(atlas), best_h)
             last_report = now
-        _, _, i = heapq.heappop(heap)
+        popped, _, i = heapq.heappop(heap)
+        if i in closed or (i != start.index and not settle(i, popped)):
+            continue
         if i == GOAL:
             chain = [parent[GOAL]]
             while chain[-1] in parent:
@@ -206,8 +254,6 @@ def best_first_search(
             chain.reverse()
             return SearchOutcome(SearchStatus.FOUND, f'path through {len(chain)} charts',
                                  chain, g[GOAL], expanded, 0.0, parent[GOAL] not in near_goal)
-        if i in closed:
-            continue
         chart = atlas.charts[i]
         best_h = min(best_h, h(i))
         if goal is not None and i not in goal_checked:
@@ -215,9 +261,9 @@ def best_first_search(
             step = (cost(chart.center, goal) if may_cover_goal(i)
                     and reaches_goal(atlas, chart, goal) else np.inf)
             if math.isfinite(step):
-                relax(i, GOAL, step)
+                relax(i, [GOAL], [step])
             elif limits.goal_tolerance > 0.0 and h(i) <= limits.goal_tolerance:
-                relax(i, GOAL, 0.0)     # the path ends at this chart's centre
+                relax(i, [GOAL], [0.0])     # the path ends at this chart's centre
                 near_goal.add(i)
             elif (grow and goal_chart is None and may_cover_goal(i)
                   and chart.covers(atlas.manifold, goal, atlas.params.epsilon)):
@@ -235,7 +281,7 @@ def best_first_search(
                     one = atlas.expand_once(chart, toward=toward, should_stop=limits.cancelled)
                     created = [] if one is None else [one]
                     if not chart.expanded:
-                        heapq.heappush(heap, (priority(i, g[i]), next(tie), i))
+                        heapq.heappush(heap, (priority(i, g[i], hops[i]), next(tie), i))
                 else:
                     created = atlas.expand(chart, limits.cancelled)
             except AtlasInterrupted:
@@ -266,16 +312,3 @@ def best_first_search(
                        f'no path: the connected component of the start is exhausted '
                        f'({len(atlas)} charts)')
     return outcome(SearchStatus.NO_PATH, 'goal not connected within the kept atlas')
-
-
-def _relax(g, hops, parent, heap, tie, priority, i: int, js: list[int],
-           steps: list[float]) -> None:
-    """Edges i -> js[k] of cost steps[k] (an infinite cost is a forbidden transition)."""
-    g_i, hop = g[i], hops[i] + 1
-    for j, step in zip(js, steps):
-        candidate = g_i + step
-        if candidate < g.get(j, math.inf):
-            g[j] = candidate
-            hops[j] = hop
-            parent[j] = i
-            heapq.heappush(heap, (priority(j, candidate), next(tie), j))

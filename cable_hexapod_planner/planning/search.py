@@ -140,11 +140,11 @@ def best_first_search(
     memo = {} if edge_costs is None else edge_costs
     strategy = Strategy.parse(strategy)
     tie = itertools.count()
-    g: dict[int, float] = {start.index: 0.0}      # over checked edges (a settled chart's)
+    g: dict[int, float] = {start.index: 0.0}      # over checked edges only
     hops: dict[int, int] = {start.index: 0}
     parent: dict[int, int] = {}
-    offers: dict[int, list[tuple[float, int, int, int]]] = {}   # (g, tie, parent, hops) heaps
-    bound: dict[int, float] = {}                  # the cheapest offer a chart was queued for
+    offers: dict[int, list[tuple[float, int, int, int]]] = {}   # unchecked: (g, tie, from, hops)
+    bound: dict[int, float] = {}                  # the cheapest cost a chart was queued at
     metric: dict[tuple[int, int], float] = {}     # steps of edges not checked yet
     closed: set[int] = set()
     near_goal: set[int] = set()
@@ -172,52 +172,61 @@ def best_first_search(
         return h_cache[i]
 
     def relax_all(i: int, js: list[int]) -> None:
-        """Offer charts js the edges from chart i (not checked yet unless memoised)."""
-        todo = [j for j in js if (i, j) not in memo and (i, j) not in metric]
+        """Relax the edges from chart i to charts js: checked ones from the memo, others offered."""
+        steps = [memo.get((i, j)) for j in js]
+        if None not in steps:       # all checked (a kept atlas)
+            relax(i, js, steps)
+            return
+        todo = [j for j, step in zip(js, steps) if step is None and (i, j) not in metric]
         if todo:
-            steps = cost.unchecked.many(atlas.charts[i].center, atlas.centers[todo]).tolist()
-            metric.update(zip([(i, j) for j in todo], steps))
-        relax(i, js, [memo[(i, j)] if (i, j) in memo else metric[(i, j)] for j in js])
+            metric.update(zip([(i, j) for j in todo], cost.unchecked.many(
+                atlas.charts[i].center, atlas.centers[todo]).tolist()))
+        relax(i, js, [metric[(i, j)] if step is None else step for j, step in zip(js, steps)],
+              [step is not None for step in steps])
 
-    def relax(i: int, js: list[int], steps: list[float]) -> None:
-        """Offer js[k] the edge i -> js[k] of cost steps[k] (infinite: a forbidden one)."""
+    def relax(i: int, js: list[int], steps: list[float],
+              checked: list[bool] | None = None) -> None:
+        """
+        Relax the edges i -> js[k] of cost steps[k] (infinite: a forbidden one).
+
+        A checked edge (all of them when ``checked`` is None) lowers g at once; an unchecked
+        one is offered, checked only when its end is popped (:func:`settle`).  Either queues
+        its end if it is its cheapest yet.
+        """
         g_i, hop = g[i], hops[i] + 1
-        for j, step in zip(js, steps):
+        for j, step, ok in zip(js, steps, checked or itertools.repeat(True)):
             candidate = g_i + step
-            if candidate < math.inf:
+            if not candidate < g.get(j, math.inf):
+                continue
+            if ok:
+                g[j], hops[j], parent[j] = candidate, hop, i
+            else:
                 heapq.heappush(offers.setdefault(j, []), (candidate, next(tie), i, hop))
-                if candidate < bound.get(j, math.inf):
-                    bound[j] = candidate
-                    heapq.heappush(heap, (priority(j, candidate, hop), next(tie), j))
-
-    def allowed(i: int, j: int) -> bool:
-        """Check the edge i -> j once (the last leg to the goal was checked when offered)."""
-        if j == GOAL:
-            return True
-        if (i, j) not in memo:
-            ok = cost.allowed(atlas.charts[i].center, atlas.charts[j].center)
-            memo[(i, j)] = metric.pop((i, j)) if ok else np.inf
-        return memo[(i, j)] < math.inf
+            if candidate < bound.get(j, math.inf):
+                bound[j] = candidate
+                heapq.heappush(heap, (priority(j, candidate, hop), next(tie), j))
 
     def settle(j: int, popped: float) -> bool:
         """
-        Settle chart j over its cheapest allowed offer, when popped at that offer's priority.
+        Check the offers to chart j cheaper than its g, cheapest first, until one is allowed.
 
-        False: j has no allowed offer yet, or goes back in the queue at its cheapest allowed
-        offer's priority (its cheaper offers were forbidden).
+        True when j is then reached at the priority it was popped at; False when it is not
+        reached yet, or goes back in the queue at its g (its cheaper offers were forbidden).
         """
         pending = offers.get(j, [])
-        while pending and not allowed(pending[0][2], j):
-            heapq.heappop(pending)
-        if not pending:
+        while pending and pending[0][0] < g.get(j, math.inf):
+            candidate, _, i, hop = heapq.heappop(pending)
+            ok = cost.allowed(atlas.charts[i].center, atlas.charts[j].center)
+            memo[(i, j)] = metric.pop((i, j)) if ok else np.inf
+            if ok:
+                g[j], hops[j], parent[j] = candidate, hop, i
+        if j not in g:
             bound.pop(j, None)
             return False
-        g_j, _, i, hop = pending[0]
-        if priority(j, g_j, hop) > popped:
-            bound[j] = g_j
-            heapq.heappush(heap, (priority(j, g_j, hop), next(tie), j))
+        if priority(j, g[j], hops[j]) > popped:
+            bound[j] = g[j]
+            heapq.heappush(heap, (priority(j, g[j], hops[j]), next(tie), j))
             return False
-        g[j], parent[j], hops[j] = g_j, i, hop
         return True
 
     def priority(i: int, g_i: float, hop: int) -> float:

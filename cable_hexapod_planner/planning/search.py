@@ -172,7 +172,7 @@ def best_first_search(
         return h_cache[i]
 
     def relax_all(i: int, js: list[int]) -> None:
-        """Relax the edges from chart i to charts js: checked ones from the memo, others offered."""
+        """Relax the edges from chart i to js: checked ones from the memo, others offered."""
         steps = [memo.get((i, j)) for j in js]
         if None not in steps:       # all checked (a kept atlas)
             relax(i, js, steps)

@@ -22,7 +22,7 @@ from analytic_manifolds import (AngleCircle, atlas_parameters, Circle, Hyperbolo
                                 Plane, random_sphere_points, Sphere, Torus, WavyTorus)
 from cable_hexapod_planner.atlas.atlas import Atlas, AtlasParameters
 from cable_hexapod_planner.atlas.chart import covered_by
-from cable_hexapod_planner.atlas.neighbour_kernels import same_sheet, tangent_cosine
+from cable_hexapod_planner.atlas.neighbour_kernels import near, same_sheet, tangent_cosine
 from cable_hexapod_planner.manifold.manifold import wrap_angles
 from cable_hexapod_planner.planning.costs import EuclideanCost
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
@@ -721,6 +721,22 @@ def test_nearby_equals_a_brute_force_scan(nearby_cases, case):
             assert set(got) == want, (x, d)
             hits += len(want)
     assert hits > 0
+
+
+def test_near_keeps_every_row_within_the_distance_and_drops_only_rows_beyond_it():
+    """The compiled thinning of the grid's candidates is conservative, periodic columns too."""
+    rng = np.random.default_rng(12)
+    periodic = np.array([True, False, True, False, False])
+    centers = rng.uniform(-4.0, 4.0, (400, 5))
+    x = rng.uniform(-1.0, 1.0, 5)
+    gaps = np.linalg.norm(wrap_angles(centers - x, periodic), axis=1)
+    d = float(np.sort(gaps)[40])                      # a row exactly at the distance
+    ids = rng.permutation(400)[:300]
+    kept = near(centers, ids, x, periodic, d)
+    assert set(kept.tolist()) <= set(ids.tolist()) and len(kept) < len(ids)
+    assert {i for i in ids.tolist() if gaps[i] <= d} <= set(kept.tolist())
+    assert np.all(gaps[np.setdiff1d(ids, kept)] > d)
+    assert near(centers, ids[:0], x, periodic, d).shape == (0,)
 
 
 def test_nearby_finds_charts_across_the_periodic_wrap():

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .chart import Chart, covered_by
-from .neighbour_kernels import same_sheet, tangent_cosine
+from .neighbour_kernels import near, same_sheet, tangent_cosine
 from .polytope import Ledger, Polytope
 from .spatial_index import SpatialIndex
 from .. import settings
@@ -143,7 +143,8 @@ class Atlas:
 
     def nearby(self, x: np.ndarray, distance: float) -> list[Chart]:
         """Charts whose centre is within ``distance`` of x."""
-        ids = np.asarray(self.index.candidates(x, distance), dtype=int)
+        ids = near(self._centers, np.asarray(self.index.candidates(x, distance), dtype=int),
+                   x, self.manifold.periodic, distance)
         if ids.size == 0:
             return []
         gaps = np.linalg.norm(self.manifold.difference(self._centers[ids], x), axis=1)
@@ -154,7 +155,8 @@ class Atlas:
         Return the nearest chart whose ball covers x and whose centre connects to x, or None.
 
         Connected means the manifold's ``connects``: a chart across a thin infeasible strip
-        covers x without reaching it.
+        covers x without reaching it.  The nearest covering chart is tried first, and the
+        others (nearest first) only if it does not connect: usually one segment is checked.
         """
         charts = self.nearby(x, self.params.radius + 1e-12)
         charts = [c for c, ok in zip(charts, covered_by(self.manifold, charts, x,
@@ -162,11 +164,14 @@ class Atlas:
         if not charts:
             return None
         centres = np.array([c.center for c in charts])
-        ok = self.manifold.connects_many(centres, np.repeat(x[None], len(centres), axis=0))
-        if not ok.any():
-            return None
-        gaps = np.linalg.norm(self.manifold.difference(centres[ok], x), axis=1)
-        return [c for c, k in zip(charts, ok) if k][int(np.argmin(gaps))]
+        order = np.argsort(np.linalg.norm(self.manifold.difference(centres, x), axis=1),
+                           kind='stable')
+        for tried in (order[:1], order[1:]):
+            ok = self.manifold.connects_many(centres[tried],
+                                             np.repeat(x[None], len(tried), axis=0))
+            if ok.any():
+                return charts[int(tried[np.argmax(ok)])]
+        return None
 
     def _linkable(self, chart: Chart, others: list[Chart], parent: Chart | None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -8,7 +8,8 @@ Profiled on the slice's proof of non-existence (645 charts), testing a new chart
 nearby ones cost about 0.15 ms a chart in numpy calls on arrays of a few rows (a batched SVD,
 wrapped differences, einsums); here it is one call, which also returns the tangent
 coordinates of each centre in the other chart (the planes :meth:`.atlas.Atlas._clip_pair`
-cuts along).
+cuts along).  Finding the charts near a point, the grid's candidates (a superset, often tens of
+times the answer) are thinned in one call too, before numpy's exact distances.
 """
 
 from __future__ import annotations
@@ -88,3 +89,38 @@ def same_sheet(center: np.ndarray, basis: np.ndarray, centers: np.ndarray, bases
                 np.ascontiguousarray(periodic, dtype=np.bool_), float(epsilon), float(cos_max),
                 mine, theirs, out)
     return out, mine, theirs
+
+
+@njit(**JIT)
+def _near(centers, ids, x, periodic, bound, out):
+    count = 0
+    for i in ids:
+        total = 0.0
+        for a in range(x.shape[0]):
+            d = centers[i, a] - x[a]
+            if periodic[a]:
+                d = wrap_scalar(d)
+            total += d * d
+            if total > bound:
+                break
+        if total <= bound:
+            out[count] = i
+            count += 1
+    return count
+
+
+def near(centers: np.ndarray, ids: np.ndarray, x: np.ndarray, periodic: np.ndarray,
+         distance: float) -> np.ndarray:
+    """
+    Return the ids (rows of centers) whose centre may be within ``distance`` of x.
+
+    Conservative: a row is dropped only when its wrapped squared distance exceeds distance^2
+    by a relative 1e-9 (summed in another order than numpy's norm), so the exact test that
+    follows decides every row near the bound.
+    """
+    out = np.empty(len(ids), dtype=np.int64)
+    count = _near(centers, np.ascontiguousarray(ids, dtype=np.int64),
+                  np.ascontiguousarray(x, dtype=np.float64),
+                  np.ascontiguousarray(periodic, dtype=np.bool_),
+                  float(distance) ** 2 * (1.0 + 1e-9), out)
+    return out[:count]

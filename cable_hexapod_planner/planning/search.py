@@ -171,6 +171,16 @@ def best_first_search(
             h_cache[i] = cost.heuristic(atlas.charts[i].center, goal)
         return h_cache[i]
 
+    if strategy is Strategy.ASTAR:
+        def priority(i: int, g_i: float, hop: int) -> float:
+            return g_i + (0.0 if i == GOAL else h(i))
+    elif strategy is Strategy.GBF:
+        def priority(i: int, g_i: float, hop: int) -> float:
+            return 0.0 if i == GOAL else h(i)
+    else:
+        def priority(i: int, g_i: float, hop: int) -> float:
+            return float(hop)
+
     def relax_all(i: int, js: list[int]) -> None:
         """Relax the edges from chart i to js: checked ones from the memo, others offered."""
         steps = [memo.get((i, j)) for j in js]
@@ -228,13 +238,6 @@ def best_first_search(
             heapq.heappush(heap, (priority(j, g[j], hops[j]), next(tie), j))
             return False
         return True
-
-    def priority(i: int, g_i: float, hop: int) -> float:
-        if strategy is Strategy.ASTAR:
-            return g_i + (0.0 if i == GOAL else h(i))
-        if strategy is Strategy.GBF:
-            return 0.0 if i == GOAL else h(i)
-        return float(hop)
 
     heap = [(priority(start.index, 0.0, 0), next(tie), start.index)]
     best_h = h(start.index)

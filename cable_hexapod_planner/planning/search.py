@@ -226,16 +226,19 @@ def best_first_search(
         pending = offers.get(j, [])
         while pending and pending[0][0] < g.get(j, math.inf):
             candidate, _, i, hop = heapq.heappop(pending)
-            ok = cost.allowed(atlas.charts[i].center, atlas.charts[j].center)
-            memo[(i, j)] = metric.pop((i, j)) if ok else np.inf
-            if ok:
+            if (i, j) not in memo:      # an edge offered twice (from a re-popped chart) once
+                step = metric.pop((i, j))
+                ok = cost.allowed(atlas.charts[i].center, atlas.charts[j].center)
+                memo[(i, j)] = step if ok else np.inf
+            if memo[(i, j)] < math.inf:
                 g[j], hops[j], parent[j] = candidate, hop, i
         if j not in g:
             bound.pop(j, None)
             return False
-        if priority(j, g[j], hops[j]) > popped:
+        at = priority(j, g[j], hops[j])
+        if at > popped:
             bound[j] = g[j]
-            heapq.heappush(heap, (priority(j, g[j], hops[j]), next(tie), j))
+            heapq.heappush(heap, (at, next(tie), j))
             return False
         return True
 

@@ -32,7 +32,7 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
     python_requires='>=3.10',
-    install_requires=['numpy', 'scipy', 'numba', 'pyyaml', 'matplotlib', 'toppra'],
+    install_requires=['numpy', 'scipy', 'numba', 'pyyaml', 'matplotlib'],
     zip_safe=False,
     maintainer='cable_hexapod_planner maintainers',
     maintainer_email='maintainer@example.com',

@@ -17,7 +17,7 @@ Per path: durations, the worst dynamic tension margin of each (the smallest of f
 f_max - f - v over the motion, and of the nominal f alone), what the quasi-static replay
 violates, and the time to parameterise (median and minimum over the repeats of this process's
 CPU time, which the other jobs of a shared machine disturb less than the wall clock, and the
-median wall clock; toppra imported beforehand).  Limits: ``configured`` those of the shipped
+median wall clock).  Limits: ``configured`` those of the shipped
 configs (estimates, see there), ``today`` the placeholders before issue 10 (0.1 m/s,
 0.25 m/s^2).
 """
@@ -38,7 +38,6 @@ from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.model.dynamics import PlatformDynamics
 from cable_hexapod_planner.model.feasibility import MARGIN_NAMES
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
-from cable_hexapod_planner.planning.time_optimal import toppra_classes
 from cable_hexapod_planner.planning.timing import time_and_check, time_path, TimedPath
 from cable_hexapod_planner.planning.trajectory import TrajectoryLimits
 import numpy as np
@@ -132,8 +131,8 @@ def run_row(row: tuple, limits_override: dict, repeats: int) -> dict:
                          'parameterise_cpu_ms_min': 1e3 * min(cpu),
                          'parameterise_wall_ms_median': 1e3 * statistics.median(wall),
                          'iterations': timed.timing.stats.get('iterations'),
-                         'toppra_ms': [1e3 * x for x in
-                                       timed.timing.stats.get('toppra_seconds', [])]},
+                         'topp_ra_ms': [1e3 * x for x in
+                                        timed.timing.stats.get('topp_ra_seconds', [])]},
     }
     if timed.check is not None:
         out['time_optimal'].update(check_cpu_ms=1e3 * check_cpu)
@@ -177,7 +176,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--json', type=Path, default=Path('bench/timing.json'))
     parser.add_argument('--limits', choices=('configured', 'today', 'both'), default='both')
     args = parser.parse_args(argv)
-    toppra_classes()  # import toppra (about a second) outside the measurements
     sets = {'configured': {}, 'today': TODAY}
     chosen = list(sets) if args.limits == 'both' else [args.limits]
     doc, ok = {'today': TODAY, 'goal': {'samples': GOAL_SAMPLES, 'ms': GOAL_MS}}, True

@@ -14,15 +14,15 @@ from cable_hexapod_planner.planning.path_limits import (canonical_coefficients, 
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.pose_spline import angular_rates, cable_jet
-from cable_hexapod_planner.planning.stage_rows import binding_rows
 from cable_hexapod_planner.planning.status import ServiceStatus, TimingStatus
-from cable_hexapod_planner.planning.time_optimal import (QUINTIC_TOLERANCE,
-                                                         time_optimal_trajectory, toppra_classes)
+from cable_hexapod_planner.planning.time_optimal import QUINTIC_TOLERANCE, time_optimal_trajectory
 from cable_hexapod_planner.planning.timing import time_and_check, time_path
+from cable_hexapod_planner.planning.topp_ra import path_velocities
 from cable_hexapod_planner.planning.trajectory import hermite, TrajectoryLimits
 from cable_hexapod_planner.planning.trajectory_check import check_trajectory
 import numpy as np
 import pytest
+from toppra_reference import duration, toppra_velocities
 
 ROBOT1 = load_config(shipped_config_path('robot1_slice'))
 ROBOT2 = load_config(shipped_config_path('robot2_sphere'))
@@ -429,43 +429,25 @@ def _stage_rows(result, cfg, body, reserve_seed):
     return rows, canonical_coefficients(rows), c, xbound
 
 
-@pytest.mark.parametrize('name', ['q2-q3', 'r1'])
-def test_binding_rows_describe_the_same_stage_polygons(timed, name):
-    """Every (u, x) of the box is feasible for the binding rows exactly when for all rows."""
-    cfg = {'q2-q3': ROBOT2, 'r1': ROBOT1}[name]
-    body = {'q2-q3': BODY2, 'r1': BODY1}[name]
-    _, (a, b), c, xbound = _stage_rows(timed[name], cfg, body, 6)
-    a2, b2, c2 = binding_rows(a, b, c, xbound)
-    assert a2.shape[1] < a.shape[1] / 4     # most rows are implied by the others
-    rng = np.random.default_rng(7)
-    for i in range(len(a)):
-        # the polygon is bounded in u by the winch accelerations: sample around it
-        u_span = 2.0 * np.max(np.abs(c[i]) / np.maximum(np.abs(a[i]), 1e-12))
-        u = rng.uniform(-u_span, u_span, 400)
-        x = rng.uniform(0.0, xbound[i, 1], 400)
-        full = a[i] * u[:, None] + b[i] * x[:, None] + c[i]
-        kept = a2[i] * u[:, None] + b2[i] * x[:, None] + c2[i]
-        scale = (np.abs(a[i] * u[:, None]) + np.abs(b[i] * x[:, None]) + np.abs(c[i])).max(1)
-        clear = np.abs(full.max(axis=1)) > 1e-8 * scale       # not on the boundary
-        np.testing.assert_array_equal((full.max(axis=1) <= 0)[clear],
-                                      (kept.max(axis=1) <= 0)[clear])
+@pytest.mark.parametrize('name,reserve_seed', [('q2-q3', 6), ('r1', 9), ('q1-q2', 4)])
+def test_topp_ra_gives_toppras_velocities_on_the_planned_paths(timed, name, reserve_seed):
+    """
+    The package's TOPP-RA against toppra 0.6.10 (seidel) on the same rows, reserves at random.
 
-
-def test_toppra_gives_the_same_velocities_with_the_binding_rows_alone(timed):
-    """TOPP-RA's s' over all rows and over the binding ones: the same optimum."""
-    result = timed['r1']
-    rows, (a, b), c, xbound = _stage_rows(result, ROBOT1, BODY1, 9)
-    tp = toppra_classes()
-    lpath = tp['path'](ROBOT1.robot, result.spline)
-
-    def solve(a, b, c):
-        blocks = [tp['block'](a[:, k:k + 12], b[:, k:k + 12], c[:, k:k + 12],
-                              xbound if k == 0 else None) for k in range(0, a.shape[1], 12)]
-        algo = tp['algorithm'].TOPPRA(blocks, lpath, gridpoints=result.spline.knots,
-                                      solver_wrapper='seidel',
-                                      parametrizer='ParametrizeConstAccel')
-        return algo.compute_parameterization(0.0, 0.0)[1]
-
-    full, kept = solve(a, b, c), solve(*binding_rows(a, b, c, xbound))
-    assert np.all(np.isfinite(full)) and full.max() > 0.0
-    np.testing.assert_allclose(kept, full, rtol=1e-9, atol=1e-12)
+    The same duration within 1e-3 and s' within 1e-3 of its peak (toppra shrinks s'^2 by
+    0.9999 per stage, and its LP tolerances let it pass the paths' near-stops at s' ~ 1e-4
+    where ours stops: a few 1e-4 s), and every row holds at its stages.
+    """
+    cfg, body = {'q2-q3': (ROBOT2, BODY2), 'q1-q2': (ROBOT2, BODY2), 'r1': (ROBOT1, BODY1)}[name]
+    rows, (a, b), c, xbound = _stage_rows(timed[name], cfg, body, reserve_seed)
+    grid = rows.s[::8]
+    ours = path_velocities(a, b, c, xbound[:, 1], np.diff(grid))
+    theirs = toppra_velocities(a, b, c, xbound[:, 1], grid)
+    assert ours is not None and np.all(np.isfinite(theirs)) and ours.max() > 0.0
+    assert duration(grid, ours) == pytest.approx(duration(grid, theirs), rel=1e-3)
+    np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-3 * ours.max())
+    x = ours * ours
+    u = np.diff(x) / (2.0 * np.diff(grid))
+    value = a[:-1] * u[:, None] + b[:-1] * x[:-1, None] + c[:-1]
+    scale = np.abs(a[:-1] * u[:, None]) + np.abs(b[:-1] * x[:-1, None]) + np.abs(c[:-1])
+    assert np.all(value <= 1e-6 * scale) and np.all(x <= xbound[:, 1] * (1 + 1e-12))

@@ -26,8 +26,8 @@ CORE = ('model', 'manifold', 'atlas', 'planning')
 ADAPTERS = ('ros', 'cli', 'viz', 'files')
 #: outside libraries and the only subpackage allowed to import each
 OWNERS = {'rclpy': 'ros', 'rerun': 'viz', 'matplotlib': 'viz', 'yaml': 'files'}
-#: outside libraries the core loads on first use only, and the one module that may import each
-LAZY = {'toppra': f'{PACKAGE}.planning.time_optimal'}
+#: the references of the tests and benches, which no module of the package imports
+REFERENCES = ('toppra', 'ompl')
 #: the compiler of the core's kernels, and the one module that may import it
 COMPILER = ('numba', f'{PACKAGE}.model.jit')
 #: ROS message and client packages: the ros adapter's alone
@@ -116,7 +116,7 @@ def test_loading_a_layer_pulls_in_no_outside_library(layers, allowed):
     """
     names = [dotted for sub, dotted, _ in MODULES
              if sub in layers and not dotted.endswith('__main__')]
-    watched = [lib for lib in (*OWNERS, *LAZY) if lib not in allowed]
+    watched = [lib for lib in (*OWNERS, *REFERENCES) if lib not in allowed]
     code = (
         'import importlib, sys\n'
         f'for name in {names!r}:\n'
@@ -131,46 +131,9 @@ def test_loading_a_layer_pulls_in_no_outside_library(layers, allowed):
     assert proc.stdout.strip().splitlines()[-1] == '[]'
 
 
-def _top_level_imports(path: Path) -> set[str]:
-    """Return the absolute modules a file imports outside any function (at load time)."""
-    tree = ast.parse(path.read_text())
-    functions = [f for f in ast.walk(tree)
-                 if isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef))]
-    nested = {id(n) for f in functions for n in ast.walk(f)}
-    found = set()
-    for node in ast.walk(tree):
-        if id(node) in nested:
-            continue
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and not node.level:
-            found.add(node.module)
-    return found
-
-
-@pytest.mark.parametrize('library,owner', sorted(LAZY.items()))
-def test_a_lazy_dependency_is_imported_by_one_module_inside_a_function(library, owner):
+@pytest.mark.parametrize('library', REFERENCES)
+def test_no_module_of_the_package_imports_a_reference(library):
     users = sorted(dotted for _, dotted, path in MODULES
                    if any(n == library or n.startswith(library + '.')
                           for n in _imports(dotted, path)))
-    assert users == [owner]
-    path = next(path for _, dotted, path in MODULES if dotted == owner)
-    assert not any(n == library or n.startswith(library + '.')
-                   for n in _top_level_imports(path)), f'{owner} imports {library} at load time'
-
-
-def test_the_first_time_optimal_timing_loads_toppra():
-    """What the lazy import costs, said honestly: toppra, and with it matplotlib.pyplot."""
-    code = (
-        'import sys\n'
-        'from cable_hexapod_planner.planning import time_optimal\n'
-        "before = 'toppra' in sys.modules\n"
-        'time_optimal.toppra_classes()\n'
-        "print(before, 'toppra' in sys.modules, 'matplotlib.pyplot' in sys.modules)\n"
-    )
-    env = dict(os.environ, MPLBACKEND='Agg',
-               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
-    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                          env=env, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ['False', 'True', 'True']
+    assert not users

@@ -1,15 +1,13 @@
 """
-Time-optimal, wrench-feasible timing of a planned path with TOPP-RA (toppra 0.6.10).
+Time-optimal, wrench-feasible timing of a planned path with TOPP-RA (:mod:`.topp_ra`).
 
 Geometric path: :class:`~.pose_spline.PoseSpline`, the C2 cubic spline through the planner's
 verified samples, parameter s (its deviation from the verified lambda-linear path must stay
 inside the corridor).  With u = s'' and x = s'^2 every limit is linear in (u, x): the 12
 tension margins in motion (Eqs. 8-9 with the inertial wrench, :mod:`..model.dynamics`), the 12
-winch accelerations and the 6 winch speeds (:mod:`.path_limits`).  Each stage's binding rows
-(:mod:`.stage_rows`: the others are implied) go to ``toppra.algorithm.TOPPRA`` (seidel solver)
-as linear constraints in blocks of BLOCK columns;
-gridpoints: the spline's knots (and the midpoint of a spline of two); the limits hold at
-SUBDIVISION points of every interval between gridpoints.
+winch accelerations and the 6 winch speeds (:mod:`.path_limits`).  TOPP-RA's stages: the
+spline's knots (and the midpoint of a spline of two); each holds the rows of SUBDIVISION + 1
+points of its interval, so the limits hold at every fine point.
 Every limit is planned with a ``safety`` share in reserve (a tension: that share of its static
 margin, so a path feasible at rest stays so).
 
@@ -21,15 +19,12 @@ stays within QUINTIC_TOLERANCE of L(s_w(t)).  :mod:`.trajectory_check` verifies 
 before anything moves.
 
 Failures (:class:`~.status.TimingStatus`) name the limiting constraint and carry no trajectory.
-toppra imports matplotlib.pyplot and takes about a second: it is imported on first use
-(:func:`toppra_classes`), never when this module loads.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import time
-from typing import Any
 
 import numpy as np
 
@@ -37,77 +32,19 @@ from .cable_path import CablePath
 from .path_limits import (canonical_coefficients, canonical_limits, N_TENSION_ROWS,
                           PathLimits, SUBDIVISION)
 from .pose_spline import cable_jet, PoseSpline
-from .stage_rows import binding_rows
 from .status import TimingStatus
 from .time_profile import knot_times, passing_times, PathProfile
+from .topp_ra import path_velocities
 from .trajectory import TimedTrajectory, TrajectoryLimits
 from ..model.constraints import ParametricConstraint
 from ..model.dynamics import PlatformDynamics
 from ..model.orientation import matrix_to_quaternion
-from ..model.robot import HexapodRobot, ModelError, N_CABLES
+from ..model.robot import HexapodRobot, ModelError
 
 #: the knots' quintic interpolation stays this close to L(s_w(t)), the IK of the timed path [m]
 QUINTIC_TOLERANCE = 1e-6
 #: TOPP-RA runs at most
 ITERATIONS = 6
-#: columns per toppra constraint: toppra's seidel wrapper multiplies each constraint's rows by
-#: F^T, and OpenBLAS runs products beyond (stages x BLOCK x BLOCK) ~ 2.6e5 on every core, which
-#: on a loaded machine costs 10-30 ms instead of 0.3 ms; blocks of 12 keep them single-threaded
-#: up to 1800 stages
-BLOCK = 12
-
-
-_TOPPRA: dict = {}
-
-
-def toppra_classes() -> dict:
-    """
-    Return toppra's algorithm module and the path and constraint classes built on it.
-
-    Imported on first use (toppra imports matplotlib.pyplot and takes about a second).
-    """
-    if _TOPPRA:
-        return _TOPPRA
-    import toppra.algorithm
-    from toppra.constraint import DiscretizationType, LinearConstraint
-    from toppra.interpolator import AbstractGeometricPath
-
-    class CableLengthPath(AbstractGeometricPath):
-        """s -> L(s), the cable lengths of the pose spline (toppra's geometric path)."""
-
-        def __init__(self, robot: HexapodRobot, spline: PoseSpline) -> None:
-            self.robot, self.spline = robot, spline
-
-        @property
-        def dof(self) -> int:
-            return N_CABLES
-
-        @property
-        def path_interval(self) -> np.ndarray:
-            return np.array([0.0, self.spline.length])
-
-        def __call__(self, path_positions: np.ndarray, order: int = 0) -> np.ndarray:
-            jet = cable_jet(self.robot, self.spline.jet(path_positions))
-            return (jet.lengths, jet.dl, jet.ddl)[order]
-
-    class RowBlock(LinearConstraint):
-        """Some columns of the canonical rows as a toppra constraint (F = I, g = 0)."""
-
-        def __init__(self, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-                     xbound: np.ndarray | None) -> None:
-            super().__init__()
-            self.params = (a, b, c, np.eye(a.shape[1]), np.zeros(a.shape[1]), None, xbound)
-            self.set_discretization_type(DiscretizationType.Interpolation)
-            self.identical = True
-            self.dof = N_CABLES
-            self._format_string = '    cable hexapod: tensions, winch speed and acceleration\n'
-
-        def compute_constraint_params(self, path: Any, gridpoints: np.ndarray,
-                                      *args: Any, **kwargs: Any) -> tuple:
-            return self.params
-
-    _TOPPRA.update(algorithm=toppra.algorithm, path=CableLengthPath, block=RowBlock)
-    return _TOPPRA
 
 
 @dataclass(frozen=True)
@@ -153,21 +90,11 @@ def failure(status: TimingStatus, message: str, stats: dict | None = None, name:
     return TimingResult(status, message, None, name, s, stats or {})
 
 
-def _solve(tp: dict, lpath: Any, rows: PathLimits, coefficients: tuple[np.ndarray, np.ndarray],
+def _solve(rows: PathLimits, coefficients: tuple[np.ndarray, np.ndarray],
            reserve: np.ndarray) -> np.ndarray | None:
     """Return TOPP-RA's s' at the spline's knots (rest to rest), None if not controllable."""
     c, xbound = canonical_limits(rows, reserve)
-    a, b, c = binding_rows(*coefficients, c, xbound)
-    blocks = [tp['block'](a[:, k:k + BLOCK], b[:, k:k + BLOCK], c[:, k:k + BLOCK],
-                          xbound if k == 0 else None) for k in range(0, a.shape[1], BLOCK)]
-    algo = tp['algorithm'].TOPPRA(blocks, lpath, gridpoints=rows.s[::SUBDIVISION],
-                                  solver_wrapper='seidel', parametrizer='ParametrizeConstAccel')
-    _, sd, _ = algo.compute_parameterization(0.0, 0.0)
-    if sd is None or not np.all(np.isfinite(sd)):
-        return None
-    sd = np.maximum(np.asarray(sd, float), 0.0)
-    sd[0] = sd[-1] = 0.0
-    return sd
+    return path_velocities(*coefficients, c, xbound[:, 1], np.diff(rows.s[::SUBDIVISION]))
 
 
 def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: CablePath,
@@ -179,7 +106,6 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
     Failures name the limiting constraint and where (path parameter s of the spline) and carry
     no trajectory.
     """
-    tp = toppra_classes()   # before the clock: imported once per process
     t_start = time.perf_counter()
     stats: dict = {}
     try:
@@ -206,16 +132,15 @@ def time_optimal_trajectory(robot: HexapodRobot, body: PlatformDynamics, path: C
         name, s_at = rows.binding()
         return failure(TimingStatus.TIMING_INFEASIBLE,
                        f'{name} is violated at rest at s = {s_at:.4g}', stats, name, s_at)
-    lpath = tp['path'](robot, spline)
     grid = fine[::SUBDIVISION]
     reserve = np.full(len(grid), limits.safety)
     coefficients = canonical_coefficients(rows)
     solves = []
     for attempt in range(ITERATIONS):
         t0 = time.perf_counter()
-        sd = _solve(tp, lpath, rows, coefficients, reserve)
+        sd = _solve(rows, coefficients, reserve)
         solves.append(time.perf_counter() - t0)
-        stats.update(toppra_seconds=solves, iterations=attempt + 1)
+        stats.update(topp_ra_seconds=solves, iterations=attempt + 1)
         if sd is None:
             return failure(TimingStatus.TIMING_INFEASIBLE, 'TOPP-RA found no feasible path '
                            'velocity (the instance is not controllable)', stats)

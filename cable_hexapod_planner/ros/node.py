@@ -124,7 +124,6 @@ from ..model.dynamics import weight_mismatch
 from ..model.pose_parameters import Pose
 from ..planning.planner import Planner
 from ..planning.status import ExitCode, ServiceStatus
-from ..planning.time_optimal import toppra_classes
 
 EXECUTOR_THREADS = 8
 
@@ -454,7 +453,7 @@ def main(args: list[str] | None = None) -> int:
             check_parameters_file(path)
         command_line_parameters(argv, names.NODE_NAME)
         _init_rclpy(argv)
-        _settle_imports()
+        _freeze_loaded_objects()
         node = CableHexapodPlannerNode(argv=argv)
         executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
@@ -472,16 +471,14 @@ def main(args: list[str] | None = None) -> int:
     return code
 
 
-def _settle_imports() -> None:
+def _freeze_loaded_objects() -> None:
     """
-    Import what the first request would (toppra), then exempt every object so far from GC.
+    Exempt every object loaded so far from Python's garbage collector.
 
-    The libraries' objects (numba, scipy, rclpy, toppra's matplotlib) live as long as the
-    process: frozen, they are never scanned again, where each full collection of them paused
-    a request for 65-80 ms.  The planner and its atlas are made after, so a replaced one is
-    still collected.
+    The libraries' objects (numba, scipy, rclpy) live as long as the process: frozen, they are
+    never scanned again, where each full collection of them paused a request for 65-80 ms.  The
+    planner and its atlas are made after, so a replaced one is still collected.
     """
-    toppra_classes()
     gc.collect()
     gc.freeze()
 

@@ -9,7 +9,7 @@ from cable_hexapod_planner.files.params_file import load_config, read_parameters
 from cable_hexapod_planner.files.params_file import shipped_config_path
 from cable_hexapod_planner.model.dynamics import (evaluate_dynamic, inertial_wrench,
                                                   PlatformDynamics, weight_mismatch)
-from cable_hexapod_planner.model.dynamics_kernels import path_tensions
+from cable_hexapod_planner.model.dynamics_kernels import motion_tensions, path_tensions
 from cable_hexapod_planner.model.feasibility import evaluate
 from cable_hexapod_planner.model.orientation import (quaternion_to_matrix, so3_distance,
                                                      tilt_torsion_to_matrix)
@@ -187,6 +187,28 @@ def test_compiled_path_tensions_refuse_a_jacobian_they_cannot_factor():
     p = np.stack([p, np.full(3, np.nan)])
     with pytest.raises(ModelError, match='singular'):
         path_tensions(ROBOT2.robot, SKEWED, p, np.stack([rot, rot]), *(np.zeros((2, 3)),) * 4)
+
+
+@pytest.mark.parametrize('cfg,body', [(ROBOT1, SKEWED), (ROBOT2, BODY2), (ROBOT2, SKEWED)])
+def test_compiled_motion_tensions_are_the_numpy_model(cfg, body):
+    """Every field of evaluate_dynamic at poses in motion, and a pose J cannot be factored at."""
+    rng = np.random.default_rng(4)
+    names = sorted(cfg.queries)
+    n = 40
+    poses = [_pose(cfg, names[k % len(names)]) for k in range(n)]
+    p = np.array([q[0] for q in poses]) + rng.normal(scale=0.01, size=(n, 3))
+    rot = np.array([q[1] for q in poses]) @ tilt_torsion_to_matrix(
+        rng.normal(scale=0.02, size=(n, 3)))
+    p[7] = np.nan                                                  # nothing to factor
+    omega, acc, alpha = (rng.normal(size=(n, 3)) for _ in range(3))
+    got = motion_tensions(cfg.robot, body, p, rot, omega, acc, alpha)
+    want = evaluate_dynamic(cfg.robot, body, p, rot, omega, acc, alpha)
+    assert not got.nonsingular[7] and got.nonsingular.sum() == n - 1
+    np.testing.assert_array_equal(got.nonsingular, want.nonsingular)
+    for name in ('lengths', 'J', 'det_J', 'wrench', 'f0', 'v', 'tensions', 'margins'):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-11,
+                                   atol=1e-11, err_msg=name)
+    assert np.all(got.margins[7, :12] == -np.inf)
 
 
 # -- derivatives along the path, by finite differences --------------------------------------

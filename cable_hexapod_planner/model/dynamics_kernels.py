@@ -1,17 +1,21 @@
 """
-Compiled (numba) dynamic tensions along a path: what TOPP-RA's rows are built from.
+Compiled (numba) dynamic tensions: along a path for TOPP-RA's rows, at samples for the check.
 
-At each point of a pose jet (p, R, p', p'', w, w' along s, :class:`..planning.pose_spline.
-PoseJet`) one kernel call gives the cable lengths L and their s-derivatives L', L'' (Eqs. 1-2
-differentiated), f0 = J^-1 w0 (Eq. 4), v_ii = |(J^-1 L_O)_i| (Eqs. 5-7), and the tensions of
-the inertial wrench, J^-1 A and J^-1 B with w_in = A s'' + B s'^2 (:mod:`.dynamics`):
-A = w_in(omega = 0, p'' = p', alpha = w) and B = w_in(omega = w, p'' = p'', alpha = w').
-One 6 x 6 LU factorisation serves the nine right-hand sides.
+:func:`path_tensions`: at each point of a pose jet (p, R, p', p'', w, w' along s,
+:class:`..planning.pose_spline.PoseJet`) the cable lengths L and their s-derivatives L', L''
+(Eqs. 1-2 differentiated), f0 = J^-1 w0 (Eq. 4), v_ii = |(J^-1 L_O)_i| (Eqs. 5-7), and the
+tensions of the inertial wrench, J^-1 A and J^-1 B with w_in = A s'' + B s'^2
+(:mod:`.dynamics`): A = w_in(omega = 0, p'' = p', alpha = w) and B = w_in(omega = w,
+p'' = p'', alpha = w').  One 6 x 6 LU factorisation serves the nine right-hand sides.
+
+:func:`motion_tensions`: :func:`.dynamics.evaluate_dynamic` at poses with their omega, p'' and
+alpha (the trajectory check's samples, which it takes from the knots alone: forward kinematics
+and the motion the cable rates impose), one LU for f0, K's factor and w_in.
 
 Profiled on a 500-sample Robot 1 path (4,000 fine points), the same arithmetic in numpy took
-19 ms per timing, mostly in temporaries of (4000, 6, 3) arrays.  The independent numpy model
-(:func:`.dynamics.evaluate_dynamic`, :func:`.dynamics.inertial_wrench`) is what the timed
-trajectory is checked against, and what these kernels are tested against.
+19 ms per timing, and 17 ms for the check's 5,900 samples of a 6 s trajectory, mostly in
+temporaries of (n, 6, 3) arrays.  Both kernels are tested against the numpy model
+(:func:`.dynamics.evaluate_dynamic`, :func:`.dynamics.inertial_wrench`).
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import PlatformDynamics
+from .dynamics import dynamic_margins, DynamicFeasibility, PlatformDynamics
+from .feasibility import SINGULAR_TOL
 from .jit import JIT, njit
 from .kernels import RobotArrays
 from .linalg import cross3, lu_factor, lu_solve
@@ -71,6 +76,47 @@ def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
 
 
 @njit(**JIT)
+def _force_column(base, i, u, jac):
+    """Write column i of J, [u_i; a_i x u_i] (Eq. 4), into jac."""
+    jac[0, i], jac[1, i], jac[2, i] = u[0], u[1], u[2]
+    jac[3, i] = base[i, 1] * u[2] - base[i, 2] * u[1]
+    jac[4, i] = base[i, 2] * u[0] - base[i, 0] * u[2]
+    jac[5, i] = base[i, 0] * u[1] - base[i, 1] * u[0]
+
+
+@njit(**JIT)
+def _ellipsoid_columns(r_k, p_k, center, factor, load, r, rhs):
+    """
+    Write [w0_O, L_O] into rhs[:, :7]: T [w0, L3] with r = p + R p_m.
+
+    As WrenchEllipsoid.in_base_frame carries K's centre and factor from the load point to O.
+    """
+    _matvec(r_k, load, r)
+    for a in range(3):
+        r[a] += p_k[a]
+    for j in range(7):
+        for a in range(6):
+            rhs[a, j] = center[a] if j == 0 else factor[a, j - 1]
+        fx, fy, fz = rhs[0, j], rhs[1, j], rhs[2, j]
+        rhs[3, j] += r[1] * fz - r[2] * fy
+        rhs[4, j] += r[2] * fx - r[0] * fz
+        rhs[5, j] += r[0] * fy - r[1] * fx
+
+
+@njit(**JIT)
+def _body_in_base(r_k, com, inertia_c, rc, ri, inertia):
+    """Write R c into rc and R I_c R^T into inertia (ri: scratch 3 x 3)."""
+    _matvec(r_k, com, rc)
+    for a in range(3):      # R I_c, then (R I_c) R^T
+        for b in range(3):
+            ri[a, b] = r_k[a, 0] * inertia_c[0, b] + r_k[a, 1] * inertia_c[1, b] \
+                + r_k[a, 2] * inertia_c[2, b]
+    for a in range(3):
+        for b in range(3):
+            inertia[a, b] = ri[a, 0] * r_k[b, 0] + ri[a, 1] * r_k[b, 1] + ri[a, 2] * r_k[b, 2]
+
+
+@njit(**JIT)
 def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, dp, ddp, w,
                    dw, out):
     """Write L, L', L'', f0, v, fa, fb into out (7, n, 6); return the first singular k, or -1."""
@@ -109,32 +155,12 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
                 ddl += u[a] * d2[a]
                 n1 += d1[a] * d1[a]
             out[0, k, i], out[1, k, i], out[2, k, i] = length, dl, ddl + (n1 - dl * dl) / length
-            jac[0, i], jac[1, i], jac[2, i] = u[0], u[1], u[2]
-            jac[3, i] = base[i, 1] * u[2] - base[i, 2] * u[1]
-            jac[4, i] = base[i, 2] * u[0] - base[i, 0] * u[2]
-            jac[5, i] = base[i, 0] * u[1] - base[i, 1] * u[0]
+            _force_column(base, i, u, jac)
         det = lu_factor(jac, piv)
         if not (np.isfinite(det) and det != 0.0):
             return k
-        # [w0_O, L_O] = T [w0, L3] with r = p + R p_m (WrenchEllipsoid.in_base_frame)
-        _matvec(r_k, load, r)
-        for a in range(3):
-            r[a] += p[k, a]
-        for j in range(7):
-            for a in range(6):
-                rhs[a, j] = center[a] if j == 0 else factor[a, j - 1]
-            fx, fy, fz = rhs[0, j], rhs[1, j], rhs[2, j]
-            rhs[3, j] += r[1] * fz - r[2] * fy
-            rhs[4, j] += r[2] * fx - r[0] * fz
-            rhs[5, j] += r[0] * fy - r[1] * fx
-        _matvec(r_k, com, rc)
-        for a in range(3):      # R I_c, then (R I_c) R^T
-            for b in range(3):
-                ri[a, b] = r_k[a, 0] * inertia_c[0, b] + r_k[a, 1] * inertia_c[1, b] \
-                    + r_k[a, 2] * inertia_c[2, b]
-        for a in range(3):
-            for b in range(3):
-                inertia[a, b] = ri[a, 0] * r_k[b, 0] + ri[a, 1] * r_k[b, 1] + ri[a, 2] * r_k[b, 2]
+        _ellipsoid_columns(r_k, p[k], center, factor, load, r, rhs)
+        _body_in_base(r_k, com, inertia_c, rc, ri, inertia)
         _inertial(mass, rc, inertia, p[k], zero, dp[k], w[k], scratch, w_a)
         _inertial(mass, rc, inertia, p[k], w[k], ddp[k], dw[k], scratch, w_b)
         for a in range(6):
@@ -149,6 +175,88 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
     return -1
 
 
+@njit(**JIT)
+def _motion_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, omega, acc,
+                     alpha, lengths, jac_out, det_out, ok, wrench, f0, v, tensions):
+    """Fill the outputs of :func:`motion_tensions` pose by pose (NaN where J is singular)."""
+    vectors = np.empty((4, 3))
+    rb, u, r, rc = vectors[0], vectors[1], vectors[2], vectors[3]
+    inertia = np.empty((3, 3))
+    ri = np.empty((3, 3))
+    jac = np.empty((6, 6))
+    rhs = np.empty((6, 8))
+    piv = np.empty(6, dtype=np.int64)
+    w_in = np.empty(6)
+    scratch = np.empty((6, 3))
+    for k in range(p.shape[0]):
+        r_k = rot[k]
+        for i in range(6):
+            _matvec(r_k, plat[i], rb)
+            for a in range(3):
+                u[a] = p[k, a] + rb[a] - base[i, a]
+            length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
+            for a in range(3):
+                u[a] /= length
+            lengths[k, i] = length
+            _force_column(base, i, u, jac)
+        scale = 1.0
+        for i in range(6):
+            col = 0.0
+            for a in range(6):
+                col += jac[a, i] * jac[a, i]
+            scale *= col
+        jac_out[k] = jac
+        det = lu_factor(jac, piv)
+        det_out[k] = det
+        ok[k] = np.isfinite(det) and abs(det) > SINGULAR_TOL * np.sqrt(scale)
+        _body_in_base(r_k, com, inertia_c, rc, ri, inertia)
+        _inertial(mass, rc, inertia, p[k], omega[k], acc[k], alpha[k], scratch, w_in)
+        wrench[k] = w_in
+        if not ok[k]:
+            f0[k], v[k], tensions[k] = np.nan, np.nan, np.nan
+            continue
+        _ellipsoid_columns(r_k, p[k], center, factor, load, r, rhs)
+        for a in range(6):
+            rhs[a, 7] = w_in[a]
+        lu_solve(jac, piv, rhs)
+        for i in range(6):
+            s = 0.0
+            for j in range(1, 7):
+                s += rhs[i, j] ** 2
+            f0[k, i], v[k, i], tensions[k, i] = rhs[i, 0], np.sqrt(s), rhs[i, 0] + rhs[i, 7]
+
+
+def motion_tensions(robot: HexapodRobot, body: PlatformDynamics, p: np.ndarray, rot: np.ndarray,
+                    omega: np.ndarray, acceleration: np.ndarray,
+                    alpha: np.ndarray) -> DynamicFeasibility:
+    """
+    Return :func:`.dynamics.evaluate_dynamic` of poses in motion (n, 3) / (n, 3, 3), compiled.
+
+    The same Eqs. 1-9 with the inertial wrench, pose by pose in one call (one LU of J for f0,
+    K's factor and w_in) for the thousands of samples of the trajectory check; tested equal to
+    the numpy model.  Never raises: where J is singular the tensions are NaN and their margins
+    -inf, as there.
+    """
+    args = [np.ascontiguousarray(a, dtype=np.float64) for a in (p, rot, omega, acceleration,
+                                                                alpha)]
+    arrays = RobotArrays(robot).args
+    n = len(args[0])
+    lengths, f0, v, tensions = (np.empty((n, N_CABLES)) for _ in range(4))
+    jac, det, ok, wrench = (np.empty((n, 6, 6)), np.empty(n), np.empty(n, dtype=np.bool_),
+                            np.empty((n, 6)))
+    _motion_tensions(arrays[0], arrays[1], *arrays[6:], *_body_args(body), *args, lengths, jac,
+                     det, ok, wrench, f0, v, tensions)
+    margins = dynamic_margins(robot, tensions, v, lengths)
+    margins[:, :12] = np.where(ok[:, None], margins[:, :12], -np.inf)
+    return DynamicFeasibility(lengths, jac, det, ok, wrench, f0, tensions, v, margins)
+
+
+def _body_args(body: PlatformDynamics) -> tuple[float, np.ndarray, np.ndarray]:
+    """Return the body's mass, centre of mass and inertia as the kernels take them."""
+    return (float(body.mass), np.ascontiguousarray(body.center_of_mass, dtype=np.float64),
+            np.ascontiguousarray(body.inertia, dtype=np.float64))
+
+
 def path_tensions(robot: HexapodRobot, body: PlatformDynamics, p: np.ndarray, rot: np.ndarray,
                   dp: np.ndarray, ddp: np.ndarray, w: np.ndarray,
                   dw: np.ndarray) -> PathTensions:
@@ -160,9 +268,7 @@ def path_tensions(robot: HexapodRobot, body: PlatformDynamics, p: np.ndarray, ro
     args = [np.ascontiguousarray(a, dtype=np.float64) for a in (p, rot, dp, ddp, w, dw)]
     arrays = RobotArrays(robot).args
     out = np.empty((7, len(args[0]), N_CABLES))
-    body_args = (float(body.mass), np.ascontiguousarray(body.center_of_mass, dtype=np.float64),
-                 np.ascontiguousarray(body.inertia, dtype=np.float64))
-    singular = _path_tensions(arrays[0], arrays[1], *arrays[6:], *body_args, *args, out)
+    singular = _path_tensions(arrays[0], arrays[1], *arrays[6:], *_body_args(body), *args, out)
     if singular >= 0:
         raise ModelError('the force Jacobian is singular (or not finite) on the path')
     return PathTensions(*out)

@@ -13,7 +13,8 @@ between any two knots (:func:`replay`), and at every sample:
 2. the platform's angular velocity, acceleration and angular acceleration from the cable
    speeds and accelerations the winches execute, the cable-rate kinematics inverted exactly at
    those poses (:func:`platform_motion`), hence the inertial wrench and the dynamic tensions
-   f = J^-1 (w0 + w_in): the 24 margins of f -/+ v and the lengths (:func:`model_margins`);
+   f = J^-1 (w0 + w_in) (:func:`..model.dynamics_kernels.motion_tensions`, compiled): the 24
+   margins of f -/+ v and the lengths (:func:`model_margins`);
 3. winch speeds and accelerations (the spline's derivatives) against the limits
    (:func:`winch_margins`);
 4. the lengths against the inverse kinematics of reference poses interpolated independently
@@ -38,7 +39,8 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
 from .trajectory import hermite, TimedTrajectory, TrajectoryLimits
-from ..model.dynamics import DynamicFeasibility, evaluate_dynamic, PlatformDynamics
+from ..model.dynamics import DynamicFeasibility, PlatformDynamics
+from ..model.dynamics_kernels import motion_tensions
 from ..model.feasibility import cables, MARGIN_NAMES, margin_widths
 from ..model.kinematics_kernels import forward_kinematics_kernel, platform_motion_kernel
 from ..model.robot import HexapodRobot, N_CABLES
@@ -233,7 +235,7 @@ def replay(robot: HexapodRobot, body: PlatformDynamics, traj: TimedTrajectory,
     ik_error = np.abs(cables(robot, ref_p, ref_rot)[1] - lengths)
     fk_p, fk_rot, fk_res = forward_kinematics(robot, lengths, ref_p, ref_rot)
     omega, p_ddot, alpha = platform_motion(robot, fk_p, fk_rot, speeds, accelerations)
-    dyn = evaluate_dynamic(robot, body, fk_p, fk_rot, omega, p_ddot, alpha)
+    dyn = motion_tensions(robot, body, fk_p, fk_rot, omega, p_ddot, alpha)
     return Replay(ts, lengths, speeds, accelerations, fk_p, fk_rot, omega, p_ddot, alpha,
                   ik_error, dyn, np.searchsorted(ts, t), float(fk_res.max()))
 

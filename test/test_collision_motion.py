@@ -267,3 +267,39 @@ def test_the_trajectory_check_refuses_a_timed_trajectory_through_an_obstacle():
     assert not rejected.ok and rejected.trajectory is None
     assert rejected.status == ServiceStatus.TRAJECTORY_REJECTED
     assert 'the motion collides' in rejected.message and 'cable 1 and ball' in rejected.message
+
+
+def test_the_trajectory_check_certifies_from_few_samples_with_the_dense_verdict():
+    """
+    The replay's collision check evaluates only the samples the bounds need (time_and_check).
+
+    A ball beside cable 1 at the middle of the motion, at gaps of -2, 1, 4 and 20 mm from it
+    (the clearance asked: 2 mm): the sparse check gives the dense verdict, from fewer poses,
+    and no smaller least distance.
+    """
+    planner = Planner(ROBOT2.robot, ROBOT2.constraint, PlannerSettings(strategy='gbf'))
+    result = planner.plan(ConstraintParams(ROBOT2.queries['q1']),
+                          ConstraintParams(ROBOT2.queries['q2']))
+    timed = time_and_check(ROBOT2.robot, BODY2, result.path, ROBOT2.constraint,
+                           TrajectoryLimits(), collision=CollisionModel(ROBOT2.robot))
+    replay = timed.check.replay
+    assert timed.collision.ok and timed.collision.poses_checked < len(replay.times) / 4
+    k = len(replay.times) // 2
+    tip = replay.positions[k] + replay.rotations[k] @ ROBOT2.robot.platform_anchors[0]
+    base = ROBOT2.robot.base_anchors[0]
+    along = (tip - base) / np.linalg.norm(tip - base)
+    side = np.cross(along, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    radius = 0.005
+    for gap, free in ((-0.002, False), (0.001, False), (0.004, True), (0.02, True)):
+        centre = 0.5 * (base + tip) + side * (radius + gap)
+        ball = make_obstacle('ball', 'sphere', pose=list(centre) + [0, 0, 0, 1], radius=radius)
+        model = CollisionModel(ROBOT2.robot, obstacles=[ball])
+        dense = check_motion(model, replay.positions, replay.rotations)
+        sparse = check_motion(model, replay.positions, replay.rotations, dense=False)
+        assert dense.ok == sparse.ok == free, gap
+        assert dense.poses_checked == len(replay.times)
+        if free:
+            assert sparse.poses_checked < len(replay.times) / 4
+            assert np.all(sparse.distance >= dense.distance)
+            assert sparse.min_obstacle_distance < gap + 1e-3

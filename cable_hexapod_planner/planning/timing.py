@@ -11,8 +11,11 @@ sample of a rejected trajectory, the limiting constraint of a failed timing).
 Further checks of the replayed trajectory are :data:`.trajectory_check.SampleCheck`
 functions handed to :func:`time_and_check` as ``extra_checks``: the rejection then names their
 worst sample like any other limit.  With a collision model, the replayed motion (the poses the
-cables impose, at >= 1 kHz) is certified collision-free between its samples as well
-(:func:`.collisions.check_motion`).
+cables impose, at >= 1 kHz) is certified collision-free all along as well
+(:func:`.collisions.check_motion`): from as few of its samples as the motion bounds need, each
+stretch between two evaluated samples proved clear (the same verdict as evaluating every
+sample: test/test_collision_motion.py); the distances it reports are the least over the
+poses evaluated.
 """
 
 from __future__ import annotations
@@ -114,7 +117,8 @@ def time_and_check(robot: HexapodRobot, body: PlatformDynamics, path: CablePath,
                          timing, check, limits)
     motion = None
     if collision is not None:
-        motion = check_motion(collision, check.replay.positions, check.replay.rotations)
+        motion = check_motion(collision, check.replay.positions, check.replay.rotations,
+                              dense=False)
         if not motion.ok:
             return TimedPath(ServiceStatus.TRAJECTORY_REJECTED.value,
                              f'{rejected}the motion collides: {motion.reason}', timing, check,

@@ -76,6 +76,18 @@ def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
 
 
 @njit(**JIT)
+def _cable(r_k, p_k, plat_i, base_i, rb, u):
+    """Return the length of cable i (Eqs. 1-2); R b_i into rb, its unit vector into u."""
+    _matvec(r_k, plat_i, rb)
+    for a in range(3):
+        u[a] = p_k[a] + rb[a] - base_i[a]
+    length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
+    for a in range(3):
+        u[a] /= length
+    return length
+
+
+@njit(**JIT)
 def _force_column(base, i, u, jac):
     """Write column i of J, [u_i; a_i x u_i] (Eq. 4), into jac."""
     jac[0, i], jac[1, i], jac[2, i] = u[0], u[1], u[2]
@@ -136,12 +148,7 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
     for k in range(p.shape[0]):
         r_k = rot[k]
         for i in range(6):
-            _matvec(r_k, plat[i], rb)
-            for a in range(3):
-                u[a] = p[k, a] + rb[a] - base[i, a]
-            length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
-            for a in range(3):
-                u[a] /= length
+            length = _cable(r_k, p[k], plat[i], base[i], rb, u)
             cross3(w[k], rb, wrb)
             cross3(dw[k], rb, tmp)
             cross3(w[k], wrb, d2)
@@ -179,25 +186,14 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
 def _motion_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, omega, acc,
                      alpha, lengths, jac_out, det_out, ok, wrench, f0, v, tensions):
     """Fill the outputs of :func:`motion_tensions` pose by pose (NaN where J is singular)."""
-    vectors = np.empty((4, 3))
-    rb, u, r, rc = vectors[0], vectors[1], vectors[2], vectors[3]
-    inertia = np.empty((3, 3))
-    ri = np.empty((3, 3))
-    jac = np.empty((6, 6))
-    rhs = np.empty((6, 8))
-    piv = np.empty(6, dtype=np.int64)
-    w_in = np.empty(6)
-    scratch = np.empty((6, 3))
+    rb, u, r, rc = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    inertia, ri = np.empty((3, 3)), np.empty((3, 3))
+    jac, rhs, piv = np.empty((6, 6)), np.empty((6, 8)), np.empty(6, dtype=np.int64)
+    w_in, scratch = np.empty(6), np.empty((6, 3))
     for k in range(p.shape[0]):
         r_k = rot[k]
         for i in range(6):
-            _matvec(r_k, plat[i], rb)
-            for a in range(3):
-                u[a] = p[k, a] + rb[a] - base[i, a]
-            length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
-            for a in range(3):
-                u[a] /= length
-            lengths[k, i] = length
+            lengths[k, i] = _cable(r_k, p[k], plat[i], base[i], rb, u)
             _force_column(base, i, u, jac)
         scale = 1.0
         for i in range(6):

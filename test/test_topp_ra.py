@@ -60,11 +60,17 @@ def test_a_last_stage_that_cannot_brake_is_not_controllable():
     assert path_velocities(a, b, c, np.full(len(s), 1.0), np.diff(s)) is None
 
 
-def test_the_shapes_are_checked():
+def test_the_shapes_and_values_are_checked():
     s = np.linspace(0.0, 1.0, 5)
     a, b, c = _stage([(1.0, 0.0, -1.0)], len(s))
     with pytest.raises(ValueError, match='N \\+ 1'):
         path_velocities(a[:-1], b[:-1], c[:-1], np.ones(len(s)), np.diff(s))
+    c[2, 0] = np.nan
+    with pytest.raises(ValueError, match='finite'):
+        path_velocities(a, b, c, np.ones(len(s)), np.diff(s))
+    c[2, 0] = -1.0
+    with pytest.raises(ValueError, match='> 0'):
+        path_velocities(a, b, c, np.ones(len(s)), np.r_[0.5, 0.0, 0.25, 0.25])
 
 
 @pytest.mark.parametrize('seed', range(8))

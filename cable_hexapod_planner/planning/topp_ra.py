@@ -46,12 +46,17 @@ def path_velocities(a: np.ndarray, b: np.ndarray, c: np.ndarray, x_max: np.ndarr
 
     a, b, c (N + 1, k): the rows of each gridpoint's stage (the last one's are not used: the
     end is at rest); x_max (N + 1,): the bounds of s'^2; deltas (N,) > 0: the stage lengths.
+    ValueError for other shapes, a value not finite or a stage length <= 0.
     """
     a, b, c, x_max, deltas = (np.ascontiguousarray(v, dtype=np.float64)
                               for v in (a, b, c, x_max, deltas))
     n = len(deltas)
     if a.shape[0] != n + 1 or b.shape != a.shape or c.shape != a.shape or len(x_max) != n + 1:
         raise ValueError('path_velocities: rows (N + 1, k), x_max (N + 1,), deltas (N,)')
+    if not (all(np.all(np.isfinite(v)) for v in (a, b, c, x_max, deltas))
+            and np.all(deltas > 0.0)):
+        raise ValueError('path_velocities: the rows, bounds and stage lengths must be finite '
+                         'and the stage lengths > 0')
     sets = np.empty((n + 1, 2))
     if _controllable_sets(a, b, c, x_max, deltas, 0.0, sets) >= 0:
         return None

@@ -20,6 +20,7 @@ from analytic_manifolds import (AngleCircle, atlas_parameters, great_circle_angl
 from cable_hexapod_planner.atlas.atlas import Atlas
 from cable_hexapod_planner.planning import path as path_module
 from cable_hexapod_planner.planning.costs import CheckedCost, Cost, EuclideanCost, GreatCircleCost
+from cable_hexapod_planner.planning.kept_graph import EdgeCosts, kept_graph
 from cable_hexapod_planner.planning.path import (atlas_path, chart_curve, densify, flatten,
                                                  segments, shortcut)
 from cable_hexapod_planner.planning.search import (best_first_search, reaches_goal, SearchLimits,
@@ -824,3 +825,79 @@ def test_costs_along_several_curves_are_each_curves_own_to_the_last_bit(cost):
     curves = [c for c in np.split(points, cuts) if len(c)] + [points[:1]]  # and one point
     got = cost.along_each(curves)
     assert got.tolist() == [cost.along(c) for c in curves] and got[-1] == 0.0
+
+
+# -- the compiled search of a kept atlas ---------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def covered_sphere():
+    """Return a sphere charted whole and the cost of every edge (a third of them forbidden)."""
+    atlas = Atlas(Sphere(2), atlas_parameters(radius=0.25, epsilon=0.25))
+    start = atlas.add_chart(NORTH)
+    cover = best_first_search(atlas, start, None, GREAT_CIRCLE, Strategy.BFS,
+                              SearchLimits(max_charts=5000))
+    assert cover.status is SearchStatus.NO_PATH          # the component exhausted
+    costs = {(c.index, j): (GREAT_CIRCLE(c.center, atlas.charts[j].center)
+                            if hashed_ban(c.center, atlas.charts[j].center) else np.inf)
+             for c in atlas.charts for j in c.neighbours}
+    return atlas, costs
+
+
+def _same_outcome(a, b):
+    assert (a.status, a.charts, a.reached_goal, a.charts_expanded) == (
+        b.status, b.charts, b.reached_goal, b.charts_expanded)
+    assert a.cost == b.cost and a.best_heuristic == b.best_heuristic    # to the last bit
+
+
+@pytest.mark.parametrize('tolerance', [0.0, 0.3])
+def test_the_compiled_kept_search_gives_the_python_search_to_the_last_bit(covered_sphere,
+                                                                          tolerance):
+    """
+    A* over a kept atlas whose edges all have costs: EdgeCosts takes the compiled loop.
+
+    The same charts, cost and best heuristic as the Python loop (a plain dict memo), for goals
+    on the sphere (over a chart or not), a goal off it (no path) and forbidden edges.
+    """
+    atlas, costs = covered_sphere
+    memo = EdgeCosts(costs)
+    assert kept_graph(atlas, memo) is not None
+    rng = np.random.default_rng(3)
+    limits = SearchLimits(goal_tolerance=tolerance)
+    found = near = 0
+    for k in range(40):
+        start = atlas.charts[int(rng.integers(len(atlas)))]
+        goal = rng.normal(size=3)
+        goal = goal / np.linalg.norm(goal) * (1.0 if k % 10 else 1.2)   # every 10th off M
+        compiled = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR, limits,
+                                     grow=False, edge_costs=memo)
+        python = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR, limits,
+                                   grow=False, edge_costs=dict(costs))
+        _same_outcome(compiled, python)
+        found += compiled.status is SearchStatus.FOUND
+        near += compiled.status is SearchStatus.FOUND and not compiled.reached_goal
+    # without a tolerance the goals off M have no path; with one they end near the goal
+    assert (found, near) == (36, 0) if tolerance == 0.0 else found == 40 and near >= 4
+
+
+def test_the_kept_graph_follows_the_memo_and_the_atlas(covered_sphere):
+    """A write to the memo rebuilds the graph; an edge without a cost leaves the Python loop."""
+    atlas, costs = covered_sphere
+    memo = EdgeCosts(costs)
+    start, goal = atlas.charts[0], on_sphere(2.5)
+    first = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(),
+                              grow=False, edge_costs=memo)
+    assert first.status is SearchStatus.FOUND and len(first.charts) > 2
+    graph = kept_graph(atlas, memo)
+    assert kept_graph(atlas, memo) is graph                      # kept while nothing changed
+    a, b = first.charts[0], first.charts[1]
+    memo[a, b] = np.inf                                          # the planner forbids a leg
+    assert kept_graph(atlas, memo) is not graph
+    again = best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR, SearchLimits(),
+                              grow=False, edge_costs=memo)
+    changed = dict(costs)
+    changed[a, b] = np.inf
+    _same_outcome(again, best_first_search(atlas, start, goal, GREAT_CIRCLE, Strategy.ASTAR,
+                                           SearchLimits(), grow=False, edge_costs=changed))
+    assert (a, b) not in set(zip(again.charts[:-1], again.charts[1:]))
+    del memo[a, b]                                               # an edge not checked yet
+    assert kept_graph(atlas, memo) is None

@@ -22,6 +22,7 @@ from .cable_path import CablePath
 from .collisions import check_motion, CollisionGuard, MotionBatch
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
+from .kept_graph import EdgeCosts
 from .path import atlas_path, densify, flatten, segments, shortcut
 from .planner_settings import PlannerSettings
 from .search import best_first_search, SearchLimits, SearchStatus, Strategy
@@ -522,7 +523,7 @@ class Planner:
 
     def _edge_costs(self, cost: Cost) -> dict[tuple[int, int], float]:
         """Return the memo of ``cost`` between neighbouring chart centres (the search's)."""
-        return self._memo('edge costs').setdefault(cost.name, {})
+        return self._memo('edge costs').setdefault(cost.name, EdgeCosts())
 
     def _above_floor(self, samples: np.ndarray) -> bool:
         """Tell whether every sample (a point of M) keeps each margin at the margin floor."""

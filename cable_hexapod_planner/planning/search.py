@@ -12,6 +12,9 @@ allows, and only the edges charts are settled over are checked.
 The goal is a virtual node, reached from a chart that covers it and connects to it on M.
 Without a goal, the search charts the whole connected component of the start (``cover``).
 Cancellation and the deadline are checked inside the loop, between chart expansions.
+A* over a kept atlas whose every edge has its cost in an :class:`~.kept_graph.EdgeCosts` memo
+(no chart to make, no edge to check: a query between charted poses) runs as one compiled loop
+(:mod:`.kept_graph`) with the same answer.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ import time
 import numpy as np
 
 from .costs import Cost
+from .kept_graph import (ASK, astar, AstarState, EdgeCosts, EXHAUSTED, kept_graph, KeptGraph,
+                         LEG, NO_LEG, UNKNOWN, WITHIN_TOLERANCE)
 from ..atlas.atlas import Atlas, AtlasInterrupted
 from ..atlas.chart import Chart
 from ..settings import row
@@ -109,6 +114,37 @@ def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
                 and atlas.manifold.connects(chart.center, goal))
 
 
+def _kept_astar(atlas: Atlas, graph: KeptGraph, start: Chart, goal: np.ndarray, cost: Cost,
+                goal_tolerance: float) -> SearchOutcome:
+    """
+    Search a kept atlas whose edges are all checked with A* (:mod:`.kept_graph`).
+
+    What :func:`best_first_search` does there, in one compiled loop: a chart that may cover the
+    goal is handed back when popped, and its leg decided here as there.
+    """
+    h = cost.heuristic_many(atlas.centers, goal)
+    reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
+    near = np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach
+    within = (h <= goal_tolerance) if goal_tolerance > 0.0 else np.zeros(len(h), dtype=bool)
+    goal_state = np.where(near, UNKNOWN, np.where(within, WITHIN_TOLERANCE, NO_LEG)).astype(
+        np.int64)
+    goal_step = np.full(len(h), np.inf)
+    state = AstarState.start(graph, start.index, h)
+    while (code := astar(graph, h, goal_state, goal_step, state)) == ASK:
+        i = int(state.ints[2])
+        chart = atlas.charts[i]
+        step = cost(chart.center, goal) if reaches_goal(atlas, chart, goal) else np.inf
+        goal_step[i] = step
+        goal_state[i] = (LEG if math.isfinite(step)
+                         else WITHIN_TOLERANCE if within[i] else NO_LEG)
+    if code == EXHAUSTED:
+        return SearchOutcome(SearchStatus.NO_PATH, 'goal not connected within the kept atlas',
+                             [], np.inf, 0, float(state.best_h[0]))
+    chain = state.chain()
+    return SearchOutcome(SearchStatus.FOUND, f'path through {len(chain)} charts', chain,
+                         float(state.g[-1]), 0, 0.0, not state.near_goal[chain[-1]])
+
+
 def best_first_search(
     atlas: Atlas,
     start: Chart,
@@ -139,6 +175,11 @@ def best_first_search(
     """
     memo = {} if edge_costs is None else edge_costs
     strategy = Strategy.parse(strategy)
+    kept = not grow and goal is not None and strategy is Strategy.ASTAR
+    if kept and isinstance(memo, EdgeCosts):
+        graph = kept_graph(atlas, memo)
+        if graph is not None:   # every edge checked: the compiled loop, the same answer
+            return _kept_astar(atlas, graph, start, goal, cost, limits.goal_tolerance)
     tie = itertools.count()
     g: dict[int, float] = {start.index: 0.0}      # over checked edges only
     hops: dict[int, int] = {start.index: 0}

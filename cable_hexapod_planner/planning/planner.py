@@ -22,7 +22,7 @@ from .cable_path import CablePath
 from .collisions import check_motion, CollisionGuard, MotionBatch
 from .costs import (CheckedCost, Cost, EuclideanCost, GreatCircleCost, SO3GeodesicCost,
                     SquaredEuclideanCost)
-from .kept_graph import EdgeCosts
+from .kept_graph import EdgeCosts, kept_graph
 from .path import atlas_path, densify, flatten, segments, shortcut
 from .planner_settings import PlannerSettings
 from .search import best_first_search, SearchLimits, SearchStatus, Strategy
@@ -199,7 +199,8 @@ class Planner:
         Give every edge of the kept atlas its collision verdict and its costs now.
 
         After a cover, and when an atlas is read from a file: its queries then only look them
-        up.  The costs are those of every strategy, infinite for a transition not allowed.
+        up, in the graph built here (:func:`.kept_graph.kept_graph`).  The costs are those of
+        every strategy, infinite for a transition not allowed.
         """
         charts = self.atlas.charts
         edges = [(c.index, j) for c in charts for j in c.neighbours]
@@ -214,7 +215,9 @@ class Planner:
         for cost in {c.name: c for c in map(self.cost_function, Strategy)}.values():
             steps = cost.unchecked.between(self.atlas.centers[ends[0]],
                                            self.atlas.centers[ends[1]])
-            self._edge_costs(cost).update(zip(edges, np.where(allowed, steps, np.inf).tolist()))
+            memo = self._edge_costs(cost)
+            memo.update(zip(edges, np.where(allowed, steps, np.inf).tolist()))
+            kept_graph(self.atlas, memo)
 
     def _within_budget(self) -> None:
         """Drop a kept atlas beyond planner.max_atlas_memory (a search stopped there)."""

@@ -27,7 +27,7 @@ import numpy as np
 from .dynamics import dynamic_margins, DynamicFeasibility, PlatformDynamics
 from .feasibility import SINGULAR_TOL
 from .jit import JIT, njit
-from .kernels import RobotArrays
+from .kernels import ellipsoid_columns, force_jacobian, pose_cables, RobotArrays
 from .linalg import cross3, lu_factor, lu_solve
 from .robot import HexapodRobot, ModelError, N_CABLES
 
@@ -76,46 +76,6 @@ def _inertial(mass, rc, inertia, p, omega, acc, alpha, scratch, out):
 
 
 @njit(**JIT)
-def _cable(r_k, p_k, plat_i, base_i, rb, u):
-    """Return the length of cable i (Eqs. 1-2); R b_i into rb, its unit vector into u."""
-    _matvec(r_k, plat_i, rb)
-    for a in range(3):
-        u[a] = p_k[a] + rb[a] - base_i[a]
-    length = np.sqrt(u[0] ** 2 + u[1] ** 2 + u[2] ** 2)
-    for a in range(3):
-        u[a] /= length
-    return length
-
-
-@njit(**JIT)
-def _force_column(base, i, u, jac):
-    """Write column i of J, [u_i; a_i x u_i] (Eq. 4), into jac."""
-    jac[0, i], jac[1, i], jac[2, i] = u[0], u[1], u[2]
-    jac[3, i] = base[i, 1] * u[2] - base[i, 2] * u[1]
-    jac[4, i] = base[i, 2] * u[0] - base[i, 0] * u[2]
-    jac[5, i] = base[i, 0] * u[1] - base[i, 1] * u[0]
-
-
-@njit(**JIT)
-def _ellipsoid_columns(r_k, p_k, center, factor, load, r, rhs):
-    """
-    Write [w0_O, L_O] into rhs[:, :7]: T [w0, L3] with r = p + R p_m.
-
-    As WrenchEllipsoid.in_base_frame carries K's centre and factor from the load point to O.
-    """
-    _matvec(r_k, load, r)
-    for a in range(3):
-        r[a] += p_k[a]
-    for j in range(7):
-        for a in range(6):
-            rhs[a, j] = center[a] if j == 0 else factor[a, j - 1]
-        fx, fy, fz = rhs[0, j], rhs[1, j], rhs[2, j]
-        rhs[3, j] += r[1] * fz - r[2] * fy
-        rhs[4, j] += r[2] * fx - r[0] * fz
-        rhs[5, j] += r[0] * fy - r[1] * fx
-
-
-@njit(**JIT)
 def _body_in_base(r_k, com, inertia_c, rc, ri, inertia):
     """Write R c into rc and R I_c R^T into inertia (ri: scratch 3 x 3)."""
     _matvec(r_k, com, rc)
@@ -132,11 +92,11 @@ def _body_in_base(r_k, com, inertia_c, rc, ri, inertia):
 def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, dp, ddp, w,
                    dw, out):
     """Write L, L', L'', f0, v, fa, fb into out (7, n, 6); return the first singular k, or -1."""
-    vectors = np.empty((8, 3))
+    vectors = np.empty((7, 3))
     vectors[0] = 0.0
-    zero, rb, u, r, rc, d1, d2, tmp = (vectors[0], vectors[1], vectors[2], vectors[3],
-                                       vectors[4], vectors[5], vectors[6], vectors[7])
-    wrb = np.empty(3)
+    zero, rb, rc, d1, d2, tmp, wrb = (vectors[0], vectors[1], vectors[2], vectors[3],
+                                      vectors[4], vectors[5], vectors[6])
+    d, u, lengths = np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
     inertia = np.empty((3, 3))
     ri = np.empty((3, 3))
     jac = np.empty((6, 6))
@@ -147,8 +107,9 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
     scratch = np.empty((6, 3))
     for k in range(p.shape[0]):
         r_k = rot[k]
+        pose_cables(p[k], r_k, base, plat, d, lengths, u)
         for i in range(6):
-            length = _cable(r_k, p[k], plat[i], base[i], rb, u)
+            _matvec(r_k, plat[i], rb)
             cross3(w[k], rb, wrb)
             cross3(dw[k], rb, tmp)
             cross3(w[k], wrb, d2)
@@ -158,15 +119,16 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
             for a in range(3):
                 d1[a] = dp[k, a] + wrb[a]
                 d2[a] += ddp[k, a] + tmp[a]
-                dl += u[a] * d1[a]
-                ddl += u[a] * d2[a]
+                dl += u[i, a] * d1[a]
+                ddl += u[i, a] * d2[a]
                 n1 += d1[a] * d1[a]
+            length = lengths[i]
             out[0, k, i], out[1, k, i], out[2, k, i] = length, dl, ddl + (n1 - dl * dl) / length
-            _force_column(base, i, u, jac)
+        force_jacobian(base, u, jac)
         det = lu_factor(jac, piv)
         if not (np.isfinite(det) and det != 0.0):
             return k
-        _ellipsoid_columns(r_k, p[k], center, factor, load, r, rhs)
+        ellipsoid_columns(p[k], r_k, center, factor, load, rhs)
         _body_in_base(r_k, com, inertia_c, rc, ri, inertia)
         _inertial(mass, rc, inertia, p[k], zero, dp[k], w[k], scratch, w_a)
         _inertial(mass, rc, inertia, p[k], w[k], ddp[k], dw[k], scratch, w_b)
@@ -186,21 +148,14 @@ def _path_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, ro
 def _motion_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, rot, omega, acc,
                      alpha, lengths, jac_out, det_out, ok, wrench, f0, v, tensions):
     """Fill the outputs of :func:`motion_tensions` pose by pose (NaN where J is singular)."""
-    rb, u, r, rc = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    d, u, rc = np.empty((6, 3)), np.empty((6, 3)), np.empty(3)
     inertia, ri = np.empty((3, 3)), np.empty((3, 3))
     jac, rhs, piv = np.empty((6, 6)), np.empty((6, 8)), np.empty(6, dtype=np.int64)
     w_in, scratch = np.empty(6), np.empty((6, 3))
     for k in range(p.shape[0]):
         r_k = rot[k]
-        for i in range(6):
-            lengths[k, i] = _cable(r_k, p[k], plat[i], base[i], rb, u)
-            _force_column(base, i, u, jac)
-        scale = 1.0
-        for i in range(6):
-            col = 0.0
-            for a in range(6):
-                col += jac[a, i] * jac[a, i]
-            scale *= col
+        pose_cables(p[k], r_k, base, plat, d, lengths[k], u)
+        scale = force_jacobian(base, u, jac)
         jac_out[k] = jac
         det = lu_factor(jac, piv)
         det_out[k] = det
@@ -211,7 +166,7 @@ def _motion_tensions(base, plat, center, factor, load, mass, com, inertia_c, p, 
         if not ok[k]:
             f0[k], v[k], tensions[k] = np.nan, np.nan, np.nan
             continue
-        _ellipsoid_columns(r_k, p[k], center, factor, load, r, rhs)
+        ellipsoid_columns(p[k], r_k, center, factor, load, rhs)
         for a in range(6):
             rhs[a, 7] = w_in[a]
         lu_solve(jac, piv, rhs)

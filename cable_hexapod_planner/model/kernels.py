@@ -235,6 +235,51 @@ def pose_cables(p, rot, base, plat, d, length, u):
 
 
 @njit(**JIT)
+def force_jacobian(base, u, jac):
+    """
+    Write J (Eq. 4), columns [u_i; a_i x u_i], into jac (6, 6).
+
+    Return the product of its squared column norms (J is singular where |det J| is at most
+    SINGULAR_TOL times its square root, as in feasibility._is_nonsingular).
+    """
+    scale = 1.0
+    for i in range(6):
+        jac[0, i], jac[1, i], jac[2, i] = u[i, 0], u[i, 1], u[i, 2]
+        jac[3, i] = base[i, 1] * u[i, 2] - base[i, 2] * u[i, 1]
+        jac[4, i] = base[i, 2] * u[i, 0] - base[i, 0] * u[i, 2]
+        jac[5, i] = base[i, 0] * u[i, 1] - base[i, 1] * u[i, 0]
+        col = 0.0
+        for a in range(6):
+            col += jac[a, i] ** 2
+        scale *= col
+    return scale
+
+
+@njit(**JIT)
+def ellipsoid_columns(p, rot, center, factor, load, rhs):
+    """
+    Write [w0_O, L_O] (K's centre and factor carried to O) into rhs[:, :7].
+
+    With the load point r = p + R p_m: [[c_f; c_m + r x c_f], [L_f; L_m + r x L_f]], as
+    WrenchEllipsoid.in_base_frame.
+    """
+    r = np.empty(3)
+    for a in range(3):
+        r[a] = p[a] + rot[a, 0] * load[0] + rot[a, 1] * load[1] + rot[a, 2] * load[2]
+    for j in range(7):
+        if j == 0:
+            fx, fy, fz = center[0], center[1], center[2]
+            mx, my, mz = center[3], center[4], center[5]
+        else:
+            fx, fy, fz = factor[0, j - 1], factor[1, j - 1], factor[2, j - 1]
+            mx, my, mz = factor[3, j - 1], factor[4, j - 1], factor[5, j - 1]
+        rhs[0, j], rhs[1, j], rhs[2, j] = fx, fy, fz
+        rhs[3, j] = mx + r[1] * fz - r[2] * fy
+        rhs[4, j] = my + r[2] * fx - r[0] * fz
+        rhs[5, j] = mz + r[0] * fy - r[1] * fx
+
+
+@njit(**JIT)
 def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p, tau,
                  margins, dmargins, with_jacobian):
     """
@@ -250,17 +295,8 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
     length = np.empty(6)
     u = np.empty((6, 3))
     jac = np.empty((6, 6))
-    scale = 1.0
     pose_cables(p, rot, base, plat, d, length, u)
-    for i in range(6):
-        jac[0, i], jac[1, i], jac[2, i] = u[i, 0], u[i, 1], u[i, 2]
-        jac[3, i] = base[i, 1] * u[i, 2] - base[i, 2] * u[i, 1]
-        jac[4, i] = base[i, 2] * u[i, 0] - base[i, 0] * u[i, 2]
-        jac[5, i] = base[i, 0] * u[i, 1] - base[i, 1] * u[i, 0]
-        col = 0.0
-        for a in range(6):
-            col += jac[a, i] ** 2
-        scale *= col
+    scale = force_jacobian(base, u, jac)
     lu = jac.copy()
     piv = np.empty(6, dtype=np.int64)
     det = lu_factor(lu, piv)
@@ -269,22 +305,8 @@ def pose_margins(base, plat, f_min, f_max, d_min, d_max, center, factor, load, p
         if with_jacobian:
             dmargins[:, :] = np.nan
         return 0.0
-    # load point r = p + R p_m; rhs = [w0_O, L_O] = [[c_f; c_m + r x c_f], [L_f; L_m + r x L_f]]
-    r = np.empty(3)
-    for a in range(3):
-        r[a] = p[a] + rot[a, 0] * load[0] + rot[a, 1] * load[1] + rot[a, 2] * load[2]
     sol = np.empty((6, 7))
-    for j in range(7):
-        if j == 0:
-            fx, fy, fz = center[0], center[1], center[2]
-            mx, my, mz = center[3], center[4], center[5]
-        else:
-            fx, fy, fz = factor[0, j - 1], factor[1, j - 1], factor[2, j - 1]
-            mx, my, mz = factor[3, j - 1], factor[4, j - 1], factor[5, j - 1]
-        sol[0, j], sol[1, j], sol[2, j] = fx, fy, fz
-        sol[3, j] = mx + r[1] * fz - r[2] * fy
-        sol[4, j] = my + r[2] * fx - r[0] * fz
-        sol[5, j] = mz + r[0] * fy - r[1] * fx
+    ellipsoid_columns(p, rot, center, factor, load, sol)
     lu_solve(lu, piv, sol)
     v = np.empty(6)
     for i in range(6):

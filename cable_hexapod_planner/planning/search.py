@@ -114,6 +114,17 @@ def reaches_goal(atlas: Atlas, chart: Chart, goal: np.ndarray) -> bool:
                 and atlas.manifold.connects(chart.center, goal))
 
 
+def _centres_near_goal(atlas: Atlas, goal: np.ndarray) -> tuple[float, np.ndarray]:
+    """
+    Return the reach sqrt(r^2 + eps^2) and which chart centres lie within it of the goal.
+
+    Only a centre that close can have the goal over its ball.
+    """
+    reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
+    return reach, np.linalg.norm(atlas.manifold.difference(atlas.centers, goal),
+                                 axis=1) <= reach
+
+
 def _kept_astar(atlas: Atlas, graph: KeptGraph, start: Chart, goal: np.ndarray, cost: Cost,
                 goal_tolerance: float) -> SearchOutcome:
     """
@@ -123,8 +134,7 @@ def _kept_astar(atlas: Atlas, graph: KeptGraph, start: Chart, goal: np.ndarray, 
     goal is handed back when popped, and its leg decided here as there.
     """
     h = cost.heuristic_many(atlas.centers, goal)
-    reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
-    near = np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach
+    _, near = _centres_near_goal(atlas, goal)
     within = (h <= goal_tolerance) if goal_tolerance > 0.0 else np.zeros(len(h), dtype=bool)
     goal_state = np.where(near, UNKNOWN, np.where(within, WITHIN_TOLERANCE, NO_LEG)).astype(
         np.int64)
@@ -194,10 +204,8 @@ def best_first_search(
     h_cache: dict[int, float] = {}
     if not grow and goal is not None:  # the whole graph is known: every heuristic at once
         h_cache = dict(enumerate(cost.heuristic_many(atlas.centers, goal).tolist()))
-    # only a centre within sqrt(r^2 + eps^2) of the goal can have it over its ball
-    reach = float(np.hypot(atlas.params.radius, atlas.params.epsilon))
-    near = (np.zeros(0, dtype=bool) if goal is None else
-            np.linalg.norm(atlas.manifold.difference(atlas.centers, goal), axis=1) <= reach)
+    reach, near = ((0.0, np.zeros(0, dtype=bool)) if goal is None     # neither is used then
+                   else _centres_near_goal(atlas, goal))
 
     def may_cover_goal(i: int) -> bool:
         if i < len(near):

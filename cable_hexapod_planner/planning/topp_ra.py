@@ -61,7 +61,7 @@ def path_velocities(a: np.ndarray, b: np.ndarray, c: np.ndarray, x_max: np.ndarr
     if _controllable_sets(a, b, c, x_max, deltas, 0.0, sets) >= 0:
         return None
     x = np.empty(n + 1)
-    if not _forward(a, b, c, x_max, deltas, sets, 0.0, x):
+    if not _forward(a, b, c, deltas, sets, 0.0, x):
         return None
     sd = np.sqrt(np.maximum(x, 0.0))
     sd[0] = sd[-1] = 0.0
@@ -184,7 +184,7 @@ def _largest_u(a, b, c, i, x, two_d, lo_next, hi_next):
 
 
 @njit(**JIT)
-def _forward(a, b, c, x_max, deltas, sets, x_start, x):
+def _forward(a, b, c, deltas, sets, x_start, x):
     """Fill x (N + 1,) with the forward pass's s'^2 from x_start; False if it cannot go on."""
     n = len(deltas)
     if x_start > sets[0, 1] * (1.0 + FEASIBILITY_TOLERANCE) or x_start < sets[0, 0]:

@@ -6,6 +6,7 @@ planner goes round it.  q4 is walled off by the lamp: no path, which an independ
 collision-free C-space confirms.
 """
 from dataclasses import replace
+import functools
 
 from cable_hexapod_planner.cli import main as cli
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
@@ -14,6 +15,7 @@ from cable_hexapod_planner.model.cspace import (COLLISION_CABLES, COLLISION_OBST
                                                 COLLISION_PLATFORM, compute_map, FEASIBLE)
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
+from cable_hexapod_planner.planning import planner as planner_module
 from cable_hexapod_planner.planning.planner import Planner
 from cable_hexapod_planner.planning.planner_settings import PlannerSettings
 from cable_hexapod_planner.planning.status import PlanStatus
@@ -79,6 +81,52 @@ def test_the_collision_aware_planner_goes_round_the_probe(old_path, strategy):
     # round it, higher on the sphere: alpha2 rises well above the old path's
     assert path.params[:, 1].max() > old_path.path.params[:, 1].max() + 0.15
     assert result.cost > old_path.cost
+
+
+def _plan_spied(monkeypatch, start, goal, strategy, always_check=False):
+    """Plan on the scene; return the result, each smoothing's check_collisions, the checks made."""
+    rounds, checks = [], []
+    shortcut, check_motion = planner_module.shortcut, planner_module.check_motion
+
+    def spy_shortcut(legs, connect, cost, screen=None):
+        rounds.append(connect.keywords['check_collisions'])
+        if always_check:
+            connect = functools.partial(connect, check_collisions=True)
+        return shortcut(legs, connect, cost, screen)
+
+    def spy_check(*args, **kwargs):
+        report = check_motion(*args, **kwargs)
+        checks.append(report.ok)
+        return report
+
+    monkeypatch.setattr(planner_module, 'shortcut', spy_shortcut)
+    monkeypatch.setattr(planner_module, 'check_motion', spy_check)
+    result = _plan(SCENE, start, goal, strategy)
+    monkeypatch.undo()
+    return result, rounds, checks
+
+
+@pytest.mark.parametrize('start, goal, strategy, collides', [('q3', 'q1', 'gbf', True),
+                                                             ('q2', 'q3', 'astar', False)])
+def test_shortcuts_are_checked_for_collisions_by_the_verification_then_one_by_one(
+        monkeypatch, start, goal, strategy, collides):
+    """
+    Smoothing first leaves collisions to the verification of the whole path.
+
+    Where a shortcut of it collides (GBF q3 -> q1 cuts past the lamp), the path is smoothed
+    again with each shortcut checked, and is then the path that checking every shortcut gives;
+    where none does, one smoothing with no check of its own gives that same path.
+    """
+    result, rounds, checks = _plan_spied(monkeypatch, start, goal, strategy)
+    reference, _, reference_checks = _plan_spied(monkeypatch, start, goal, strategy, True)
+    assert result.status is PlanStatus.FOUND and result.stats['smoothed'], result.message
+    assert rounds == ([False, True] if collides else [False])
+    assert (False in checks) is collides and (False in reference_checks) is collides
+    assert len(checks) == (len(reference_checks) if collides else 0) and reference_checks
+    assert np.array_equal(result.path.cable_lengths, reference.path.cable_lengths)
+    assert result.cost == reference.cost
+    report = SCENE.collision.query(result.path.positions, result.path.rotations)
+    assert report.collision_free.all()
 
 
 def _components(cmap, sign):

@@ -59,6 +59,9 @@ class PlanResult:
         return self.status is PlanStatus.FOUND
 
 
+#: where a shortcut candidate is first priced and put on M: t in [0, 1] of its segment
+_COARSE = np.linspace(0.0, 1.0, 17)
+
 _SEARCH_TO_PLAN = {
     SearchStatus.FOUND: PlanStatus.FOUND,
     SearchStatus.NO_PATH: PlanStatus.NO_PATH,
@@ -488,21 +491,31 @@ class Planner:
 
     def _finish(self, legs: list[list[np.ndarray]], cost: Cost, stats: dict, t0: float,
                 n_charts: int) -> PlanResult:
-        """Smooth the drawn chart path, verify it, and package the result."""
+        """
+        Smooth the drawn chart path, verify it, and package the result.
+
+        Shortcuts are first taken without a collision check of their own: the verification
+        certifies every step of the whole path with the same test (the same poses, the same
+        bounds), so a smoothed path it passes is the one shortcuts checked one by one give.
+        A smoothed path that fails is smoothed again, each shortcut checked as it is taken (one
+        that collides gives way to the next candidate), and one that still fails falls back to
+        the legs as the atlas drew them.
+        """
         cost = cost.unchecked          # a length along a verified path: nothing to check
-        candidates = []
-        if self.settings.smoothing:
-            connect = functools.partial(self._connect, cost=cost)
-            screen = functools.partial(self._screen, cost=cost)
-            candidates.append((shortcut(legs, connect, cost, screen), True))
-        candidates.append((legs, False))
+        screen = functools.partial(self._screen, cost=cost)
+        # False: shortcuts unchecked for collisions, True: each checked, None: the legs as drawn
+        rounds = ([False, True] if self.collision is not None else [False]
+                  if self.settings.smoothing else [])
         failure = ''
-        for option, smoothed in candidates:
+        for checked in rounds + [None]:
+            option = legs if checked is None else shortcut(
+                legs, functools.partial(self._connect, cost=cost, check_collisions=checked),
+                cost, screen)
             points = flatten(option)
             path, check = self._verified_path(points)
             if check.ok:
-                stats.update(smoothed=smoothed, samples=len(path), wall_time=time.monotonic() - t0,
-                             min_margin=check.min_margin,
+                stats.update(smoothed=checked is not None, samples=len(path),
+                             wall_time=time.monotonic() - t0, min_margin=check.min_margin,
                              min_tension_margin=check.min_tension_margin)
                 if check.collision is not None:
                     stats.update(check.collision.summary())
@@ -558,40 +571,44 @@ class Planner:
 
         A coarse polyline along every segment, all in one call: its cost is a lower bound of
         the dense one's (triangle inequality), so a segment it already prices at its budget or
-        more is given up before densifying; so is one that leaves the search box or crosses
-        the singular set at one of its points.  The price needs the poses alone: only the
-        segments it keeps are lifted onto M for that test.
+        more is given up before densifying.  The price needs the poses alone, not M.
         """
-        m, coarse = self.manifold, 17
+        m = self.manifold
         count, dim = starts.shape
-        grid = np.linspace(0.0, 1.0, coarse)
-        which, ts = np.repeat(np.arange(count), coarse), np.tile(grid, count)
+        which, ts = np.repeat(np.arange(count), _COARSE.size), np.tile(_COARSE, count)
         poses = m.pose_rows(m.segment_params(starts[which], ends[which], ts))
-        poses = poses.reshape(count, coarse, dim)
+        poses = poses.reshape(count, _COARSE.size, dim)
         priced = cost.between(poses[:, :-1].reshape(-1, dim),
                               poses[:, 1:].reshape(-1, dim)).reshape(count, -1)
-        ok = priced.sum(axis=1) < budgets
-        if ok.any():
-            kept = np.flatnonzero(ok)
-            _, side = segments(m, starts, ends)(np.repeat(kept, coarse),
-                                                np.tile(grid, len(kept)))
-            side = side.reshape(len(kept), coarse)
-            ok[kept] = (side[:, 0] != 0) & np.all(side == side[:, :1], axis=1)
-        return ok
+        return priced.sum(axis=1) < budgets
+
+    def _coarsely_on_m(self, xa: np.ndarray, xb: np.ndarray) -> bool:
+        """
+        Tell whether the segment in lambda from xa to xb lies on M at the coarse points.
+
+        That is: each in the search box and all on one side of the singular set.  A segment
+        that fails is given up before densifying (densify would find the same, at more points).
+        """
+        _, side = segments(self.manifold, xa[None], xb[None])(np.zeros(_COARSE.size, int),
+                                                               _COARSE)
+        return bool(side[0] != 0 and np.all(side == side[0]))
 
     def _connect(self, xa: np.ndarray, ends: list[np.ndarray],
                  skipped: list[list[list[np.ndarray]]], budgets: list[float],
-                 cost: Cost) -> Iterator[tuple[int, list[np.ndarray]]]:
+                 cost: Cost, check_collisions: bool) -> Iterator[tuple[int, list[np.ndarray]]]:
         """
         Yield the straight connections in lambda from xa to ``ends`` that shortcut, in order.
 
         Each costs less than its budget along its samples, is on M above the floor and keeps at
         least the clearance of the legs it replaces, so smoothing never brings the path closer
-        to a limit than the atlas path was.  The smoothed path is verified as a whole against
-        the direct model (_finish).
+        to a limit than the atlas path was; with ``check_collisions``, each is collision-free
+        too.  The smoothed path is verified as a whole against the direct model and the
+        collision model (_finish).
         """
         m = self.manifold
         for k, end in enumerate(ends):
+            if not self._coarsely_on_m(xa, end):
+                continue
             samples = densify(segments(m, xa[None], end[None]), 1, self._spacing,
                               ends=(xa[None], end[None]))[0]
             if samples is None or cost.along(samples) >= budgets[k]:
@@ -601,7 +618,7 @@ class Planner:
                 continue
             # every sample in one query, like the final verification (bisecting costs more
             # calls than it saves poses), unless a mesh makes each pose expensive
-            if self.collision is not None and not check_motion(
+            if check_collisions and not check_motion(
                     self.collision, *self._poses(samples),
                     dense=not self.collision.has_meshes).ok:
                 continue

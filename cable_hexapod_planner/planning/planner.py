@@ -589,8 +589,8 @@ class Planner:
         That is: each in the search box and all on one side of the singular set.  A segment
         that fails is given up before densifying (densify would find the same, at more points).
         """
-        _, side = segments(self.manifold, xa[None], xb[None])(np.zeros(_COARSE.size, int),
-                                                               _COARSE)
+        curve = segments(self.manifold, xa[None], xb[None])
+        _, side = curve(np.zeros(_COARSE.size, int), _COARSE)
         return bool(side[0] != 0 and np.all(side == side[0]))
 
     def _connect(self, xa: np.ndarray, ends: list[np.ndarray],

@@ -18,7 +18,6 @@ cuts in the order they were made.
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
@@ -136,22 +135,17 @@ class Polytope:
     # -- clipping ------------------------------------------------------------------------------
     def clip(self, normal: np.ndarray, offset: float) -> bool:
         """Intersect with {u : normal . u <= offset}; returns whether any vertex was removed."""
-        normal = np.asarray(normal, dtype=float)
-        scale = math.sqrt(float(normal @ normal))
-        if scale == 0.0:
-            return False
-        normal = normal / scale
-        offset = offset / scale
         cuts = len(self._cut_offsets)
-        # Deterministic perturbation keeps the polytope simple (see module docstring).
-        offset -= 1e-9 * (1.0 + abs(offset)) * (((cuts + 1) * 0.6180339887) % 1.0)
         face = 2 * self.dim + cuts
         if face >= kernels.MAX_FACES:
             raise ValueError(f'a polytope has at most {kernels.MAX_FACES} faces')
+        # scaled to a unit normal and perturbed (see module docstring) by the kernel
+        unit = np.empty(self.dim)
         while True:
             e = self._edges
-            n, removed = kernels.clip(self._coords, self._faces, self._alive, self._n,
-                                      e.keys, e.slots, e.used, normal, offset, face)
+            n, removed, used_offset = kernels.clip(
+                self._coords, self._faces, self._alive, self._n, e.keys, e.slots, e.used,
+                np.asarray(normal, dtype=float), float(offset), cuts, face, unit)
             if n >= 0:
                 break
             # too little room for what cutting ``removed`` vertices may create
@@ -159,13 +153,12 @@ class Polytope:
                 self._grow(self._n + removed * self.dim)
             else:
                 self._link_all(removed * self.dim ** 2)
-        if removed == 0:
-            self._account()
+        if removed <= 0:    # nothing cut (or a zero normal): nothing changed
             return False
         self._live += n - self._n - removed
         self._n = n
-        self._cuts.append(normal)
-        self._cut_offsets.append(offset)
+        self._cuts.append(unit)
+        self._cut_offsets.append(used_offset)
         if n > 2 * max(self._live, 16):
             self._compact()
         self._account()

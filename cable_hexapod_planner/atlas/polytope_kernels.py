@@ -143,14 +143,28 @@ def renumber(keys, slots, new_index):
 
 
 @njit(**_JIT)
-def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
+def clip(coords, faces, alive, n, keys, slots, used, normal, offset, cuts, face, unit):
     """
     Cut the polytope (first n rows) by {u : normal . u <= offset}; the new face is ``face``.
 
-    Returns the new row count and the number of vertices cut off; with nothing changed, -1
-    when the arrays have too few rows and -2 when the edge table has too little room for what
-    the cut could create.
+    The plane is first scaled to a unit normal (written into ``unit``) and its offset moved in
+    by the deterministic perturbation of the ``cuts``-th cut (polytope.py).  Returns the new row
+    count, the number of vertices cut off and the offset used; with nothing changed, row
+    count -1 when the arrays have too few rows and -2 when the edge table has too little room
+    for what the cut could create, and -1 vertices cut off for a zero normal.
     """
+    k = coords.shape[1]
+    scale = 0.0
+    for j in range(k):
+        scale += normal[j] * normal[j]
+    scale = np.sqrt(scale)
+    if scale == 0.0:
+        return n, -1, 0.0
+    for j in range(k):
+        unit[j] = normal[j] / scale
+    offset = offset / scale
+    offset -= 1e-9 * (1.0 + abs(offset)) * (((cuts + 1) * 0.6180339887) % 1.0)
+    normal = unit
     k = coords.shape[1]
     side = np.empty(n)
     n_out = 0
@@ -165,11 +179,11 @@ def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
         else:
             side[v] = -np.inf
     if n_out == 0:
-        return n, 0
+        return n, 0, offset
     if n + n_out * k > coords.shape[0]:
-        return -1, n_out
+        return -1, n_out, offset
     if used[0] + n_out * k * k > keys.shape[0] // 2:
-        return -2, n_out
+        return -2, n_out, offset
     first = n
     for b in range(first):
         if not side[b] > 0.0:
@@ -195,4 +209,4 @@ def clip(coords, faces, alive, n, keys, slots, used, normal, offset, face):
             alive[b] = False
     for v in range(first, n):
         _link(keys, slots, used, faces, v)
-    return n, n_out
+    return n, n_out, offset

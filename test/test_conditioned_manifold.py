@@ -200,6 +200,31 @@ def test_interpolated_rows_are_the_direct_model_along_the_segment(case):
     assert np.all(np.isnan(lifted[~inside]))
 
 
+def test_a_segment_is_on_one_side_where_interpolate_rows_gives_it_one_side(case):
+    """
+    segment_on_one_side, which stops at its first failing point, is the sides' verdict.
+
+    Windows of t along and beyond a segment, on M and off it (and short ones at its ends, on
+    M), each in sorted and in shuffled order: True exactly where every point has the same
+    non-zero side in interpolate_rows.
+    """
+    m, points = case
+    xa, xb = m.lift(points[0]), m.lift(points[-1])
+    rng = np.random.default_rng(3)
+    verdicts = []
+    windows = [(lo, lo + rng.uniform(0.05, 1.0)) for lo in np.linspace(-1.0, 1.5, 11)]
+    windows += [(end, end + width) for end in (0.0, 1.0) for width in (0.002, -0.002)]
+    for lo, hi in windows:
+        ts = np.linspace(lo, hi, 17)
+        _, side = m.interpolate_rows(xa[None].repeat(len(ts), 0), xb[None].repeat(len(ts), 0),
+                                     ts)
+        expected = bool(side[0] != 0 and np.all(side == side[0]))
+        verdicts.append(expected)
+        assert m.segment_on_one_side(xa, xb, ts) is expected
+        assert m.segment_on_one_side(xa, xb, rng.permutation(ts)) is expected
+    assert any(verdicts) and not all(verdicts)
+
+
 def test_rejects_bad_settings():
     robot, constraint, _ = CONFIGS['slice']
     with pytest.raises(ValueError, match='slack_weight'):

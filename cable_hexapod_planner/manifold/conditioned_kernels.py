@@ -298,6 +298,40 @@ def edges_in_box(arrays: ManifoldArrays, xa: np.ndarray, xb: np.ndarray, edge_st
 
 
 @njit(**JIT)
+def _on_one_side(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
+                 lam_scale, rho, ranges, weight, periodic, la, delta, ts, floor):
+    """Whether the points over la + t delta, t in ts (in that order), are all in the box."""
+    k = la.shape[0]
+    lam = np.empty(k)
+    p, tau, d_pose, margins = np.empty(3), np.empty(3), np.empty((6, k)), np.empty(24)
+    unused = np.empty((1, 1))
+    sign = 0.0
+    for t in ts:
+        for a in range(k):
+            lam[a] = la[a] + t * delta[a]
+        det = _box_det(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind,
+                       prm, ranges, floor, lam, p, tau, d_pose, margins, unused)
+        if det == 0.0 or (sign != 0.0 and (det > 0.0) != (sign > 0.0)):
+            return False
+        sign = det
+    return True
+
+
+def on_one_side(arrays: ManifoldArrays, la: np.ndarray, delta: np.ndarray, ts: np.ndarray,
+                floor: float) -> bool:
+    """
+    Tell whether every point over la + t delta (t in ts) is in the search box, on one side.
+
+    In the box: every margin at least ``floor`` of its interval, J regular; one side: det J of
+    one sign, as :func:`interpolate_rows` gives the sides of the same points.  The points are
+    taken in the order of ts, and the first that fails ends the call.
+    """
+    return bool(_on_one_side(*arrays.args, np.ascontiguousarray(la, dtype=np.float64),
+                             np.ascontiguousarray(delta, dtype=np.float64),
+                             np.ascontiguousarray(ts, dtype=np.float64), float(floor)))
+
+
+@njit(**JIT)
 def _interpolate(base, plat, f_min, f_max, d_min, d_max, center, factor, load, kind, prm,
                  lam_scale, rho, ranges, weight, periodic, la, delta, ts, floor, x, side):
     """Row b of x: the point of M over la[b] + ts[b] delta[b], side[b] its sign of det J."""

@@ -38,7 +38,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .conditioned_kernels import (edge_poses, edges_in_box, interpolate_rows, lift_many,
-                                  ManifoldArrays, project)
+                                  ManifoldArrays, on_one_side, project)
 from .manifold import Layout, Manifold, Projection, wrap_angles
 from ..model.constraints import ParametricConstraint
 from ..model.feasibility import margin_widths, margins_with_jacobian, N_MARGINS
@@ -268,6 +268,17 @@ class ConditionedNavigationManifold(Manifold):
         """
         la, delta = self._segment_steps(xa, xb)
         return interpolate_rows(self._arrays, la, delta, ts, self.margin_floor)
+
+    def segment_on_one_side(self, xa: np.ndarray, xb: np.ndarray, ts: np.ndarray) -> bool:
+        """
+        Tell whether the points over lam_a + t (lam_b - lam_a), t in ts, all lie on M.
+
+        That is: each in the search box, and all on one side of the singular set (the sides
+        :meth:`interpolate_rows` gives them).  Taken in the order of ts, up to the first that
+        fails: one compiled call.
+        """
+        la, delta = self._segment_steps(xa, xb)
+        return on_one_side(self._arrays, la, delta, ts, self.margin_floor)
 
     def connects(self, xa: np.ndarray, xb: np.ndarray) -> bool:
         """

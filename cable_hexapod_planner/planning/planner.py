@@ -61,6 +61,9 @@ class PlanResult:
 
 #: where a shortcut candidate is first priced and put on M: t in [0, 1] of its segment
 _COARSE = np.linspace(0.0, 1.0, 17)
+#: the same points, the midpoint first, then the quarter points, ..., the ends last: a segment
+#: that leaves M is mostly caught at its first few
+_COARSE_ON_M = _COARSE[sorted(range(17), key=lambda i: -math.gcd(i, 16) if 0 < i < 16 else 0)]
 
 _SEARCH_TO_PLAN = {
     SearchStatus.FOUND: PlanStatus.FOUND,
@@ -582,17 +585,6 @@ class Planner:
                               poses[:, 1:].reshape(-1, dim)).reshape(count, -1)
         return priced.sum(axis=1) < budgets
 
-    def _coarsely_on_m(self, xa: np.ndarray, xb: np.ndarray) -> bool:
-        """
-        Tell whether the segment in lambda from xa to xb lies on M at the coarse points.
-
-        That is: each in the search box and all on one side of the singular set.  A segment
-        that fails is given up before densifying (densify would find the same, at more points).
-        """
-        curve = segments(self.manifold, xa[None], xb[None])
-        _, side = curve(np.zeros(_COARSE.size, int), _COARSE)
-        return bool(side[0] != 0 and np.all(side == side[0]))
-
     def _connect(self, xa: np.ndarray, ends: list[np.ndarray],
                  skipped: list[list[list[np.ndarray]]], budgets: list[float],
                  cost: Cost, check_collisions: bool) -> Iterator[tuple[int, list[np.ndarray]]]:
@@ -607,8 +599,8 @@ class Planner:
         """
         m = self.manifold
         for k, end in enumerate(ends):
-            if not self._coarsely_on_m(xa, end):
-                continue
+            if not m.segment_on_one_side(xa, end, _COARSE_ON_M):
+                continue    # off M at a coarse point: densifying would find the same
             samples = densify(segments(m, xa[None], end[None]), 1, self._spacing,
                               ends=(xa[None], end[None]))[0]
             if samples is None or cost.along(samples) >= budgets[k]:

@@ -27,8 +27,8 @@ PLAIN = load_config(shipped_config_path('robot2_sphere'))
 SCENE = load_config(shipped_config_path('robot2_obstacles'))
 
 
-def _plan(config, start, goal, strategy='astar'):
-    settings = PlannerSettings.from_mapping({**config.planner, 'strategy': strategy})
+def _plan(config, start, goal, strategy='astar', **more):
+    settings = PlannerSettings.from_mapping({**config.planner, 'strategy': strategy, **more})
     planner = Planner(config.robot, config.constraint, settings, collision=config.collision)
     return planner.plan(ConstraintParams(config.queries[start]),
                         ConstraintParams(config.queries[goal]))
@@ -127,6 +127,13 @@ def test_shortcuts_are_checked_for_collisions_by_the_verification_then_one_by_on
     assert result.cost == reference.cost
     report = SCENE.collision.query(result.path.positions, result.path.rotations)
     assert report.collision_free.all()
+
+
+def test_no_smoothing_is_no_smoothing_with_a_collision_model_too(monkeypatch):
+    """planner.smoothing false returns the legs as the atlas drew them, the scene or not."""
+    monkeypatch.setattr(planner_module, 'shortcut', lambda *args: pytest.fail('smoothed'))
+    result = _plan(SCENE, 'q3', 'q1', 'gbf', smoothing=False)
+    assert result.status is PlanStatus.FOUND and not result.stats['smoothed']
 
 
 def _components(cmap, sign):

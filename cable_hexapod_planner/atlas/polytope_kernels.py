@@ -165,7 +165,6 @@ def clip(coords, faces, alive, n, keys, slots, used, normal, offset, cuts, face,
     offset = offset / scale
     offset -= 1e-9 * (1.0 + abs(offset)) * (((cuts + 1) * 0.6180339887) % 1.0)
     normal = unit
-    k = coords.shape[1]
     side = np.empty(n)
     n_out = 0
     for v in range(n):

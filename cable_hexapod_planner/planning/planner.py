@@ -507,8 +507,9 @@ class Planner:
         cost = cost.unchecked          # a length along a verified path: nothing to check
         screen = functools.partial(self._screen, cost=cost)
         # False: shortcuts unchecked for collisions, True: each checked, None: the legs as drawn
-        rounds = ([False, True] if self.collision is not None else [False]
-                  if self.settings.smoothing else [])
+        rounds: list[bool | None] = []
+        if self.settings.smoothing:
+            rounds = [False, True] if self.collision is not None else [False]
         failure = ''
         for checked in rounds + [None]:
             option = legs if checked is None else shortcut(

@@ -113,9 +113,9 @@ def test_shortcuts_are_checked_for_collisions_by_the_verification_then_one_by_on
     """
     Smoothing first leaves collisions to the verification of the whole path.
 
-    Where a shortcut of it collides (GBF q3 -> q1 cuts past the lamp), the path is smoothed
-    again with each shortcut checked, and is then the path that checking every shortcut gives;
-    where none does, one smoothing with no check of its own gives that same path.
+    Where a shortcut of it collides (GBF q3 -> q1 passes cable 1 within 1.87 mm of the probe),
+    the path is smoothed again with each shortcut checked, and is then the path that checking
+    every shortcut gives; where none does, one smoothing with no check of its own gives it.
     """
     result, rounds, checks = _plan_spied(monkeypatch, start, goal, strategy)
     reference, _, reference_checks = _plan_spied(monkeypatch, start, goal, strategy, True)

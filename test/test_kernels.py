@@ -274,6 +274,23 @@ def test_compiled_step_angles_match_the_numpy_orientation():
     assert kernels.step_angles(seq[:1]).shape == (0,)
 
 
+def test_step_ratios_are_the_numpy_steps_to_the_last_bit():
+    """Rotation angle and rho-scaled distance of consecutive rows over their steps, NaN kept."""
+    rng = np.random.default_rng(5)
+    xs = rng.normal(size=(400, 11))
+    xs[:, 5:8] = rng.uniform(-np.pi, np.pi, size=(400, 3))
+    xs[::7] = np.cumsum(rng.normal(scale=1e-3, size=(58, 11)), axis=0)   # small steps too
+    xs[[40, 41, 200]] = np.nan
+    rho, max_rotation, max_translation = 0.37, 0.01, 0.002
+    turn = kernels.tilt_torsion_distance(xs[:-1, 5:8], xs[1:, 5:8]) / max_rotation
+    move = np.linalg.norm(np.diff(xs[:, 1:4], axis=0), axis=1) * rho / max_translation
+    got = kernels.step_ratios(xs, 5, 1, rho, max_rotation, max_translation)
+    np.testing.assert_array_equal(got, np.maximum(turn, move))
+    assert np.isnan(got[[39, 40, 41, 199, 200]]).all()
+    assert (turn > move).any() and (move > turn).any()
+    assert kernels.step_ratios(xs[:1], 5, 1, rho, max_rotation, max_translation).shape == (0,)
+
+
 def test_great_circle_distance_is_the_arc_between_the_points_directions():
     rng = np.random.default_rng(12)
     center, radius = np.array([0.1, -0.2, 0.3]), 0.25

@@ -186,6 +186,41 @@ def tilt_torsion_distance(tau_a: np.ndarray, tau_b: np.ndarray) -> np.ndarray:
 
 
 @njit(**JIT)
+def _step_ratios(xs, angles_at, position_at, rho, max_rotation, max_translation, out):
+    rot_a, rot_b = np.empty((3, 3)), np.empty((3, 3))
+    unused = np.empty((3, 3, 3))
+    if len(out):
+        rotation(xs[0, angles_at:angles_at + 3], rot_b, unused, False)
+    for i in range(len(out)):
+        rot_a[:, :] = rot_b
+        rotation(xs[i + 1, angles_at:angles_at + 3], rot_b, unused, False)
+        turn = angle(rot_a, rot_b) / max_rotation
+        square = 0.0
+        for a in range(3):
+            step = xs[i + 1, position_at + a] - xs[i, position_at + a]
+            square += step * step
+        move = np.sqrt(square) * rho / max_translation
+        out[i] = np.nan if turn != turn or move != move else max(turn, move)
+
+
+def step_ratios(xs: np.ndarray, angles_at: int, position_at: int, rho: float,
+                max_rotation: float, max_translation: float) -> np.ndarray:
+    """
+    Return each step between consecutive rows of xs as a ratio of the step allowed (N - 1,).
+
+    The larger of the rotation angle between the rows' tilt-and-torsion angles (columns
+    angles_at..angles_at + 2) over ``max_rotation`` and of rho times the distance between their
+    positions (columns position_at.., in units of rho) over ``max_translation``; NaN where a
+    row is.  What :func:`tilt_torsion_distance` and numpy's norms give, in one compiled call.
+    """
+    xs = np.ascontiguousarray(xs, dtype=np.float64)
+    out = np.empty(max(len(xs) - 1, 0))
+    _step_ratios(xs, int(angles_at), int(position_at), float(rho), float(max_rotation),
+                 float(max_translation), out)
+    return out
+
+
+@njit(**JIT)
 def _great_circle(pa, pb, center, radius, out):
     for i in range(len(out)):
         ia, ib = (i if len(pa) > 1 else 0), (i if len(pb) > 1 else 0)

@@ -80,9 +80,11 @@ def densify(curves: Curves, count: int, spacing: Spacing, max_rounds: int = 18,
         points = np.concatenate([points, new])[order]
         side = np.concatenate([side, new_side])[order]
         sizes = np.bincount(which, minlength=count)
-    drawn &= ~np.isin(np.arange(count), which[:-1][bad])
-    cut = np.cumsum(sizes)[:-1]
-    return [rows if ok else None for rows, ok in zip(np.split(points, cut), drawn)]
+    if bad.any():       # still too coarse after max_rounds
+        drawn[which[:-1][bad]] = False
+    ends_at = np.cumsum(sizes).tolist()
+    return [points[stop - size:stop] if ok else None
+            for stop, size, ok in zip(ends_at, sizes.tolist(), drawn.tolist())]
 
 
 def segments(manifold: Manifold, xa: np.ndarray, xb: np.ndarray) -> Curves:

@@ -36,7 +36,7 @@ from ..model.collision import CollisionModel
 from ..model.constraints import (FreeConstraint, ParametricConstraint, SliceConstraint,
                                  SphereConstraint)
 from ..model.feasibility import binding_constraint, evaluate, MARGIN_NAMES
-from ..model.kernels import tilt_torsion_distance
+from ..model.kernels import step_ratios
 from ..model.orientation import tilt_torsion_to_matrix
 from ..model.pose_parameters import (align_representation, OffConstraintError, Pose, Waypoint,
                                      waypoint_params)
@@ -624,11 +624,8 @@ class Planner:
         A ratio <= 1 is fine.
         """
         m = self.manifold
-        angles = xs[:, m.blocks['angles']]
-        d_rot = tilt_torsion_distance(angles[:-1], angles[1:])
-        d_pos = np.linalg.norm(np.diff(xs[:, m.blocks['position']], axis=0), axis=1) * m.rho
-        return np.maximum(d_rot / self.settings.max_rotation_step,
-                          d_pos / self.settings.max_translation_step)
+        return step_ratios(xs, m.blocks['angles'].start, m.blocks['position'].start, m.rho,
+                           self.settings.max_rotation_step, self.settings.max_translation_step)
 
     def _in_collision(self, xs: np.ndarray, xg: np.ndarray) -> tuple[PlanStatus, str] | None:
         """Return the status and message of a start or goal in collision, else None."""

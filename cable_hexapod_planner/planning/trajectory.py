@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cable_path import CablePath
+from ..model.jit import JIT, njit
 from ..model.orientation import matrix_to_quaternion
 from ..model.robot import N_CABLES
 from ..settings import RowFields, section, TRAJECTORY
@@ -100,41 +101,57 @@ def hermite(times: np.ndarray, lengths: np.ndarray, velocities: np.ndarray,
     Return lengths, velocities, accelerations (M, J) of the controller's spline at times t.
 
     Quintic Hermite through (L, V, A) per segment when ``accelerations`` is given, cubic through
-    (L, V) otherwise; held at the first and the last knot outside [t_0, t_N].
+    (L, V) otherwise; held at the first and the last knot outside [t_0, t_N].  Compiled sample
+    by sample (:func:`_hermite_kernel`).
     """
-    times = np.asarray(times, float)
-    t = np.asarray(t, float)
-    n, j = np.shape(lengths)
-    out = [np.zeros((len(t), j)) for _ in range(3)]
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    t = np.ascontiguousarray(t, dtype=np.float64)
+    lengths = np.ascontiguousarray(lengths, dtype=np.float64)
+    n, j = lengths.shape
+    out = tuple(np.zeros((len(t), j)) for _ in range(3))
     if n < 2:
         out[0][:] = lengths[0]
-        return tuple(out)
-    before, after = t < times[0], t > times[-1]
-    for arr, first, last in zip(out, (lengths[0], 0.0, 0.0), (lengths[-1], 0.0, 0.0)):
-        arr[before] = first
-        arr[after] = last
-    inside = ~(before | after)
-    if not np.any(inside):
-        return tuple(out)
-    k = np.clip(np.searchsorted(times, t[inside], side='right') - 1, 0, n - 2)
-    h = (times[k + 1] - times[k])[:, None]
-    x = (t[inside] - times[k])[:, None] / h
-    p0, p1 = lengths[k], lengths[k + 1]
-    v0, v1 = h * velocities[k], h * velocities[k + 1]
-    zero = np.zeros_like(p0)
-    if accelerations is None:  # c0 + c1 x + c2 x^2 + c3 x^3
-        c = [p0, v0, 3 * (p1 - p0) - 2 * v0 - v1, 2 * (p0 - p1) + v0 + v1, zero, zero]
-    else:
-        a0, a1 = h * h * accelerations[k], h * h * accelerations[k + 1]
-        c = [p0, v0, 0.5 * a0,
-             10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1,
-             -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1,
-             6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1]
-    pos = c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (c[4] + x * c[5]))))
-    vel = c[1] + x * (2 * c[2] + x * (3 * c[3] + x * (4 * c[4] + x * 5 * c[5])))
-    acc = 2 * c[2] + x * (6 * c[3] + x * (12 * c[4] + x * 20 * c[5]))
-    out[0][inside], out[1][inside], out[2][inside] = pos, vel / h, acc / (h * h)
-    return tuple(out)
+        return out
+    quintic = accelerations is not None
+    acc = np.ascontiguousarray(accelerations if quintic else np.zeros_like(lengths),
+                               dtype=np.float64)
+    _hermite_kernel(times, lengths, np.ascontiguousarray(velocities, dtype=np.float64), acc,
+                    quintic, t, *out)
+    return out
+
+
+@njit(**JIT)
+def _hermite_kernel(times, lengths, velocities, accelerations, quintic, t, pos, vel, acc):
+    """
+    Fill pos, vel, acc at times t (:func:`hermite`; rows outside [t_0, t_N] held, rates 0).
+
+    On segment k, x = (t - t_k) / h in [0, 1] and the spline is sum c_i x^i with the knots'
+    values and h-scaled derivatives at both ends (c_4 = c_5 = 0 for the cubic).
+    """
+    n = len(times)
+    for m in range(len(t)):
+        if t[m] < times[0] or t[m] > times[n - 1]:
+            pos[m, :] = lengths[0] if t[m] < times[0] else lengths[n - 1]
+            continue
+        k = min(max(np.searchsorted(times, t[m], side='right') - 1, 0), n - 2)
+        h = times[k + 1] - times[k]
+        x = (t[m] - times[k]) / h
+        for i in range(lengths.shape[1]):
+            p0, p1 = lengths[k, i], lengths[k + 1, i]
+            v0, v1 = h * velocities[k, i], h * velocities[k + 1, i]
+            if quintic:
+                a0, a1 = h * h * accelerations[k, i], h * h * accelerations[k + 1, i]
+                c2 = 0.5 * a0
+                c3 = 10 * (p1 - p0) - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+                c4 = -15 * (p1 - p0) + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+                c5 = 6 * (p1 - p0) - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+            else:
+                c2 = 3 * (p1 - p0) - 2 * v0 - v1
+                c3 = 2 * (p0 - p1) + v0 + v1
+                c4 = c5 = 0.0
+            pos[m, i] = p0 + x * (v0 + x * (c2 + x * (c3 + x * (c4 + x * c5))))
+            vel[m, i] = (v0 + x * (2 * c2 + x * (3 * c3 + x * (4 * c4 + x * 5 * c5)))) / h
+            acc[m, i] = (2 * c2 + x * (6 * c3 + x * (12 * c4 + x * 20 * c5))) / (h * h)
 
 
 @dataclass(frozen=True)

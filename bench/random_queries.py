@@ -2,7 +2,7 @@
 Random queries inside one component: every strategy must find a path, and its timing must pass.
 
     .venv/bin/python bench/random_queries.py [--pairs 30] [--seed 5] [--points centres|interior]
-                                             [--kept] [--json FILE]
+                                             [--kept] [--constraint KIND] [--json FILE]
 
 Per config (Robot 1's slice from q_g, Robot 2's sphere from q2): ``cover`` charts the
 wrench-feasible component, then pairs of its collision-free chart centres (``--points
@@ -10,7 +10,9 @@ interior``: of collision-free points drawn uniformly over the centres' range of 
 kept where a chart of the component covers them, so start and goal are no chart's centre) are
 drawn at random and each pair is planned afresh (a new planner, the config's settings and
 collision model; ``--kept``: all of them from the covered atlas, as a node started from a
-``cover`` file answers them) with A* and Greedy Best-First.  Start and goal lie in one
+``cover`` file answers them) with A* and Greedy Best-First.  ``--constraint
+sphere-free-torsion``: the same on Robot 2's 3-D component (the sphere with sigma free, Table
+I's 3-D row), the only config of the two with a sphere.  Start and goal lie in one
 component, so ``no_path`` is a wrong answer; each found path is then timed and checked as the
 node does (:func:`...planning.timing.time_and_check`, with the config's dynamics and winch
 limits), and anything but ``timed`` is a trajectory the node would not publish.  Prints the
@@ -40,6 +42,9 @@ import numpy as np
 #: config -> the query whose component is covered
 CONFIGS = {'robot1_slice': 'q_g', 'robot2_sphere': 'q2'}
 STRATEGIES = ('astar', 'gbf')
+#: --constraint: the variants a component is covered on here (2-D, 3-D), and the configs with them
+COVERABLE = {'sphere': ('robot2_sphere',), 'sphere-free-torsion': ('robot2_sphere',),
+             'slice': ('robot1_slice',)}
 
 
 def collision_free(planner, x: np.ndarray) -> np.ndarray:
@@ -48,14 +53,15 @@ def collision_free(planner, x: np.ndarray) -> np.ndarray:
     return planner.collision.query(p, tilt_torsion_to_matrix(tau)).collision_free
 
 
-def waypoints(config, anchor: str, points: str, count: int, rng) -> tuple[Planner, np.ndarray]:
+def waypoints(config, kind: str | None, anchor: str, points: str, count: int,
+              rng) -> tuple[Planner, np.ndarray]:
     """
     Return the planner that covered the component of anchor and collision-free points of it.
 
     ``centres``: all its chart centres; ``interior``: ``count`` points drawn uniformly over the
     centres' range of parameters, kept where a chart of the covered component covers them.
     """
-    cover, lam = planner_for(config, None, {'max_charts': 20_000}, config.queries[anchor])
+    cover, lam = planner_for(config, kind, {'max_charts': 20_000}, config.queries[anchor])
     result = cover.cover(ConstraintParams(lam))
     if result.status.value != 'covered':
         raise RuntimeError(f'{anchor}: {result.message}')
@@ -72,25 +78,27 @@ def waypoints(config, anchor: str, points: str, count: int, rng) -> tuple[Planne
     return cover, np.array(found[:count])
 
 
-def run(name: str, pairs: int, seed: int, points: str = 'centres', kept: bool = False) -> dict:
+def run(name: str, pairs: int, seed: int, points: str = 'centres', kept: bool = False,
+        kind: str | None = None) -> dict:
     """
     Plan and time ``pairs`` random pairs of one config with every strategy.
 
-    Each afresh, or (``kept``) all from the covered atlas, kept from one query to the next.
+    Each afresh, or (``kept``) all from the covered atlas, kept from one query to the next; on
+    the config's constraint, or its variant ``kind``.
     """
     config = load_config(shipped_config_path(name))
     params = read_parameters(shipped_config_path(name))
     body = PlatformDynamics.from_parameters(params)
     limits = TrajectoryLimits.from_parameters(params)
     rng = np.random.default_rng(seed)
-    cover, candidates = waypoints(config, CONFIGS[name], points, 2 * pairs, rng)
+    cover, candidates = waypoints(config, kind, CONFIGS[name], points, 2 * pairs, rng)
     counts: Counter = Counter()
     failures = []
     new_charts = 0
     for k in range(pairs):
         start, goal = candidates[rng.choice(len(candidates), 2, replace=False)]
         for strategy in STRATEGIES:
-            planner = cover if kept else planner_for(config, None, {'timeout': 120.0})[0]
+            planner = cover if kept else planner_for(config, kind, {'timeout': 120.0})[0]
             result = planner.plan(ConstraintParams(start), ConstraintParams(goal),
                                   strategy=strategy)
             new_charts += result.stats.get('charts_created', 0) if kept else 0
@@ -107,7 +115,8 @@ def run(name: str, pairs: int, seed: int, points: str = 'centres', kept: bool = 
                                  'goal': goal.tolist(), 'outcome': outcome, 'message': message})
             print(f'{name} pair {k + 1}/{pairs} {strategy}: {outcome}', file=sys.stderr,
                   flush=True)
-    return {'points': points, 'kept': kept, 'candidates': len(candidates), 'pairs': pairs,
+    return {'points': points, 'kept': kept, 'constraint': kind or "the config's",
+            'charts': len(cover.atlas), 'candidates': len(candidates), 'pairs': pairs,
             'counts': dict(sorted(counts.items())), 'failures': failures,
             **({'new_charts': new_charts} if kept else {})}
 
@@ -118,16 +127,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seed', type=int, default=5)
     parser.add_argument('--points', choices=('centres', 'interior'), default='centres')
     parser.add_argument('--kept', action='store_true')
+    parser.add_argument('--constraint', choices=sorted(COVERABLE),
+                        help="a variant of the configs' constraints (only the configs that "
+                             'define it)')
     parser.add_argument('--json', type=Path, default=Path('bench/random_queries.json'))
     args = parser.parse_args(argv)
+    names = COVERABLE[args.constraint] if args.constraint else CONFIGS
     out = {'seed': args.seed, 'points': args.points, 'kept': args.kept,
-           'configs': {n: run(n, args.pairs, args.seed, args.points, args.kept)
-                       for n in CONFIGS}}
+           'constraint': args.constraint,
+           'configs': {n: run(n, args.pairs, args.seed, args.points, args.kept, args.constraint)
+                       for n in names}}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(out, indent=1))
     for name, res in out['configs'].items():
         kind = 'chart centres' if res['points'] == 'centres' else 'covered points'
-        print(f"{name}: {res['pairs']} pairs of {res['candidates']} collision-free {kind}"
+        print(f"{name} ({res['constraint']} constraint, {res['charts']} charts): "
+              f"{res['pairs']} pairs of {res['candidates']} collision-free {kind}"
               + (f", from the kept atlas (new charts: {res['new_charts']})" if args.kept else ''))
         for key, count in res['counts'].items():
             print(f'  {key:40} {count}')

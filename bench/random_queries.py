@@ -130,15 +130,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--constraint', choices=sorted(COVERABLE),
                         help="a variant of the configs' constraints (only the configs that "
                              'define it)')
-    parser.add_argument('--json', type=Path, default=Path('bench/random_queries.json'))
+    parser.add_argument('--json', type=Path, help='default: bench/random_queries.json, '
+                        'bench/random_queries_KIND.json with --constraint KIND')
     args = parser.parse_args(argv)
     names = COVERABLE[args.constraint] if args.constraint else CONFIGS
     out = {'seed': args.seed, 'points': args.points, 'kept': args.kept,
            'constraint': args.constraint,
            'configs': {n: run(n, args.pairs, args.seed, args.points, args.kept, args.constraint)
                        for n in names}}
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1))
+    path = args.json or Path('bench/random_queries'
+                             + (f'_{args.constraint}' if args.constraint else '') + '.json')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=1))
     for name, res in out['configs'].items():
         kind = 'chart centres' if res['points'] == 'centres' else 'covered points'
         print(f"{name} ({res['constraint']} constraint, {res['charts']} charts): "
@@ -148,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f'  {key:40} {count}')
         for f in res['failures']:
             print(f"  pair {f['pair']} {f['strategy']}: {f['outcome']}: {f['message']}")
-    print(f'wrote {args.json}')
+    print(f'wrote {path}')
     return 1 if any(res['failures'] for res in out['configs'].values()) else 0
 
 

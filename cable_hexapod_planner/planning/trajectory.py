@@ -132,6 +132,8 @@ def _hermite_kernel(times, lengths, velocities, accelerations, quintic, t, pos, 
     for m in range(len(t)):
         if t[m] < times[0] or t[m] > times[n - 1]:
             pos[m, :] = lengths[0] if t[m] < times[0] else lengths[n - 1]
+            vel[m, :] = 0.0
+            acc[m, :] = 0.0
             continue
         k = min(max(np.searchsorted(times, t[m], side='right') - 1, 0), n - 2)
         h = times[k + 1] - times[k]

@@ -20,10 +20,12 @@ valid when J is regular, every margin is at least the margin floor of its interv
 planner's C) and, with the shipped collision model, the pose is collision-free; states are
 checked at every 0.001 of the space's extent, and the time is that of its first solution, with
 no proof of non-existence and no continuity between its checks.  Two peers, in the same run:
-``rrtc`` checks the margins with the compiled kernel the atlas itself uses (the strongest peer
-this model allows), ``rrtc_numpy`` with the numpy model (feasibility.evaluate), as the issue's
-measurements did.  Both peers query the collision model as the planner's verification does
-(its cable-cable and cable-platform distances compiled, model/collision_kernels.py).
+``rrtc`` checks a state's pose and margins in one compiled call, the kernel of the atlas's own
+edge checks (conditioned_kernels.on_one_side at one point: the strongest point check this
+model allows), ``rrtc_numpy`` with the numpy model (feasibility.evaluate), as the issue's
+measurements did.  Both peers then query the collision model for the pose (compiled from the
+parameters), as the planner's verification does (its cable-cable and cable-platform distances
+compiled, model/collision_kernels.py).
 
 Kept rows: ``cover`` charts the component of a query (not timed), then each of the config's
 queries in that component is planned once from it, in turn (start and goal in charts already
@@ -43,8 +45,9 @@ import time
 
 from cable_hexapod_planner.cli.plan import planner_for
 from cable_hexapod_planner.files.params_file import load_config, shipped_config_path
-from cable_hexapod_planner.model import kernels
+from cable_hexapod_planner.manifold.conditioned_kernels import ManifoldArrays, on_one_side
 from cable_hexapod_planner.model.feasibility import evaluate
+from cable_hexapod_planner.model.kernels import constraint_pose, rotation
 from cable_hexapod_planner.model.orientation import tilt_torsion_to_matrix
 from cable_hexapod_planner.model.pose_parameters import ConstraintParams
 import numpy as np
@@ -126,7 +129,8 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str,
     ou.RNG.setSeed(seed)
     planner, (start, goal) = _planner(row, 'gbf', timeout, collisions, row[1], row[2])
     con, m = planner.constraint, planner.manifold
-    model, widths = kernels.RobotArrays(planner.robot), m.ranges
+    arrays = ManifoldArrays(planner.robot, con, m.lam_scale, m.rho, m.ranges, m.slack_weight,
+                            m.periodic)
     floor, collision = planner.settings.margin_floor, planner.collision
     lower, upper = np.array(con.param_lower, float), np.array(con.param_upper, float)
     space = ob.CompoundStateSpace()
@@ -152,16 +156,23 @@ def run_rrtconnect(row: tuple, timeout: float, seed: int, check: str,
         return np.array([state[k].value if periodic[k] else state[k][0]
                          for k in range(len(periodic))])
 
+    at_lam, no_step = np.zeros(1), np.zeros(len(periodic))
+    p, tau, d_pose = np.empty(3), np.empty(3), np.empty((6, len(periodic)))
+    rot, unused = np.empty((3, 3)), np.empty((3, 3, 3))
+
     def valid(state) -> bool:
-        p, tau = con.pose(read(state)[None])
+        lam = read(state)
         if check == 'rrtc_numpy':
-            ev = evaluate(planner.robot, p, tilt_torsion_to_matrix(tau))
-            ok = bool(ev.feasible[0] and np.all(ev.margins[0] / widths >= floor))
-        else:
-            margins, det = kernels.margins_many(model, p, tau)
-            ok = bool(det[0] != 0.0 and np.all(margins[0] / widths >= floor))
-        return ok and (collision is None
-                       or bool(collision.query(p, tilt_torsion_to_matrix(tau)).collision_free[0]))
+            pose, angles = con.pose(lam[None])
+            ev = evaluate(planner.robot, pose, tilt_torsion_to_matrix(angles))
+            ok = bool(ev.feasible[0] and np.all(ev.margins[0] / m.ranges >= floor))
+        else:   # the pose and its margins in one compiled call, as the atlas's edge checks
+            ok = on_one_side(arrays, lam, no_step, at_lam, floor)
+        if not ok or collision is None:
+            return ok
+        constraint_pose(arrays.kind, arrays.prm, lam, p, tau, d_pose)     # compiled, as above
+        rotation(tau, rot, unused, False)
+        return bool(collision.query(p[None], rot[None]).collision_free[0])
 
     def state_of(lam: np.ndarray):
         state = space.allocState()

@@ -1,13 +1,13 @@
 """
 Cable-length trajectories for the winch controllers: the limits, the knots and today's timing.
 
-Pure numpy (no ROS).  A :class:`TimedTrajectory` is what is published: knots (times from start,
-cable lengths, speeds and, from the time-optimal timing, accelerations) with their poses.  The
-controller's interpolation model (:func:`hermite`) is that of a ros2_control
-joint_trajectory_controller: a quintic Hermite spline per cable between consecutive knots when
-accelerations are given, a cubic one through positions and velocities otherwise.  The
-time-optimal timing is :mod:`.time_optimal`, the independent check :mod:`.trajectory_check`,
-the flow from a found path to a verified trajectory :mod:`.timing`.
+numpy, and the controller's spline compiled (no ROS).  A :class:`TimedTrajectory` is what is
+published: knots (times from start, cable lengths, speeds and, from the time-optimal timing,
+accelerations) with their poses.  The controller's interpolation model (:func:`hermite`) is
+that of a ros2_control joint_trajectory_controller: a quintic Hermite spline per cable between
+consecutive knots when accelerations are given, a cubic one through positions and velocities
+otherwise.  The time-optimal timing is :mod:`.time_optimal`, the independent check
+:mod:`.trajectory_check`, the flow from a found path to a verified trajectory :mod:`.timing`.
 
 Quasi-static timing (:func:`time_parameterize`, ``trajectory.time_scaling: quasi_static``).
 The knots are the path's samples; the path parameter u is the cumulative Chebyshev length of the
